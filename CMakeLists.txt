@@ -1,0 +1,82 @@
+cmake_minimum_required(VERSION 3.22)
+project(mxr VERSION 0.1 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MXR_BUILD_TESTS "Build the tests" ON)
+option(MXR_BUILD_BENCH "Build the benchmarks" ON)
+set(MXR_SANITIZE "" CACHE STRING "Sanitizers: address,undefined or thread")
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(MXR_SANITIZE)
+  add_compile_options(-fsanitize=${MXR_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${MXR_SANITIZE})
+endif()
+
+find_package(Threads REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d features2d aruco)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 QUIET)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(glfw3 REQUIRED)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+find_package(glm QUIET)
+find_package(tinyobjloader REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+
+# runtime/: packets, ports, specs, params, loader, scheduler. No OpenCV algorithms, no GL.
+add_library(mxr_runtime STATIC
+  runtime/graph.cpp
+  runtime/json_pos.cpp
+  runtime/node.cpp
+  runtime/node_runner.cpp
+  runtime/params.cpp
+  runtime/port_types.cpp
+  runtime/registry.cpp
+  runtime/scheduler.cpp
+  runtime/stats.cpp
+)
+target_include_directories(mxr_runtime PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json Threads::Threads)
+
+# nodes/: one folder per area; each adds its sources to mxr_nodes.
+# The value types shared by nodes and the renderer (nodes/types.hpp).
+add_library(mxr_types STATIC nodes/types.cpp)
+target_link_libraries(mxr_types PUBLIC mxr_runtime ${OpenCV_LIBS})
+
+# nodes/<area>/: one static library per area (mxr_io, mxr_stereo, ...), so an area's
+# tests build without the others. mxr_nodes is all of them plus the registration list.
+set(MXR_AREAS io util extract body stereo marker interact eval)
+foreach(area ${MXR_AREAS})
+  add_subdirectory(nodes/${area})
+endforeach()
+# render/: GLFW + OpenGL render node(s) (mxr_render).
+add_subdirectory(render)
+
+add_library(mxr_nodes STATIC nodes/register_all.cpp)
+target_link_libraries(mxr_nodes PUBLIC mxr_render)
+foreach(area ${MXR_AREAS})
+  target_link_libraries(mxr_nodes PUBLIC mxr_${area})
+endforeach()
+
+add_executable(graphrun tools/graphrun/main.cpp)
+target_link_libraries(graphrun PRIVATE mxr_nodes)
+
+if(MXR_BUILD_TESTS)
+  find_package(doctest REQUIRED)
+  include(CTest)
+  add_subdirectory(tests)
+endif()
+if(MXR_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,546 @@
+#include "runtime/graph.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <functional>
+#include <optional>
+#include <tuple>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "runtime/json_pos.hpp"
+
+namespace mxr {
+
+const char* to_string(QueuePolicy policy) {
+  switch (policy) {
+    case QueuePolicy::Block: return "block";
+    case QueuePolicy::DropOldest: return "drop_oldest";
+    case QueuePolicy::Latest: return "latest";
+  }
+  return "?";
+}
+
+int Graph::find_node(const std::string& id) const {
+  for (std::size_t i = 0; i < nodes.size(); ++i)
+    if (nodes[i].id == id) return static_cast<int>(i);
+  return -1;
+}
+
+std::string Graph::port_name(Endpoint e, bool output) const {
+  const NodeInstance& n = nodes[e.node];
+  const auto& ports = output ? n.type->spec.outputs : n.type->spec.inputs;
+  return n.id + "." + ports[e.port].name;
+}
+
+namespace {
+
+std::string join_messages(const std::vector<std::string>& messages) {
+  std::string out;
+  for (const auto& m : messages) out += (out.empty() ? "" : "\n") + m;
+  return out;
+}
+
+// Edit distance, for "did you mean" hints on misspelt names.
+std::size_t distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string hint(const std::string& got, const std::vector<std::string>& known) {
+  std::string best;
+  std::size_t best_d = 3;  // only close matches
+  for (const auto& k : known)
+    if (std::size_t d = distance(got, k); d < best_d) best_d = d, best = k;
+  if (!best.empty()) return " (did you mean '" + best + "'?)";
+  std::string list;
+  for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+  return known.empty() ? "" : " (expected one of: " + list + ")";
+}
+
+std::string type_of(const json& v) {
+  if (v.is_object()) return "an object";
+  if (v.is_array()) return "an array";
+  if (v.is_string()) return "a string";
+  if (v.is_boolean()) return "a boolean";
+  if (v.is_number()) return "a number";
+  return "null";
+}
+
+}  // namespace
+
+GraphError::GraphError(std::vector<std::string> messages)
+    : Error(join_messages(messages)), messages_(std::move(messages)) {}
+
+Params validate_params(const NodeSpec& spec, const json& given, const std::string& pointer,
+                       std::vector<Diagnostic>& problems) {
+  json values = json::object();
+  if (!given.is_object()) {
+    problems.push_back({pointer, "", "params must be an object, got " + type_of(given)});
+    return Params(values);
+  }
+  std::vector<std::string> names;
+  for (const auto& p : spec.params) names.push_back(p.name);
+  for (const auto& [key, value] : given.items()) {
+    if (!spec.find_param(key))
+      problems.push_back({pointer + "/" + pointer_token(key), "",
+                          "unknown param '" + key + "' for " + spec.type + hint(key, names)});
+  }
+  for (const ParamSpec& p : spec.params) {
+    auto it = given.find(p.name);
+    if (it == given.end()) {
+      if (p.required())
+        problems.push_back({pointer, "", "missing required param '" + p.name + "' (" + to_string(p.kind) + ")"});
+      else
+        values[p.name] = p.default_value;
+      continue;
+    }
+    if (std::string err = p.validate(*it); !err.empty())
+      problems.push_back({pointer + "/" + pointer_token(p.name), "", err});
+    else
+      values[p.name] = *it;
+  }
+  return Params(std::move(values));
+}
+
+namespace {
+
+class Loader {
+ public:
+  Loader(std::string_view text, std::string file, const Registry& registry)
+      : text_(text), registry_(registry) {
+    graph_.file = std::move(file);
+  }
+
+  Graph load(const std::vector<std::string>& overrides) {
+    try {
+      graph_.document = json::parse(text_.begin(), text_.end());
+    } catch (const json::parse_error& e) {
+      // e.byte is 1-based: the byte the parser stopped at.
+      TextPos p = position_of(text_, e.byte == 0 ? 0 : e.byte - 1);
+      std::string what = e.what();
+      if (auto cut = what.find("parse error"); cut != std::string::npos) what = what.substr(cut);
+      throw GraphError({graph_.file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col) + ": " + what});
+    }
+    positions_.emplace(text_);
+    apply_overrides(overrides);
+    check();
+    if (!problems_.empty()) throw GraphError(format_all());
+    return std::move(graph_);
+  }
+
+ private:
+  void problem(std::string pointer, std::string message, std::string node_id = "") {
+    problems_.push_back({std::move(pointer), std::move(node_id), std::move(message)});
+  }
+
+  void apply_overrides(const std::vector<std::string>& overrides) {
+    json& doc = graph_.document;
+    for (const std::string& o : overrides) {
+      auto eq = o.find('='), dot = o.find('.');
+      if (eq == std::string::npos || dot == std::string::npos || dot > eq) {
+        override_errors_.push_back("--set " + o + ": expected ID.PARAM=VALUE");
+        continue;
+      }
+      std::string id = o.substr(0, dot), param = o.substr(dot + 1, eq - dot - 1), text = o.substr(eq + 1);
+      json value = json::parse(text, nullptr, false);
+      if (value.is_discarded()) value = text;
+      bool found = false;
+      if (doc.is_object() && doc.contains("nodes") && doc["nodes"].is_array()) {
+        for (std::size_t i = 0; i < doc["nodes"].size(); ++i) {
+          json& n = doc["nodes"][i];
+          if (n.is_object() && n.value("id", json()) == json(id)) {
+            if (!n.contains("params")) n["params"] = json::object();
+            if (n["params"].is_object()) n["params"][param] = value;
+            overridden_["/nodes/" + std::to_string(i) + "/params/" + pointer_token(param)] = o;
+            found = true;
+          }
+        }
+      }
+      if (!found) override_errors_.push_back("--set " + o + ": no node '" + id + "' in the graph");
+    }
+  }
+
+  void check() {
+    const json& doc = graph_.document;
+    if (!doc.is_object()) return problem("", "a graph file is a JSON object, got " + type_of(doc));
+    static const std::vector<std::string> top = {"$schema", "format", "version", "name", "doc",
+                                                 "partitions", "nodes", "edges", "ui"};
+    for (const auto& [key, v] : doc.items())
+      if (std::find(top.begin(), top.end(), key) == top.end())
+        problem("/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, top));
+    if (doc.value("format", json()) != json("mxr.graph"))
+      problem("/format", "expected \"mxr.graph\", got " + (doc.contains("format") ? doc["format"].dump() : std::string("nothing")));
+    if (doc.value("version", json()) != json(1))
+      problem("/version", "expected version 1, got " + (doc.contains("version") ? doc["version"].dump() : std::string("nothing")));
+    for (const char* key : {"name", "doc"})
+      if (doc.contains(key) && !doc[key].is_string()) problem(std::string("/") + key, "expected a string, got " + type_of(doc[key]));
+      else if (doc.contains(key)) (key[0] == 'n' ? graph_.name : graph_.doc) = doc[key].get<std::string>();
+    check_partitions();
+    check_nodes();
+    check_edges();
+    resolve_types();
+    check_inputs_connected();
+    check_cycles();
+  }
+
+  void check_partitions() {
+    const json& doc = graph_.document;
+    if (doc.contains("partitions")) {
+      const json& ps = doc["partitions"];
+      if (!ps.is_object()) {
+        problem("/partitions", "expected an object of partitions, got " + type_of(ps));
+      } else {
+        for (const auto& [name, p] : ps.items()) {
+          std::string ptr = "/partitions/" + pointer_token(name);
+          PartitionSpec spec{name, 0, false};
+          if (!p.is_object()) {
+            problem(ptr, "expected an object, got " + type_of(p));
+            continue;
+          }
+          for (const auto& [key, v] : p.items()) {
+            if (key == "threads") {
+              if (!v.is_number_integer() || v.get<int>() < 1)
+                problem(ptr + "/threads", "expected an integer >= 1, got " + v.dump());
+              else
+                spec.threads = v.get<int>();
+            } else if (key == "main_thread") {
+              if (!v.is_boolean()) problem(ptr + "/main_thread", "expected a boolean, got " + v.dump());
+              else spec.main_thread = v.get<bool>();
+            } else if (key != "doc") {
+              problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"threads", "main_thread", "doc"}));
+            }
+          }
+          if (spec.main_thread && p.contains("threads"))
+            problem(ptr + "/threads", "a main_thread partition runs on the main thread only; drop 'threads'");
+          if (spec.main_thread && main_partition_ >= 0)
+            problem(ptr + "/main_thread", "at most one main-thread partition (already: '" +
+                                               graph_.partitions[main_partition_].name + "')");
+          if (spec.main_thread && main_partition_ < 0) main_partition_ = static_cast<int>(graph_.partitions.size());
+          graph_.partitions.push_back(spec);
+        }
+      }
+    }
+  }
+
+  int partition_index(const std::string& name) {
+    for (std::size_t i = 0; i < graph_.partitions.size(); ++i)
+      if (graph_.partitions[i].name == name) return static_cast<int>(i);
+    return -1;
+  }
+
+  void check_nodes() {
+    const json& doc = graph_.document;
+    if (!doc.contains("nodes")) return problem("", "missing key 'nodes'");
+    if (!doc["nodes"].is_array()) return problem("/nodes", "expected an array, got " + type_of(doc["nodes"]));
+    std::vector<std::string> types;
+    for (const NodeType* t : registry_.all()) types.push_back(t->spec.type);
+    std::map<std::string, std::string> seen;  // id -> pointer
+    const json& nodes = doc["nodes"];
+    for (std::size_t i = 0; i < nodes.size(); ++i) {
+      std::string ptr = "/nodes/" + std::to_string(i);
+      const json& n = nodes[i];
+      node_index_.push_back(-1);
+      if (!n.is_object()) {
+        problem(ptr, "expected a node object, got " + type_of(n));
+        continue;
+      }
+      std::string id;
+      if (!n.contains("id") || !n["id"].is_string() || n["id"].get<std::string>().empty()) {
+        problem(ptr, "a node needs a non-empty string 'id'");
+      } else {
+        id = n["id"].get<std::string>();
+        bool ok = std::all_of(id.begin(), id.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'; });
+        if (!ok) problem(ptr + "/id", "node ids use letters, digits, '_' and '-' (got \"" + id + "\")", id);
+        if (auto it = seen.find(id); it != seen.end())
+          problem(ptr + "/id", "duplicate node id (first at " + location(it->second) + ")", id);
+        else
+          seen[id] = ptr + "/id";
+      }
+      for (const auto& [key, v] : n.items()) {
+        static const std::vector<std::string> keys = {"id", "type", "partition", "params", "on_error", "ui", "doc"};
+        if (std::find(keys.begin(), keys.end(), key) == keys.end())
+          problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys), id);
+      }
+      NodeInstance inst;
+      inst.id = id;
+      inst.pointer = ptr;
+      if (!n.contains("type") || !n["type"].is_string()) {
+        problem(ptr, "a node needs a string 'type'", id);
+      } else {
+        std::string t = n["type"].get<std::string>();
+        inst.type = registry_.find(t);
+        if (!inst.type) problem(ptr + "/type", "unknown node type '" + t + "'" + hint(t, types), id);
+      }
+      if (n.contains("partition")) {
+        const json& p = n["partition"];
+        int idx = p.is_string() ? partition_index(p.get<std::string>()) : -1;
+        std::vector<std::string> names;
+        for (const auto& ps : graph_.partitions) names.push_back(ps.name);
+        if (idx < 0)
+          problem(ptr + "/partition", "unknown partition " + p.dump() + hint(p.is_string() ? p.get<std::string>() : "", names), id);
+        inst.partition = idx;
+      } else {
+        inst.partition = default_partition();
+      }
+      if (n.contains("on_error")) {
+        const json& e = n["on_error"];
+        if (e == json("skip")) inst.on_error = OnError::Skip;
+        else if (e != json("stop")) problem(ptr + "/on_error", "expected \"stop\" or \"skip\", got " + e.dump(), id);
+      }
+      if (inst.type) {
+        std::vector<Diagnostic> ps;
+        inst.params = validate_params(inst.type->spec, n.value("params", json::object()), ptr + "/params", ps);
+        for (auto& d : ps) problem(d.pointer, d.message, id);
+      }
+      if (inst.type && !id.empty()) {
+        node_index_.back() = static_cast<int>(graph_.nodes.size());
+        graph_.nodes.push_back(std::move(inst));
+      }
+    }
+  }
+
+  // Nodes without a partition run in a pool named "default", one thread per core.
+  int default_partition() {
+    int idx = partition_index("default");
+    if (idx >= 0) return idx;
+    graph_.partitions.push_back({"default", 0, false});
+    return static_cast<int>(graph_.partitions.size()) - 1;
+  }
+
+  // "node.port" -> endpoint; reports what is wrong.
+  Endpoint endpoint(const json& v, const std::string& ptr, bool output) {
+    if (!v.is_string()) {
+      problem(ptr, "expected \"node.port\", got " + type_of(v));
+      return {};
+    }
+    std::string s = v.get<std::string>();
+    auto dot = s.find('.');
+    if (dot == std::string::npos) {
+      problem(ptr, "expected \"node.port\", got \"" + s + "\"");
+      return {};
+    }
+    std::string id = s.substr(0, dot), port = s.substr(dot + 1);
+    int node = graph_.find_node(id);
+    if (node < 0) {
+      std::vector<std::string> ids;
+      for (const auto& n : graph_.nodes) ids.push_back(n.id);
+      bool declared = false;
+      for (const auto& n : graph_.document["nodes"]) declared = declared || (n.is_object() && n.value("id", json()) == json(id));
+      if (!declared) problem(ptr, "unknown node '" + id + "'" + hint(id, ids));
+      return {};
+    }
+    const NodeSpec& spec = graph_.nodes[node].type->spec;
+    const auto& ports = output ? spec.outputs : spec.inputs;
+    for (std::size_t i = 0; i < ports.size(); ++i)
+      if (ports[i].name == port) return {node, static_cast<int>(i)};
+    std::vector<std::string> names;
+    for (const auto& p : ports) names.push_back(p.name);
+    problem(ptr, std::string("node '") + id + "' (" + spec.type + ") has no " + (output ? "output" : "input") +
+                     " '" + port + "'" + (names.empty() ? std::string(" (it has none)") : hint(port, names)),
+            id);
+    return {};
+  }
+
+  void check_edges() {
+    const json& doc = graph_.document;
+    if (!doc.contains("edges")) return;
+    if (!doc["edges"].is_array()) return problem("/edges", "expected an array, got " + type_of(doc["edges"]));
+    const json& edges = doc["edges"];
+    for (std::size_t i = 0; i < edges.size(); ++i) {
+      std::string ptr = "/edges/" + std::to_string(i);
+      const json& e = edges[i];
+      if (!e.is_object()) {
+        problem(ptr, "expected an edge object, got " + type_of(e));
+        continue;
+      }
+      for (const auto& [key, v] : e.items()) {
+        static const std::vector<std::string> keys = {"from", "to", "queue", "ui", "doc"};
+        if (std::find(keys.begin(), keys.end(), key) == keys.end())
+          problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys));
+      }
+      EdgeSpec edge;
+      edge.pointer = ptr;
+      if (!e.contains("from")) problem(ptr, "an edge needs 'from'");
+      else edge.from = endpoint(e["from"], ptr + "/from", true);
+      if (!e.contains("to")) problem(ptr, "an edge needs 'to'");
+      else edge.to = endpoint(e["to"], ptr + "/to", false);
+      if (e.contains("queue")) edge.queue = queue(e["queue"], ptr + "/queue");
+      if (edge.from.node >= 0 && edge.to.node >= 0) graph_.edges.push_back(edge);
+    }
+  }
+
+  QueueSpec queue(const json& q, const std::string& ptr) {
+    QueueSpec spec;
+    if (!q.is_object()) {
+      problem(ptr, "expected an object {capacity, policy}, got " + type_of(q));
+      return spec;
+    }
+    for (const auto& [key, v] : q.items()) {
+      if (key == "capacity") {
+        if (!v.is_number_integer() || v.get<int>() < 1) problem(ptr + "/capacity", "expected an integer >= 1, got " + v.dump());
+        else spec.capacity = v.get<int>();
+      } else if (key == "policy") {
+        if (v == json("block")) spec.policy = QueuePolicy::Block;
+        else if (v == json("drop_oldest")) spec.policy = QueuePolicy::DropOldest;
+        else if (v == json("latest")) spec.policy = QueuePolicy::Latest;
+        else problem(ptr + "/policy", "expected one of [block, drop_oldest, latest], got " + v.dump());
+      } else {
+        problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"capacity", "policy"}));
+      }
+    }
+    if (spec.policy == QueuePolicy::Latest) {
+      if (q.contains("capacity") && spec.capacity != 1)
+        problem(ptr + "/capacity", "a 'latest' queue is a mailbox of capacity 1 (got " + std::to_string(spec.capacity) + ")");
+      spec.capacity = 1;
+    }
+    return spec;
+  }
+
+  // `any` outputs take the type of what feeds the node's `any` inputs; then every edge
+  // is checked.
+  void resolve_types() {
+    std::vector<std::string> fed(graph_.nodes.size());  // type entering each node's `any` inputs
+    auto out_type = [&](const EdgeSpec& e) {
+      const std::string& t = graph_.nodes[e.from.node].type->spec.outputs[e.from.port].type;
+      return t == kAnyType ? (fed[e.from.node].empty() ? std::string(kAnyType) : fed[e.from.node]) : t;
+    };
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const EdgeSpec& e : graph_.edges) {
+        const PortSpec& in = graph_.nodes[e.to.node].type->spec.inputs[e.to.port];
+        std::string t = out_type(e);
+        if (in.type == kAnyType && t != kAnyType && fed[e.to.node].empty()) {
+          fed[e.to.node] = t;
+          changed = true;
+        }
+      }
+    }
+    for (EdgeSpec& e : graph_.edges) {
+      e.type = out_type(e);
+      const PortSpec& in = graph_.nodes[e.to.node].type->spec.inputs[e.to.port];
+      if (!registry_.port_types().compatible(e.type, in.type))
+        problem(e.pointer, "type mismatch: " + graph_.port_name(e.from, true) + " gives '" + e.type + "', " +
+                               graph_.port_name(e.to, false) + " expects '" + in.type + "'",
+                graph_.nodes[e.to.node].id);
+    }
+  }
+
+  void check_inputs_connected() {
+    std::map<std::pair<int, int>, std::string> connected;
+    for (const EdgeSpec& e : graph_.edges) {
+      auto key = std::make_pair(e.to.node, e.to.port);
+      if (auto it = connected.find(key); it != connected.end())
+        problem(e.pointer + "/to", "input " + graph_.port_name(e.to, false) + " is already connected (by " +
+                                       location(it->second) + "); an input takes one edge",
+                graph_.nodes[e.to.node].id);
+      else
+        connected[key] = e.pointer;
+    }
+    for (std::size_t n = 0; n < graph_.nodes.size(); ++n) {
+      const NodeInstance& node = graph_.nodes[n];
+      const auto& ins = node.type->spec.inputs;
+      for (std::size_t p = 0; p < ins.size(); ++p)
+        if (ins[p].required && !connected.count({static_cast<int>(n), static_cast<int>(p)}))
+          problem(node.pointer, "required input '" + ins[p].name + "' (" + ins[p].type + ") is not connected", node.id);
+    }
+  }
+
+  // A cycle is allowed only through a node that declares itself a delay.
+  void check_cycles() {
+    std::size_t n = graph_.nodes.size();
+    std::vector<std::vector<int>> next(n);
+    for (const EdgeSpec& e : graph_.edges)
+      if (!graph_.nodes[e.from.node].type->spec.delay) next[e.from.node].push_back(e.to.node);
+    std::vector<int> state(n, 0), stack;  // 0 new, 1 on stack, 2 done
+    std::set<std::string> reported;
+    std::function<void(int)> visit = [&](int v) {
+      state[v] = 1;
+      stack.push_back(v);
+      for (int w : next[v]) {
+        if (state[w] == 1) {
+          std::string cycle;
+          auto it = std::find(stack.begin(), stack.end(), w);
+          for (; it != stack.end(); ++it) cycle += graph_.nodes[*it].id + " -> ";
+          cycle += graph_.nodes[w].id;
+          if (reported.insert(cycle).second)
+            problem(graph_.nodes[w].pointer, "cycle " + cycle + " has no util.delay in it", graph_.nodes[w].id);
+        } else if (state[w] == 0) {
+          visit(w);
+        }
+      }
+      stack.pop_back();
+      state[v] = 2;
+    };
+    for (std::size_t v = 0; v < n; ++v)
+      if (state[v] == 0) visit(static_cast<int>(v));
+  }
+
+  std::string location(const std::string& pointer) const {
+    if (auto it = overridden_.find(pointer); it != overridden_.end()) return "--set " + it->second;
+    // An unknown key is reported at the key, anything else at its value.
+    TextPos p = positions_->key_at(pointer);
+    return graph_.file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col);
+  }
+
+  std::vector<std::string> format_all() const {
+    std::vector<std::string> out = override_errors_;
+    std::vector<const Diagnostic*> sorted;
+    for (const auto& d : problems_) sorted.push_back(&d);
+    std::stable_sort(sorted.begin(), sorted.end(), [&](const Diagnostic* a, const Diagnostic* b) {
+      TextPos pa = positions_->key_at(a->pointer), pb = positions_->key_at(b->pointer);
+      return std::tie(pa.line, pa.col) < std::tie(pb.line, pb.col);
+    });
+    for (const Diagnostic* d : sorted) {
+      std::string where = location(d->pointer) + ": " + (d->pointer.empty() ? "/" : d->pointer) + ": ";
+      if (!d->node_id.empty()) {
+        int idx = graph_.find_node(d->node_id);
+        where += "node '" + d->node_id + "'" +
+                 (idx >= 0 ? " (" + graph_.nodes[idx].type->spec.type + ")" : std::string()) + ": ";
+      }
+      out.push_back(where + d->message);
+    }
+    return out;
+  }
+
+  std::string_view text_;
+  const Registry& registry_;
+  Graph graph_;
+  std::optional<JsonPositions> positions_;
+  std::vector<Diagnostic> problems_;
+  std::vector<std::string> override_errors_;
+  std::map<std::string, std::string> overridden_;  // pointer -> the --set that wrote it
+  std::vector<int> node_index_;
+  int main_partition_ = -1;
+};
+
+}  // namespace
+
+Graph load_graph_text(std::string_view text, const std::string& file, const Registry& registry,
+                      const std::vector<std::string>& overrides) {
+  return Loader(text, file, registry).load(overrides);
+}
+
+Graph load_graph_file(const std::string& path, const Registry& registry,
+                      const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw GraphError({path + ": cannot open graph file"});
+  std::ostringstream s;
+  s << in.rdbuf();
+  std::string text = s.str();
+  return load_graph_text(text, path, registry, overrides);
+}
+
+}  // namespace mxr

@@ -1,0 +1,88 @@
+// A graph file (`*.json`, format "mxr.graph" version 1), loaded and checked completely
+// before anything runs. Every problem in a file is reported in one go, each as
+//   graphs/ar.json:14:9: /nodes/3/params/num_disparities: node 'bm' (stereo.block_match): must be a multiple of 16 (got 60)
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "runtime/error.hpp"
+#include "runtime/registry.hpp"
+
+namespace mxr {
+
+enum class QueuePolicy { Block, DropOldest, Latest };
+const char* to_string(QueuePolicy policy);
+
+inline constexpr int kDefaultQueueCapacity = 4;
+
+struct QueueSpec {
+  int capacity = kDefaultQueueCapacity;
+  QueuePolicy policy = QueuePolicy::Block;
+};
+
+struct PartitionSpec {
+  std::string name;
+  int threads = 0;  // pool size; 0 = one per core
+  bool main_thread = false;
+};
+
+enum class OnError { Stop, Skip };
+
+struct NodeInstance {
+  std::string id;
+  const NodeType* type = nullptr;
+  int partition = 0;  // index into Graph::partitions
+  Params params;
+  OnError on_error = OnError::Stop;
+  std::string pointer;  // "/nodes/3"
+};
+
+struct Endpoint {
+  int node = -1;
+  int port = -1;
+};
+
+struct EdgeSpec {
+  Endpoint from, to;
+  QueueSpec queue;
+  std::string type;  // the port type that flows (resolved when a side is `any`)
+  std::string pointer;
+};
+
+struct Graph {
+  std::string file;  // as given, for messages
+  std::string name, doc;
+  std::vector<PartitionSpec> partitions;
+  std::vector<NodeInstance> nodes;
+  std::vector<EdgeSpec> edges;
+  json document;  // the file as read (with --set applied), `ui` and all
+
+  int find_node(const std::string& id) const;
+  std::string port_name(Endpoint e, bool output) const;  // "cam.left"
+};
+
+// All problems of one graph file, already formatted with their location.
+class GraphError : public Error {
+ public:
+  explicit GraphError(std::vector<std::string> messages);
+  const std::vector<std::string>& messages() const { return messages_; }
+
+ private:
+  std::vector<std::string> messages_;
+};
+
+// Overrides are "id.param=value": the value is parsed as JSON when it parses, else taken
+// as a string; it goes through the same checks as the file's own params.
+Graph load_graph_file(const std::string& path, const Registry& registry,
+                      const std::vector<std::string>& overrides = {});
+Graph load_graph_text(std::string_view text, const std::string& file, const Registry& registry,
+                      const std::vector<std::string>& overrides = {});
+
+// A node's params checked against its spec, defaults filled in; problems are appended
+// to `problems` as (pointer, message) with pointers under `pointer`.
+Params validate_params(const NodeSpec& spec, const json& given, const std::string& pointer,
+                       std::vector<Diagnostic>& problems);
+
+}  // namespace mxr

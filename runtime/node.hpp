@@ -1,0 +1,178 @@
+// The node contract: one static spec per node type, and open / process / close.
+//
+//   class Invert : public mxr::Node {
+//    public:
+//     static constexpr mxr::In<cv::Mat> kIn{0, "in"};
+//     static constexpr mxr::Out<cv::Mat> kOut{0, "out"};
+//     static mxr::NodeSpec spec() {
+//       return mxr::NodeSpec("mask.not", "Inverts a mask")
+//           .input(kIn, "mask", "mask to invert")
+//           .output(kOut, "mask", "inverted mask");
+//     }
+//     void process(mxr::Context& ctx) override { ... ctx.emit(kOut, std::move(out)); }
+//   };
+//
+// open(params, ctx) does the slow things once (allocate, build maps, load files) and may
+// throw mxr::Error; process(ctx) runs once per firing with synchronized inputs and must
+// not allocate in steady state; close(ctx) runs once at end of stream and may still emit.
+// A node never runs two firings at once, so it needs no locks of its own.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/packet.hpp"
+#include "runtime/params.hpp"
+
+namespace mxr {
+
+// Typed port handles. `index` is the port's position in the spec (checked when the
+// spec is built), `name` its name in graph files ("node.port").
+template <class T>
+struct In {
+  int index;
+  const char* name;
+};
+template <class T>
+struct Out {
+  int index;
+  const char* name;
+};
+
+enum class Sync {
+  Seq,     // fire when every Seq input holds a packet of the same seq (stale ones dropped)
+  Latest,  // use the newest packet received so far; never waits for this input
+};
+
+struct PortSpec {
+  std::string name;
+  std::string type;  // a registered port type name, or "any"
+  std::string doc;
+  bool required = true;
+  Sync sync = Sync::Seq;
+  std::type_index cpp_type = typeid(void);  // void for "any": the port takes any packet
+};
+
+struct NodeSpec {
+  std::string type;  // "area.name"
+  std::string doc;
+  std::vector<PortSpec> inputs;
+  std::vector<PortSpec> outputs;
+  std::vector<ParamSpec> params;
+  bool delay = false;  // may close a cycle (util.delay)
+
+  NodeSpec() = default;
+  NodeSpec(std::string type_name, std::string one_line_doc)
+      : type(std::move(type_name)), doc(std::move(one_line_doc)) {}
+
+  bool is_source() const { return inputs.empty(); }
+  bool is_sink() const { return outputs.empty(); }
+
+  template <class T>
+  NodeSpec& input(In<T> port, std::string port_type, std::string port_doc) {
+    return add_input(port.index, port.name, std::move(port_type), std::move(port_doc), true,
+                     Sync::Seq, typeid(T));
+  }
+  template <class T>
+  NodeSpec& optional_input(In<T> port, std::string port_type, std::string port_doc) {
+    return add_input(port.index, port.name, std::move(port_type), std::move(port_doc), false,
+                     Sync::Seq, typeid(T));
+  }
+  template <class T>
+  NodeSpec& latest_input(In<T> port, std::string port_type, std::string port_doc) {
+    return add_input(port.index, port.name, std::move(port_type), std::move(port_doc), false,
+                     Sync::Latest, typeid(T));
+  }
+  template <class T>
+  NodeSpec& output(Out<T> port, std::string port_type, std::string port_doc) {
+    return add_output(port.index, port.name, std::move(port_type), std::move(port_doc),
+                      typeid(T));
+  }
+
+  // Params. Modifiers after a param apply to it: .param(...).range(0, 179).unit("px").
+  NodeSpec& param(std::string name, ParamKind kind, json default_value, std::string param_doc);
+  NodeSpec& range(std::optional<double> min, std::optional<double> max);
+  NodeSpec& choices(std::vector<std::string> values);  // makes the param an Enum
+  NodeSpec& unit(std::string unit_name);
+  NodeSpec& check(std::function<std::string(const json&)> rule);
+  NodeSpec& is_delay() {
+    delay = true;
+    return *this;
+  }
+
+  const PortSpec* find_input(const std::string& name) const;
+  const PortSpec* find_output(const std::string& name) const;
+  const ParamSpec* find_param(const std::string& name) const;
+  json describe() const;  // the `graphrun describe --json` object
+
+ private:
+  NodeSpec& add_input(int index, const char* name, std::string port_type, std::string port_doc,
+                      bool required, Sync sync, std::type_index cpp);
+  NodeSpec& add_output(int index, const char* name, std::string port_type, std::string port_doc,
+                       std::type_index cpp);
+  ParamSpec& last_param();
+};
+
+// What open() may use besides its params.
+class OpenContext {
+ public:
+  virtual ~OpenContext() = default;
+  virtual const std::string& node_id() const = 0;
+  // Sources: fire at most `fps` times a second (0 = as fast as the graph runs).
+  virtual void set_fps(double fps) = 0;
+  // Sources: how many packets the stream holds, when known (for the progress bar).
+  virtual void set_length(std::int64_t frames) = 0;
+};
+
+// What process() and close() see: this firing's inputs and a place to put outputs.
+class Context {
+ public:
+  virtual ~Context() = default;
+
+  // The firing's seq and capture time: the synchronized inputs', or for a source the
+  // index and time of this firing.
+  virtual std::int64_t seq() const = 0;
+  virtual Nanos capture() const = 0;
+
+  // The packet on input `index`, or nullptr when there is none (an optional input left
+  // unconnected, a Latest input that has not received anything yet, or close()).
+  virtual const Packet* packet(int index) const = 0;
+  virtual void emit_packet(int index, Packet packet) = 0;
+  // Sources: the stream has ended; no further firings.
+  virtual void end_of_stream() = 0;
+
+  template <class T>
+  const T* get(In<T> port) const {
+    const Packet* p = packet(port.index);
+    return p ? &p->get<T>() : nullptr;
+  }
+  template <class T>
+  const T& in(In<T> port) const {
+    const Packet* p = packet(port.index);
+    if (p == nullptr) throw Error(std::string("input '") + port.name + "' has no packet");
+    return p->get<T>();
+  }
+  template <class T>
+  void emit(Out<T> port, T value) {
+    emit_packet(port.index, Packet::make<T>(std::move(value), seq(), capture()));
+  }
+  // `any` ports carry packets as they are.
+  const Packet* get(In<Packet> port) const { return packet(port.index); }
+  void emit(Out<Packet> port, Packet p) { emit_packet(port.index, std::move(p)); }
+};
+
+class Node {
+ public:
+  virtual ~Node() = default;
+  virtual void open(const Params& params, OpenContext& ctx) {
+    (void)params;
+    (void)ctx;
+  }
+  virtual void process(Context& ctx) = 0;
+  virtual void close(Context& ctx) { (void)ctx; }
+};
+
+}  // namespace mxr

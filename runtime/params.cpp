@@ -1,0 +1,154 @@
+#include "runtime/params.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace mxr {
+
+const char* to_string(ParamKind kind) {
+  switch (kind) {
+    case ParamKind::Int: return "int";
+    case ParamKind::Float: return "float";
+    case ParamKind::Bool: return "bool";
+    case ParamKind::String: return "string";
+    case ParamKind::Enum: return "enum";
+    case ParamKind::IntArray: return "int[]";
+    case ParamKind::FloatArray: return "float[]";
+    case ParamKind::Json: return "json";
+  }
+  return "?";
+}
+
+namespace {
+
+std::string kind_of(const json& v) {
+  if (v.is_number_integer()) return "integer " + v.dump();
+  if (v.is_number()) return "number " + v.dump();
+  if (v.is_boolean()) return "boolean " + v.dump();
+  if (v.is_string()) return "string " + v.dump();
+  if (v.is_array()) return "array";
+  if (v.is_object()) return "object";
+  return "null";
+}
+
+// Integers may be written as 3.0; 3.5 is not an integer.
+bool is_integer(const json& v) {
+  if (v.is_number_integer()) return true;
+  return v.is_number_float() && std::isfinite(v.get<double>()) &&
+         v.get<double>() == std::floor(v.get<double>());
+}
+
+std::string format_number(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+}  // namespace
+
+std::string ParamSpec::validate(const json& v) const {
+  auto in_range = [&](double x) -> std::string {
+    if ((min && x < *min) || (max && x > *max)) {
+      std::string lo = min ? format_number(*min) : "-inf", hi = max ? format_number(*max) : "inf";
+      return "must be in [" + lo + ", " + hi + "] (got " + format_number(x) + ")";
+    }
+    return "";
+  };
+  std::string err;
+  switch (kind) {
+    case ParamKind::Int:
+      if (!is_integer(v)) return "expected an integer, got " + kind_of(v);
+      err = in_range(v.get<double>());
+      break;
+    case ParamKind::Float:
+      if (!v.is_number()) return "expected a number, got " + kind_of(v);
+      err = in_range(v.get<double>());
+      break;
+    case ParamKind::Bool:
+      if (!v.is_boolean()) return "expected a boolean, got " + kind_of(v);
+      break;
+    case ParamKind::String:
+      if (!v.is_string()) return "expected a string, got " + kind_of(v);
+      break;
+    case ParamKind::Enum: {
+      std::string list;
+      for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+      if (!v.is_string()) return "expected one of [" + list + "], got " + kind_of(v);
+      bool found = false;
+      for (const auto& c : choices) found = found || v.get<std::string>() == c;
+      if (!found) return "expected one of [" + list + "], got " + v.dump();
+      break;
+    }
+    case ParamKind::IntArray:
+    case ParamKind::FloatArray: {
+      bool ints = kind == ParamKind::IntArray;
+      if (!v.is_array()) return std::string("expected an array of ") + (ints ? "integers" : "numbers") + ", got " + kind_of(v);
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (ints ? !is_integer(v[i]) : !v[i].is_number())
+          return "element " + std::to_string(i) + ": expected " + (ints ? "an integer" : "a number") + ", got " + kind_of(v[i]);
+        if (std::string e = in_range(v[i].get<double>()); !e.empty())
+          return "element " + std::to_string(i) + ": " + e;
+      }
+      break;
+    }
+    case ParamKind::Json:
+      break;
+  }
+  if (err.empty() && check) err = check(v);
+  return err;
+}
+
+json ParamSpec::schema() const {
+  json s = json::object();
+  auto bounds = [&](json& t) {
+    if (min) t["minimum"] = *min;
+    if (max) t["maximum"] = *max;
+  };
+  switch (kind) {
+    case ParamKind::Int: s["type"] = "integer"; bounds(s); break;
+    case ParamKind::Float: s["type"] = "number"; bounds(s); break;
+    case ParamKind::Bool: s["type"] = "boolean"; break;
+    case ParamKind::String: s["type"] = "string"; break;
+    case ParamKind::Enum: s["enum"] = choices; break;
+    case ParamKind::IntArray:
+    case ParamKind::FloatArray:
+      s["type"] = "array";
+      s["items"] = {{"type", kind == ParamKind::IntArray ? "integer" : "number"}};
+      bounds(s["items"]);
+      break;
+    case ParamKind::Json: break;
+  }
+  s["description"] = doc + (unit.empty() ? "" : " [" + unit + "]");
+  if (!default_value.is_null()) s["default"] = default_value;
+  return s;
+}
+
+namespace {
+const json& lookup(const json& values, const std::string& name) {
+  auto it = values.find(name);
+  if (it == values.end()) throw Error("no param '" + name + "'");
+  return *it;
+}
+}  // namespace
+
+std::int64_t Params::integer(const std::string& name) const {
+  return static_cast<std::int64_t>(lookup(values_, name).get<double>());
+}
+double Params::number(const std::string& name) const { return lookup(values_, name).get<double>(); }
+bool Params::flag(const std::string& name) const { return lookup(values_, name).get<bool>(); }
+std::string Params::str(const std::string& name) const {
+  return lookup(values_, name).get<std::string>();
+}
+std::vector<std::int64_t> Params::integers(const std::string& name) const {
+  std::vector<std::int64_t> out;
+  for (const auto& v : lookup(values_, name)) out.push_back(static_cast<std::int64_t>(v.get<double>()));
+  return out;
+}
+std::vector<double> Params::numbers(const std::string& name) const {
+  std::vector<double> out;
+  for (const auto& v : lookup(values_, name)) out.push_back(v.get<double>());
+  return out;
+}
+const json& Params::raw(const std::string& name) const { return lookup(values_, name); }
+
+}  // namespace mxr

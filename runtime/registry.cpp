@@ -1,0 +1,54 @@
+#include "runtime/registry.hpp"
+
+#include <cstdint>
+
+namespace mxr {
+
+Registry::Registry() {
+  port_types_.add<std::int64_t>("int", "a 64-bit integer", [](const std::int64_t& v) { return json(v); });
+  port_types_.add<double>("scalar", "a double", [](const double& v) { return json(v); });
+}
+
+void Registry::add_erased(NodeType type) {
+  const NodeSpec& s = type.spec;
+  auto fail = [&](const std::string& what) { throw Error("node type '" + s.type + "': " + what); };
+  if (s.type.find('.') == std::string::npos) fail("type names are 'area.name'");
+  if (nodes_.count(s.type)) fail("registered twice");
+  auto check_ports = [&](const std::vector<PortSpec>& ports, const char* dir) {
+    for (const PortSpec& port : ports) {
+      if (port.type == kAnyType) {
+        if (port.cpp_type != typeid(Packet))
+          fail(std::string(dir) + " '" + port.name + "' is 'any' but its handle is not In/Out<Packet>");
+        continue;
+      }
+      const PortType* t = port_types_.find(port.type);
+      if (!t) fail(std::string(dir) + " '" + port.name + "' has unknown port type '" + port.type + "'");
+      if (t->cpp_type != port.cpp_type)
+        fail(std::string(dir) + " '" + port.name + "': port type '" + port.type +
+             "' carries another C++ type than the port's handle");
+    }
+  };
+  check_ports(s.inputs, "input");
+  check_ports(s.outputs, "output");
+  for (const ParamSpec& p : s.params) {
+    if (p.kind == ParamKind::Enum && p.choices.empty()) fail("param '" + p.name + "' is an enum with no choices");
+    if (!p.required())
+      if (std::string err = p.validate(p.default_value); !err.empty())
+        fail("default of param '" + p.name + "' " + err);
+  }
+  std::string name = s.type;
+  nodes_.emplace(std::move(name), std::move(type));
+}
+
+const NodeType* Registry::find(const std::string& type) const {
+  auto it = nodes_.find(type);
+  return it == nodes_.end() ? nullptr : &it->second;
+}
+
+std::vector<const NodeType*> Registry::all() const {
+  std::vector<const NodeType*> out;
+  for (const auto& [name, type] : nodes_) out.push_back(&type);
+  return out;
+}
+
+}  // namespace mxr

@@ -1,0 +1,44 @@
+// The registry: port types and node types known to a program. Registration is explicit
+// (nodes/register_all.cpp lists every area), so nothing disappears at link time.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/node.hpp"
+#include "runtime/port_types.hpp"
+
+namespace mxr {
+
+struct NodeType {
+  NodeSpec spec;
+  std::function<std::unique_ptr<Node>()> make;
+};
+
+class Registry {
+ public:
+  Registry();  // knows the runtime's own types: any, int, scalar
+
+  PortTypeRegistry& port_types() { return port_types_; }
+  const PortTypeRegistry& port_types() const { return port_types_; }
+
+  template <class N>
+  void add() {
+    add_erased(NodeType{N::spec(), [] { return std::unique_ptr<Node>(new N()); }});
+  }
+  // Checks the spec (port types exist and match the C++ types, indices are in order,
+  // defaults satisfy their own rules); throws mxr::Error naming the node type if not.
+  void add_erased(NodeType type);
+
+  const NodeType* find(const std::string& type) const;
+  std::vector<const NodeType*> all() const;  // sorted by type name
+
+ private:
+  PortTypeRegistry port_types_;
+  std::map<std::string, NodeType> nodes_;
+};
+
+}  // namespace mxr

@@ -1,0 +1,608 @@
+#include "runtime/scheduler.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include "runtime/ring_queue.hpp"
+
+namespace mxr {
+
+namespace {
+
+Nanos now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr Nanos kNever = std::numeric_limits<Nanos>::max();
+
+}  // namespace
+
+// Everything below is guarded by Impl::mutex, except what a node's own firing touches
+// (its Node object and its firing buffers), which only the thread running it uses.
+struct Scheduler::Impl {
+  struct Queue {
+    int edge = 0;
+    int producer = 0, consumer = 0, port = 0;
+    QueueSpec spec;
+    RingQueue<Packet> items;
+    bool ended = false;  // the producer has closed
+    EdgeStats stats;
+  };
+
+  struct NodeState {
+    const NodeInstance* inst = nullptr;
+    std::unique_ptr<Node> node;
+    int partition = 0;
+    std::vector<int> in_queue;                // per input port: queue index, or -1
+    std::vector<std::vector<int>> out_queues; // per output port
+    std::vector<Packet> sticky;               // per input: newest packet of a Latest input
+    bool has_seq_inputs = false;
+    bool source = false, sink = false;
+
+    bool running = false, queued = false, closing = false, finished = false;
+    // Sources.
+    double fps = 0;
+    std::int64_t length = -1;
+    Nanos next_fire = 0;
+    std::int64_t next_seq = 0;
+    bool source_ended = false;
+
+    // The firing in hand (touched only by the thread running it).
+    std::vector<Packet> inputs;
+    std::vector<std::vector<Packet>> outputs;
+    std::int64_t seq = 0;
+    Nanos capture = 0;
+    bool end_requested = false;
+
+    NodeStats stats;
+  };
+
+  struct Partition {
+    PartitionSpec spec;
+    std::deque<int> ready;
+    std::condition_variable wake;
+    int idle = 0;
+    std::vector<int> sources;
+  };
+
+  class FiringContext;
+  class NodeOpenContext;
+
+  const Graph& graph;
+  RunOptions options;
+  Scheduler& owner;
+  std::vector<NodeState> nodes;
+  std::vector<Queue> queues;
+  std::vector<std::unique_ptr<Partition>> partitions;
+
+  mutable std::mutex mutex;
+  std::condition_variable done_cv;
+  int running_count = 0;
+  int finished_count = 0;
+  bool stop_requested = false;
+  bool done = false;
+  std::string failure;
+  Nanos started = 0, ended = 0;
+  Histogram latency;
+  std::int64_t frames = 0;
+  std::vector<TraceEvent> trace;
+
+  Impl(const Graph& g, RunOptions o, Scheduler& s) : graph(g), options(o), owner(s) {}
+
+  static thread_local int current_partition;
+  static thread_local int current_thread;
+
+  void build();
+  void open_all();
+  void run();
+  void worker(int partition, int thread_index);
+
+  // Readiness; all under the mutex.
+  void evaluate(int n);
+  bool outputs_have_room(const NodeState& s) const;
+  bool align_inputs(NodeState& s);  // true when a Seq-synchronized set is at the fronts
+  bool inputs_ended(const NodeState& s) const;
+  void make_ready(int n);
+  Nanos next_timer(const Partition& p);
+  void take_inputs(NodeState& s);
+  void fire(int n);
+  void publish(int n, Nanos start, Nanos duration, bool ok);
+  void push(Queue& q, const Packet& p);
+  void finish(int n);
+  void resolve_stall();
+  void fail(std::string message);
+};
+
+thread_local int Scheduler::Impl::current_partition = -1;
+thread_local int Scheduler::Impl::current_thread = 0;
+
+class Scheduler::Impl::FiringContext final : public Context {
+ public:
+  explicit FiringContext(NodeState& s) : s_(s) {}
+  std::int64_t seq() const override { return s_.seq; }
+  Nanos capture() const override { return s_.capture; }
+  const Packet* packet(int index) const override {
+    if (index < 0 || index >= static_cast<int>(s_.inputs.size())) return nullptr;
+    const Packet& p = s_.inputs[index];
+    return p.empty() ? nullptr : &p;
+  }
+  void emit_packet(int index, Packet packet) override {
+    const auto& outs = s_.inst->type->spec.outputs;
+    if (index < 0 || index >= static_cast<int>(outs.size()))
+      throw Error("emit on output #" + std::to_string(index) + ", which does not exist");
+    if (packet.empty()) throw Error("output '" + outs[index].name + "' was given an empty packet");
+    if (outs[index].cpp_type != typeid(Packet) && packet.type() != outs[index].cpp_type)
+      throw Error("output '" + outs[index].name + "' (" + outs[index].type + ") was given a " +
+                  packet.type().name());
+    s_.outputs[index].push_back(std::move(packet));
+  }
+  void end_of_stream() override { s_.end_requested = true; }
+
+ private:
+  NodeState& s_;
+};
+
+class Scheduler::Impl::NodeOpenContext final : public OpenContext {
+ public:
+  explicit NodeOpenContext(NodeState& s) : s_(s) {}
+  const std::string& node_id() const override { return s_.inst->id; }
+  void set_fps(double fps) override { s_.fps = fps; }
+  void set_length(std::int64_t frames) override { s_.length = frames; }
+
+ private:
+  NodeState& s_;
+};
+
+void Scheduler::Impl::build() {
+  for (const PartitionSpec& ps : graph.partitions) {
+    auto p = std::make_unique<Partition>();
+    p->spec = ps;
+    if (!p->spec.main_thread && p->spec.threads <= 0)
+      p->spec.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    partitions.push_back(std::move(p));
+  }
+  nodes.resize(graph.nodes.size());
+  for (std::size_t i = 0; i < graph.nodes.size(); ++i) {
+    NodeState& s = nodes[i];
+    s.inst = &graph.nodes[i];
+    const NodeSpec& spec = s.inst->type->spec;
+    s.partition = s.inst->partition;
+    s.in_queue.assign(spec.inputs.size(), -1);
+    s.out_queues.resize(spec.outputs.size());
+    s.sticky.resize(spec.inputs.size());
+    s.inputs.resize(spec.inputs.size());
+    s.outputs.resize(spec.outputs.size());
+    for (auto& o : s.outputs) o.reserve(4);
+    s.source = spec.is_source();
+    s.sink = spec.is_sink();
+    s.stats.id = s.inst->id;
+    s.stats.type = spec.type;
+    if (s.source) partitions[s.partition]->sources.push_back(static_cast<int>(i));
+  }
+  queues.resize(graph.edges.size());
+  for (std::size_t e = 0; e < graph.edges.size(); ++e) {
+    const EdgeSpec& edge = graph.edges[e];
+    Queue& q = queues[e];
+    q.edge = static_cast<int>(e);
+    q.producer = edge.from.node;
+    q.consumer = edge.to.node;
+    q.port = edge.to.port;
+    q.spec = edge.queue;
+    q.items = RingQueue<Packet>(static_cast<std::size_t>(edge.queue.capacity) + 1);
+    q.stats.from = graph.port_name(edge.from, true);
+    q.stats.to = graph.port_name(edge.to, false);
+    q.stats.capacity = edge.queue.capacity;
+    nodes[edge.to.node].in_queue[edge.to.port] = static_cast<int>(e);
+    nodes[edge.from.node].out_queues[edge.from.port].push_back(static_cast<int>(e));
+    if (graph.nodes[edge.to.node].type->spec.inputs[edge.to.port].sync == Sync::Seq)
+      nodes[edge.to.node].has_seq_inputs = true;
+  }
+}
+
+void Scheduler::Impl::open_all() {
+  for (NodeState& s : nodes) {
+    s.node = s.inst->type->make();
+    NodeOpenContext ctx(s);
+    try {
+      s.node->open(s.inst->params, ctx);
+    } catch (const std::exception& e) {
+      throw Error("node '" + s.inst->id + "' (" + s.inst->type->spec.type + "): " + e.what());
+    }
+  }
+  // The stream is as long as its longest source, when every source knows its length.
+  std::int64_t total = 0;
+  for (const NodeState& s : nodes)
+    if (s.source) total = (s.length < 0 || total < 0) ? -1 : std::max(total, s.length);
+  if (options.max_frames >= 0) total = total < 0 ? options.max_frames : std::min(total, options.max_frames);
+  owner.progress_total_ = total;
+}
+
+bool Scheduler::Impl::outputs_have_room(const NodeState& s) const {
+  for (const auto& port : s.out_queues)
+    for (int qi : port) {
+      const Queue& q = queues[qi];
+      if (q.spec.policy == QueuePolicy::Block && q.items.size() >= static_cast<std::size_t>(q.spec.capacity))
+        return false;
+    }
+  return true;
+}
+
+bool Scheduler::Impl::align_inputs(NodeState& s) {
+  const auto& ins = s.inst->type->spec.inputs;
+  while (true) {
+    std::int64_t newest = std::numeric_limits<std::int64_t>::min();
+    bool all_present = true;
+    for (std::size_t p = 0; p < ins.size(); ++p) {
+      if (s.in_queue[p] < 0 || ins[p].sync != Sync::Seq) continue;
+      const Queue& q = queues[s.in_queue[p]];
+      if (q.items.empty()) all_present = false;
+      else newest = std::max(newest, q.items.front().seq());
+    }
+    if (newest == std::numeric_limits<std::int64_t>::min()) return false;
+    // Anything older than the newest front can never be matched: drop it.
+    bool dropped = false;
+    for (std::size_t p = 0; p < ins.size(); ++p) {
+      if (s.in_queue[p] < 0 || ins[p].sync != Sync::Seq) continue;
+      Queue& q = queues[s.in_queue[p]];
+      while (!q.items.empty() && q.items.front().seq() < newest) {
+        q.items.pop();
+        ++q.stats.dropped;
+        ++s.stats.dropped;
+        dropped = true;
+        evaluate(q.producer);  // room freed upstream
+      }
+    }
+    if (!dropped) return all_present;
+  }
+}
+
+bool Scheduler::Impl::inputs_ended(const NodeState& s) const {
+  const auto& ins = s.inst->type->spec.inputs;
+  bool any_connected = false, all_latest_done = true;
+  for (std::size_t p = 0; p < ins.size(); ++p) {
+    if (s.in_queue[p] < 0) continue;
+    any_connected = true;
+    const Queue& q = queues[s.in_queue[p]];
+    bool done_here = q.ended && q.items.empty();
+    if (ins[p].sync == Sync::Seq && done_here) return true;  // no set can complete now
+    if (!done_here) all_latest_done = false;
+  }
+  return !any_connected || (!s.has_seq_inputs && all_latest_done);
+}
+
+void Scheduler::Impl::make_ready(int n) {
+  NodeState& s = nodes[n];
+  s.queued = true;
+  Partition& p = *partitions[s.partition];
+  p.ready.push_back(n);
+  // The thread publishing in this partition takes the next ready node itself.
+  bool self = current_partition == s.partition && p.ready.size() == 1;
+  if (p.idle > 0 && !self) p.wake.notify_one();
+}
+
+void Scheduler::Impl::evaluate(int n) {
+  NodeState& s = nodes[n];
+  if (s.running || s.queued || s.finished || done) return;
+  if (s.source) {
+    bool capped = options.max_frames >= 0 && s.next_seq >= options.max_frames;
+    if (s.source_ended || stop_requested || capped) {
+      s.closing = true;
+      return make_ready(n);
+    }
+    if (!outputs_have_room(s)) return;
+    if (s.fps > 0 && now_ns() < s.next_fire) return;  // the partition's timer wakes it
+    return make_ready(n);
+  }
+  if (!s.has_seq_inputs) {
+    bool news = false;
+    for (int qi : s.in_queue)
+      if (qi >= 0 && !queues[qi].items.empty()) news = true;
+    if (news && outputs_have_room(s)) return make_ready(n);
+  } else if (align_inputs(s)) {
+    if (outputs_have_room(s)) return make_ready(n);
+    return;
+  }
+  if (inputs_ended(s)) {
+    s.closing = true;
+    make_ready(n);
+  }
+}
+
+Nanos Scheduler::Impl::next_timer(const Partition& p) {
+  Nanos next = kNever;
+  for (int n : p.sources) {
+    const NodeState& s = nodes[n];
+    if (!s.running && !s.queued && !s.finished && s.fps > 0 && outputs_have_room(s)) next = std::min(next, s.next_fire);
+  }
+  return next;
+}
+
+void Scheduler::Impl::take_inputs(NodeState& s) {
+  const auto& ins = s.inst->type->spec.inputs;
+  s.seq = 0;
+  s.capture = kNever;
+  bool have_seq = false;
+  std::int64_t newest_latest = -1;
+  for (std::size_t p = 0; p < ins.size(); ++p) {
+    int qi = s.in_queue[p];
+    if (qi < 0) {
+      s.inputs[p] = Packet();
+      continue;
+    }
+    Queue& q = queues[qi];
+    if (ins[p].sync == Sync::Seq) {
+      s.inputs[p] = q.items.pop();
+      s.seq = s.inputs[p].seq();
+      s.capture = std::min(s.capture, s.inputs[p].capture());
+      have_seq = true;
+    } else {
+      while (!q.items.empty()) s.sticky[p] = q.items.pop();
+      s.inputs[p] = s.sticky[p];
+      if (!s.sticky[p].empty()) newest_latest = std::max(newest_latest, s.sticky[p].seq());
+    }
+    evaluate(q.producer);  // room freed upstream
+  }
+  if (!have_seq) {
+    s.seq = std::max<std::int64_t>(newest_latest, 0);
+    s.capture = kNever;
+    for (const Packet& p : s.inputs)
+      if (!p.empty()) s.capture = std::min(s.capture, p.capture());
+  }
+  if (s.capture == kNever) s.capture = now_ns();
+}
+
+void Scheduler::Impl::fire(int n) {
+  NodeState& s = nodes[n];
+  FiringContext ctx(s);
+  Nanos start = now_ns();
+  bool ok = true;
+  try {
+    if (s.closing) s.node->close(ctx);
+    else s.node->process(ctx);
+  } catch (const std::exception& e) {
+    ok = false;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (s.inst->on_error == OnError::Skip && !s.closing) {
+      ++s.stats.errors;
+    } else {
+      fail("node '" + s.inst->id + "' (" + s.inst->type->spec.type + ") failed at seq " +
+           std::to_string(s.seq) + (s.closing ? " (in close)" : "") + ": " + e.what());
+    }
+  }
+  Nanos duration = now_ns() - start;
+  std::lock_guard<std::mutex> lock(mutex);
+  publish(n, start, duration, ok);
+}
+
+void Scheduler::Impl::push(Queue& q, const Packet& p) {
+  NodeState& consumer = nodes[q.consumer];
+  bool latest_port = consumer.inst->type->spec.inputs[q.port].sync == Sync::Latest;
+  std::size_t cap = static_cast<std::size_t>(q.spec.capacity);
+  if (q.spec.policy == QueuePolicy::Latest || (latest_port && q.spec.policy == QueuePolicy::DropOldest)) {
+    while (q.items.size() >= cap) {
+      q.items.pop();
+      ++q.stats.dropped;
+      ++consumer.stats.dropped;
+    }
+  } else if (q.spec.policy == QueuePolicy::DropOldest) {
+    while (q.items.size() >= cap) {
+      q.items.pop();
+      ++q.stats.dropped;
+      ++consumer.stats.dropped;
+    }
+  }
+  // `block` holds back the producer before it fires; a firing that emits several packets
+  // may still overfill the queue by those.
+  q.items.push(p);
+  ++q.stats.pushed;
+  q.stats.high_water = std::max(q.stats.high_water, q.items.size());
+}
+
+void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
+  NodeState& s = nodes[n];
+  s.running = false;
+  --running_count;
+  if (options.trace) trace.push_back({n, current_thread, s.seq, start, duration});
+  if (done) return;
+  for (std::size_t port = 0; port < s.outputs.size(); ++port) {
+    for (Packet& p : s.outputs[port]) {
+      if (ok)
+        for (int qi : s.out_queues[port]) {
+          push(queues[qi], p);
+        }
+      p = Packet();
+    }
+    s.outputs[port].clear();
+  }
+  for (Packet& p : s.inputs) p = Packet();
+  if (!s.closing) {
+    ++s.stats.fired;
+    s.stats.process.add(duration);
+    if (s.sink && !s.source) latency.add(now_ns() - s.capture);
+  }
+  if (s.source && !s.closing) {
+    if (ok) ++s.next_seq;
+    frames = std::max(frames, s.next_seq);
+    owner.progress_done_.store(frames, std::memory_order_relaxed);
+    if (s.end_requested) s.source_ended = true;
+    if (s.fps > 0) {
+      Nanos period = static_cast<Nanos>(1e9 / s.fps);
+      s.next_fire += period;
+      if (s.next_fire < now_ns() - period) s.next_fire = now_ns();  // fell behind: no burst
+    }
+  }
+  if (s.closing) return finish(n);
+  for (const auto& port : s.out_queues)
+    for (int qi : port) evaluate(queues[qi].consumer);
+  evaluate(n);
+}
+
+void Scheduler::Impl::finish(int n) {
+  NodeState& s = nodes[n];
+  s.finished = true;
+  ++finished_count;
+  for (const auto& port : s.out_queues)
+    for (int qi : port) {
+      queues[qi].ended = true;
+      evaluate(queues[qi].consumer);
+    }
+  if (finished_count == static_cast<int>(nodes.size())) {
+    done = true;
+    ended = now_ns();
+    for (auto& p : partitions) p->wake.notify_all();
+    done_cv.notify_all();
+  }
+}
+
+// Every node is waiting and nothing runs: a join waits on one branch while the other
+// branch's queue is full (a node upstream emitted less than it took). Dropping the oldest
+// packet of the fullest waiting input frees the producer; it is counted as dropped.
+void Scheduler::Impl::resolve_stall() {
+  int best = -1;
+  std::size_t best_size = 0;
+  for (Queue& q : queues) {
+    const NodeState& c = nodes[q.consumer];
+    if (c.finished || c.queued || c.running) continue;
+    if (c.inst->type->spec.inputs[q.port].sync != Sync::Seq) continue;
+    if (q.items.size() > best_size) best_size = q.items.size(), best = q.edge;
+  }
+  if (best < 0) return fail("scheduler stalled with no queue to relieve (a bug in mxr)");
+  Queue& q = queues[best];
+  q.items.pop();
+  ++q.stats.dropped;
+  ++nodes[q.consumer].stats.dropped;
+  for (std::size_t n = 0; n < nodes.size(); ++n) evaluate(static_cast<int>(n));
+}
+
+void Scheduler::Impl::fail(std::string message) {
+  if (failure.empty()) failure = std::move(message);
+  done = true;
+  ended = now_ns();
+  for (auto& p : partitions) p->wake.notify_all();
+  done_cv.notify_all();
+}
+
+void Scheduler::Impl::worker(int partition, int thread_index) {
+  current_partition = partition;
+  current_thread = thread_index;
+  Partition& p = *partitions[partition];
+  std::unique_lock<std::mutex> lock(mutex);
+  while (!done) {
+    if (!p.ready.empty()) {
+      int n = p.ready.front();
+      p.ready.pop_front();
+      NodeState& s = nodes[n];
+      s.queued = false;
+      s.running = true;
+      ++running_count;
+      s.end_requested = false;
+      if (s.source && !s.closing) {
+        s.seq = s.next_seq;
+        s.capture = now_ns();
+        if (s.fps > 0 && s.next_fire == 0) s.next_fire = s.capture;
+      } else if (!s.closing) {
+        take_inputs(s);
+      }
+      lock.unlock();
+      fire(n);  // publishes under the lock
+      lock.lock();
+      continue;
+    }
+    // Sources waiting for their time.
+    for (int n : p.sources) evaluate(n);
+    if (!p.ready.empty()) continue;
+    bool all_idle = running_count == 0;
+    for (auto& other : partitions) all_idle = all_idle && other->ready.empty();
+    Nanos timer = kNever;
+    for (auto& other : partitions) timer = std::min(timer, next_timer(*other));
+    if (all_idle && timer == kNever && !done) {
+      resolve_stall();
+      continue;
+    }
+    ++p.idle;
+    if (timer == kNever || next_timer(p) == kNever) {
+      p.wake.wait(lock);
+    } else {
+      auto until = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next_timer(p)));
+      p.wake.wait_until(lock, until);
+    }
+    --p.idle;
+  }
+}
+
+void Scheduler::Impl::run() {
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    started = now_ns();
+    if (nodes.empty()) {
+      done = true;
+      ended = started;
+    }
+    for (std::size_t n = 0; n < nodes.size(); ++n) evaluate(static_cast<int>(n));
+  }
+  std::vector<std::thread> threads;
+  int main_partition = -1, thread_index = 1;
+  for (std::size_t i = 0; i < partitions.size(); ++i) {
+    if (partitions[i]->spec.main_thread) {
+      main_partition = static_cast<int>(i);
+      continue;
+    }
+    for (int t = 0; t < partitions[i]->spec.threads; ++t)
+      threads.emplace_back([this, i, id = thread_index++] { worker(static_cast<int>(i), id); });
+  }
+  if (main_partition >= 0) {
+    worker(main_partition, 0);
+  } else {
+    std::unique_lock<std::mutex> lock(mutex);
+    done_cv.wait(lock, [&] { return done; });
+  }
+  for (auto& t : threads) t.join();
+  if (!failure.empty()) throw Error(failure);
+}
+
+Scheduler::Scheduler(const Graph& graph, RunOptions options)
+    : impl_(std::make_unique<Impl>(graph, options, *this)) {
+  impl_->build();
+}
+
+Scheduler::~Scheduler() = default;
+
+void Scheduler::open() { impl_->open_all(); }
+
+void Scheduler::run() { impl_->run(); }
+
+void Scheduler::request_stop() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->stop_requested = true;
+  for (int n = 0; n < static_cast<int>(impl_->nodes.size()); ++n)
+    if (impl_->nodes[n].source) impl_->evaluate(n);
+  for (auto& p : impl_->partitions) p->wake.notify_all();
+}
+
+RunStats Scheduler::stats() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  RunStats r;
+  r.frames = impl_->frames;
+  Nanos end = impl_->ended ? impl_->ended : now_ns();
+  r.wall_s = impl_->started ? static_cast<double>(end - impl_->started) / 1e9 : 0;
+  for (const auto& s : impl_->nodes) r.nodes.push_back(s.stats);
+  for (const auto& q : impl_->queues) r.edges.push_back(q.stats);
+  r.latency = impl_->latency;
+  return r;
+}
+
+json Scheduler::trace_json() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<NodeStats> names;
+  for (const auto& s : impl_->nodes) names.push_back(s.stats);
+  return mxr::trace_json(impl_->trace, names, impl_->started);
+}
+
+}  // namespace mxr

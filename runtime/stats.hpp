@@ -1,0 +1,68 @@
+// Run statistics: per node fired / dropped counts and process-time mean, p50, p99; per edge
+// the queue high-water mark; per frame source-to-sink latency. Times go into log-scale
+// histograms (about 3% resolution), so recording never allocates.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runtime/port_types.hpp"
+
+namespace mxr {
+
+class Histogram {
+ public:
+  void add(Nanos ns);
+  std::int64_t count() const { return count_; }
+  double mean_ms() const { return count_ ? static_cast<double>(sum_) / count_ / 1e6 : 0; }
+  double percentile_ms(double q) const;  // q in [0, 1]
+  void merge(const Histogram& other);
+
+ private:
+  static constexpr int kSubBuckets = 32;  // per power of two
+  static constexpr int kBuckets = 64 * kSubBuckets;
+  static int bucket(Nanos ns);
+  static double bucket_value(int b);
+  std::array<std::uint32_t, kBuckets> counts_{};
+  std::int64_t count_ = 0;
+  Nanos sum_ = 0;
+};
+
+struct NodeStats {
+  std::string id, type;
+  std::int64_t fired = 0, dropped = 0, errors = 0;
+  Histogram process;
+};
+
+struct EdgeStats {
+  std::string from, to;
+  std::int64_t pushed = 0, dropped = 0;
+  std::size_t high_water = 0;
+  int capacity = 0;
+};
+
+struct RunStats {
+  std::int64_t frames = 0;  // packets emitted by sources
+  double wall_s = 0;
+  std::vector<NodeStats> nodes;
+  std::vector<EdgeStats> edges;
+  Histogram latency;
+
+  json to_json() const;
+  std::string table() const;
+};
+
+// One firing, for --trace (Chrome trace-event JSON, opens in Perfetto).
+struct TraceEvent {
+  int node = 0;
+  int thread = 0;
+  std::int64_t seq = 0;
+  Nanos start = 0, duration = 0;
+};
+
+json trace_json(const std::vector<TraceEvent>& events, const std::vector<NodeStats>& nodes,
+                Nanos origin);
+
+}  // namespace mxr

@@ -1,0 +1,21 @@
+# doctest executables, one per area, each test case registered with ctest (run from the
+# repo root so tests can find ../shared/data; they skip, saying so, where it is absent).
+add_library(mxr_test_main STATIC support/doctest_main.cpp)
+target_link_libraries(mxr_test_main PUBLIC doctest::doctest)
+target_include_directories(mxr_test_main PUBLIC ${CMAKE_SOURCE_DIR})
+
+include(${doctest_DIR}/doctest.cmake)
+# mxr_add_test(NAME SOURCES... LIBS lib...)
+function(mxr_add_test name)
+  cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${T_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE mxr_test_main ${T_LIBS})
+  doctest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                         PROPERTIES TIMEOUT 300)
+endfunction()
+
+foreach(area runtime io util extract body stereo marker interact eval render graphs cli)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
