@@ -1,0 +1,4 @@
+add_library(mxr_body STATIC
+  register.cpp
+)
+target_link_libraries(mxr_body PUBLIC mxr_types)

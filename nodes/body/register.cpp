@@ -1,0 +1,7 @@
+#include "nodes/register_all.hpp"
+
+namespace mxr {
+
+void register_body_nodes(Registry& registry) { (void)registry; }
+
+}  // namespace mxr

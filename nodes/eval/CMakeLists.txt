@@ -1,0 +1,4 @@
+add_library(mxr_eval STATIC
+  register.cpp
+)
+target_link_libraries(mxr_eval PUBLIC mxr_types)
