@@ -35,6 +35,13 @@ std::string Graph::port_name(Endpoint e, bool output) const {
   return n.id + "." + ports[e.port].name;
 }
 
+std::string Graph::output_type(Endpoint e) const {
+  const NodeInstance& n = nodes[e.node];
+  const PortSpec& out = n.type->spec.outputs[e.port];
+  if (out.type_param.empty() || !n.params.all().contains(out.type_param)) return out.type;
+  return out.type_by_value.at(n.params.str(out.type_param));
+}
+
 namespace {
 
 std::string join_messages(const std::vector<std::string>& messages) {
@@ -122,6 +129,7 @@ class Loader {
   Loader(std::string_view text, std::string file, const Registry& registry)
       : text_(text), registry_(registry) {
     graph_.file = std::move(file);
+    graph_.port_types = &registry.port_types();
   }
 
   Graph load(const std::vector<std::string>& overrides) {
@@ -414,7 +422,7 @@ class Loader {
   void resolve_types() {
     std::vector<std::string> fed(graph_.nodes.size());  // type entering each node's `any` inputs
     auto out_type = [&](const EdgeSpec& e) {
-      const std::string& t = graph_.nodes[e.from.node].type->spec.outputs[e.from.port].type;
+      std::string t = graph_.output_type(e.from);
       return t == kAnyType ? (fed[e.from.node].empty() ? std::string(kAnyType) : fed[e.from.node]) : t;
     };
     for (bool changed = true; changed;) {

@@ -57,10 +57,13 @@ struct Graph {
   std::vector<PartitionSpec> partitions;
   std::vector<NodeInstance> nodes;
   std::vector<EdgeSpec> edges;
+  const PortTypeRegistry* port_types = nullptr;
   json document;  // the file as read (with --set applied), `ui` and all
 
   int find_node(const std::string& id) const;
   std::string port_name(Endpoint e, bool output) const;  // "cam.left"
+  // The port type of an output as this graph's params fix it.
+  std::string output_type(Endpoint e) const;
 };
 
 // All problems of one graph file, already formatted with their location.

@@ -8,7 +8,7 @@ NodeSpec& NodeSpec::add_input(int index, const char* name, std::string port_type
   if (index != static_cast<int>(inputs.size()))
     throw Error(type + ": input '" + name + "' declared with index " + std::to_string(index) +
                 " but is input #" + std::to_string(inputs.size()));
-  inputs.push_back(PortSpec{name, std::move(port_type), std::move(port_doc), required, sync, cpp});
+  inputs.push_back(PortSpec{name, std::move(port_type), std::move(port_doc), required, sync, cpp, "", {}});
   return *this;
 }
 
@@ -17,7 +17,7 @@ NodeSpec& NodeSpec::add_output(int index, const char* name, std::string port_typ
   if (index != static_cast<int>(outputs.size()))
     throw Error(type + ": output '" + name + "' declared with index " + std::to_string(index) +
                 " but is output #" + std::to_string(outputs.size()));
-  outputs.push_back(PortSpec{name, std::move(port_type), std::move(port_doc), true, Sync::Seq, cpp});
+  outputs.push_back(PortSpec{name, std::move(port_type), std::move(port_doc), true, Sync::Seq, cpp, "", {}});
   return *this;
 }
 
@@ -29,6 +29,22 @@ NodeSpec& NodeSpec::param(std::string name, ParamKind kind, json default_value,
   p.default_value = std::move(default_value);
   p.doc = std::move(param_doc);
   params.push_back(std::move(p));
+  return *this;
+}
+
+NodeSpec& NodeSpec::type_output_by(const std::string& param_name,
+                                   std::map<std::string, std::string> types) {
+  const ParamSpec* p = find_param(param_name);
+  if (!p || p->kind != ParamKind::Enum)
+    throw Error(type + ": output '" + outputs.back().name + "' is typed by '" + param_name +
+                "', which is not an enum param declared before it");
+  PortSpec& out = outputs.back();
+  out.type_param = param_name;
+  out.type_by_value = std::move(types);
+  for (const std::string& c : p->choices)
+    if (!out.type_by_value.count(c))
+      throw Error(type + ": output '" + out.name + "' has no port type for " + param_name + " = " + c);
+  out.type = out.type_by_value.at(p->default_value.get<std::string>());
   return *this;
 }
 
@@ -79,7 +95,10 @@ json NodeSpec::describe() const {
     j["inputs"].push_back({{"name", in.name}, {"type", in.type}, {"required", in.required},
                            {"sync", in.sync == Sync::Seq ? "seq" : "latest"}, {"doc", in.doc}});
   for (const auto& out : outputs)
-    j["outputs"].push_back({{"name", out.name}, {"type", out.type}, {"doc", out.doc}});
+    j["outputs"].push_back({{"name", out.name},
+                            {"type", out.type},
+                            {"doc", out.doc},
+                            {"type_param", out.type_param.empty() ? json() : json(out.type_param)}});
   for (const auto& p : params)
     j["params"].push_back({{"name", p.name},
                            {"type", to_string(p.kind)},

@@ -20,6 +20,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -53,7 +54,10 @@ struct PortSpec {
   std::string doc;
   bool required = true;
   Sync sync = Sync::Seq;
-  std::type_index cpp_type = typeid(void);  // void for "any": the port takes any packet
+  std::type_index cpp_type = typeid(void);  // Packet for "any": the port takes any packet
+  // Outputs whose type a param picks (source.images "format": "gray8" -> image.gray8).
+  std::string type_param;
+  std::map<std::string, std::string> type_by_value;
 };
 
 struct NodeSpec {
@@ -91,6 +95,14 @@ struct NodeSpec {
     return add_output(port.index, port.name, std::move(port_type), std::move(port_doc),
                       typeid(T));
   }
+  // An output whose port type follows an Enum param: {param value -> port type}. The
+  // param must be declared before this output.
+  template <class T>
+  NodeSpec& output_typed_by(Out<T> port, const std::string& param_name,
+                            std::map<std::string, std::string> types, std::string port_doc) {
+    add_output(port.index, port.name, "", std::move(port_doc), typeid(T));
+    return type_output_by(param_name, std::move(types));
+  }
 
   // Params. Modifiers after a param apply to it: .param(...).range(0, 179).unit("px").
   NodeSpec& param(std::string name, ParamKind kind, json default_value, std::string param_doc);
@@ -113,6 +125,7 @@ struct NodeSpec {
                       bool required, Sync sync, std::type_index cpp);
   NodeSpec& add_output(int index, const char* name, std::string port_type, std::string port_doc,
                        std::type_index cpp);
+  NodeSpec& type_output_by(const std::string& param_name, std::map<std::string, std::string> types);
   ParamSpec& last_param();
 };
 
@@ -125,6 +138,11 @@ class OpenContext {
   virtual void set_fps(double fps) = 0;
   // Sources: how many packets the stream holds, when known (for the progress bar).
   virtual void set_length(std::int64_t frames) = 0;
+  // The port type that flows into input `index` as the graph resolved it ("" when the
+  // input is unconnected), and the registry entry of a port type (nullptr if unknown):
+  // for nodes with `any` inputs (sink.jsonl, sink.image).
+  virtual std::string input_type(int index) const = 0;
+  virtual const PortType* port_type(const std::string& name) const = 0;
 };
 
 // What process() and close() see: this firing's inputs and a place to put outputs.

@@ -14,6 +14,13 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
   const std::string& node_id() const override { return id_; }
   void set_fps(double fps) override { r_.fps_ = fps; }
   void set_length(std::int64_t frames) override { r_.length_ = frames; }
+  std::string input_type(int index) const override {
+    const auto& ins = r_.type_->spec.inputs;
+    return index >= 0 && index < static_cast<int>(ins.size()) ? ins[index].type : "";
+  }
+  const PortType* port_type(const std::string& name) const override {
+    return r_.registry_.port_types().find(name);
+  }
   // Context
   std::int64_t seq() const override { return seq_; }
   Nanos capture() const override { return capture_; }
@@ -42,7 +49,7 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
 };
 
 NodeRunner::NodeRunner(const Registry& registry, const std::string& type, const json& params)
-    : type_(registry.find(type)) {
+    : registry_(registry), type_(registry.find(type)) {
   if (!type_) throw Error("unknown node type '" + type + "'");
   std::vector<Diagnostic> problems;
   Params p = validate_params(type_->spec, params, "/params", problems);

@@ -53,6 +53,7 @@ class NodeRunner {
 
  private:
   class Ctx;
+  const Registry& registry_;
   const NodeType* type_;
   std::unique_ptr<Node> node_;
   std::vector<std::vector<Packet>> pushed_;   // per input, in push order

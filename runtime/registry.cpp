@@ -28,6 +28,11 @@ void Registry::add_erased(NodeType type) {
              "' carries another C++ type than the port's handle");
     }
   };
+  for (const PortSpec& out : s.outputs)
+    for (const auto& [value, t] : out.type_by_value)
+      if (!port_types_.find(t) || port_types_.find(t)->cpp_type != out.cpp_type)
+        fail("output '" + out.name + "': " + out.type_param + " = " + value + " names port type '" + t +
+             "', unknown or of another C++ type");
   check_ports(s.inputs, "input");
   check_ports(s.outputs, "output");
   for (const ParamSpec& p : s.params) {

@@ -151,13 +151,21 @@ class Scheduler::Impl::FiringContext final : public Context {
 
 class Scheduler::Impl::NodeOpenContext final : public OpenContext {
  public:
-  explicit NodeOpenContext(NodeState& s) : s_(s) {}
+  NodeOpenContext(NodeState& s, const Graph& g) : s_(s), graph_(g) {}
   const std::string& node_id() const override { return s_.inst->id; }
   void set_fps(double fps) override { s_.fps = fps; }
   void set_length(std::int64_t frames) override { s_.length = frames; }
+  std::string input_type(int index) const override {
+    if (index < 0 || index >= static_cast<int>(s_.in_queue.size()) || s_.in_queue[index] < 0) return "";
+    return graph_.edges[s_.in_queue[index]].type;
+  }
+  const PortType* port_type(const std::string& name) const override {
+    return graph_.port_types ? graph_.port_types->find(name) : nullptr;
+  }
 
  private:
   NodeState& s_;
+  const Graph& graph_;
 };
 
 void Scheduler::Impl::build() {
@@ -209,7 +217,7 @@ void Scheduler::Impl::build() {
 void Scheduler::Impl::open_all() {
   for (NodeState& s : nodes) {
     s.node = s.inst->type->make();
-    NodeOpenContext ctx(s);
+    NodeOpenContext ctx(s, graph);
     try {
       s.node->open(s.inst->params, ctx);
     } catch (const std::exception& e) {
