@@ -1,4 +1,9 @@
 add_library(mxr_extract STATIC
+  colour.cpp
+  foreground.cpp
+  mask_ops.cpp
+  morph.cpp
   register.cpp
+  shadow.cpp
 )
 target_link_libraries(mxr_extract PUBLIC mxr_types)

@@ -1,0 +1,251 @@
+#include "nodes/extract/foreground.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+namespace mxr {
+
+namespace {
+
+std::string size_text(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " with " +
+         std::to_string(m.channels()) + " channel(s), depth " + std::to_string(m.depth());
+}
+
+void check_pair(const cv::Mat& image, const cv::Mat& background, int type, const char* what) {
+  if (image.type() != type)
+    throw Error(std::string("foreground extractor needs ") + what + " images, got " +
+                size_text(image));
+  if (background.size() != image.size() || background.type() != image.type())
+    throw Error("background is " + size_text(background) + ", image is " + size_text(image));
+}
+
+// Unsigned 8-bit |a - b| without widening, so the loops stay 16 or 32 lanes wide.
+inline std::uint8_t absdiff(std::uint8_t a, std::uint8_t b) {
+  return static_cast<std::uint8_t>(a > b ? a - b : b - a);
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+void gray_row(const std::uint8_t* img, const std::uint8_t* bg, std::uint8_t* out, int n,
+              std::uint8_t t) {
+  for (int i = 0; i < n; ++i) out[i] = absdiff(img[i], bg[i]) > t ? 255 : 0;
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+void bgr_any_row(const std::uint8_t* img, const std::uint8_t* bg, std::uint8_t* out, int n,
+                 std::uint8_t t) {
+  for (int i = 0; i < n; ++i) {
+    const bool fg = (absdiff(img[3 * i], bg[3 * i]) > t) |
+                    (absdiff(img[3 * i + 1], bg[3 * i + 1]) > t) |
+                    (absdiff(img[3 * i + 2], bg[3 * i + 2]) > t);
+    out[i] = fg ? 255 : 0;
+  }
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+void bgr_all_row(const std::uint8_t* img, const std::uint8_t* bg, std::uint8_t* out, int n,
+                 std::uint8_t t) {
+  for (int i = 0; i < n; ++i) {
+    const bool fg = (absdiff(img[3 * i], bg[3 * i]) > t) &
+                    (absdiff(img[3 * i + 1], bg[3 * i + 1]) > t) &
+                    (absdiff(img[3 * i + 2], bg[3 * i + 2]) > t);
+    out[i] = fg ? 255 : 0;
+  }
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+void euclidean_row(const std::uint8_t* img, const std::uint8_t* bg, std::uint8_t* out, int n,
+                   int t2) {
+  for (int i = 0; i < n; ++i) {
+    const int db = img[3 * i] - bg[3 * i];
+    const int dg = img[3 * i + 1] - bg[3 * i + 1];
+    const int dr = img[3 * i + 2] - bg[3 * i + 2];
+    out[i] = db * db + dg * dg + dr * dr > t2 ? 255 : 0;
+  }
+}
+
+// Runs `row` over every row (or once over a continuous image) with pixel pointers.
+template <class Row, class T>
+void for_rows(const cv::Mat& image, const cv::Mat& background, cv::Mat& mask, Row row, T t) {
+  mask.create(image.size(), CV_8UC1);
+  if (image.isContinuous() && background.isContinuous() && mask.isContinuous()) {
+    row(image.ptr<std::uint8_t>(), background.ptr<std::uint8_t>(), mask.ptr<std::uint8_t>(),
+        static_cast<int>(image.total()), t);
+    return;
+  }
+  for (int y = 0; y < image.rows; ++y)
+    row(image.ptr<std::uint8_t>(y), background.ptr<std::uint8_t>(y), mask.ptr<std::uint8_t>(y),
+        image.cols, t);
+}
+
+}  // namespace
+
+void foreground_gray(const cv::Mat& image, const cv::Mat& background, int threshold,
+                     cv::Mat& mask) {
+  check_pair(image, background, CV_8UC1, "grey (CV_8UC1)");
+  if (threshold >= 255) {
+    mask.create(image.size(), CV_8UC1);
+    mask.setTo(0);
+    return;
+  }
+  for_rows(image, background, mask, gray_row, static_cast<std::uint8_t>(threshold));
+}
+
+void foreground_bgr(const cv::Mat& image, const cv::Mat& background, int threshold,
+                    ChannelCombine combine, cv::Mat& mask) {
+  check_pair(image, background, CV_8UC3, "8-bit BGR (CV_8UC3)");
+  if (threshold >= 255) {
+    mask.create(image.size(), CV_8UC1);
+    mask.setTo(0);
+    return;
+  }
+  const auto t = static_cast<std::uint8_t>(threshold);
+  if (combine == ChannelCombine::Any)
+    for_rows(image, background, mask, bgr_any_row, t);
+  else
+    for_rows(image, background, mask, bgr_all_row, t);
+}
+
+void foreground_euclidean(const cv::Mat& image, const cv::Mat& background, double threshold,
+                          cv::Mat& mask) {
+  check_pair(image, background, CV_8UC3, "8-bit BGR (CV_8UC3)");
+  // sqrt(s) > t  <=>  s > floor(t^2) for an integer sum of squares s.
+  const int t2 = static_cast<int>(std::floor(threshold * threshold));
+  for_rows(image, background, mask, euclidean_row, t2);
+}
+
+NodeSpec ForegroundExtractor::spec() {
+  return NodeSpec("extract.foreground",
+                  "ForegroundExtractor: mask of pixels that differ from a background (thesis 4.2.1)")
+      .input(kImage, "image.bgr8", "image to classify")
+      .latest_input(kBackground, "image.bgr8", "background image; the newest one is used")
+      .output(kMask, "mask", "255 where the pixel is foreground")
+      .output(kModel, "image.bgr8", "the background model this frame was compared with")
+      .param("method", ParamKind::Enum, "per_channel",
+             "per_channel = ForegroundExtractor1, euclidean = ForegroundExtractor2, mog2 = OpenCV MOG2")
+      .choices({"per_channel", "euclidean", "mog2"})
+      .param("space", ParamKind::Enum, "bgr", "per_channel: compare grey or BGR pixels")
+      .choices({"gray", "bgr"})
+      .param("combine", ParamKind::Enum, "all",
+             "per_channel in bgr: foreground when any or all channels exceed the threshold")
+      .choices({"any", "all"})
+      .param("threshold", ParamKind::Float, 30.0,
+             "per_channel: channel difference; euclidean: BGR distance")
+      .range(0, 442)
+      .param("background", ParamKind::String, "", "background image file (\"\" = none)")
+      .param("learn_frames", ParamKind::Int, 0,
+             "average the first N frames into the background (their masks are empty)")
+      .range(0, 100000)
+      .param("learn_rate", ParamKind::Float, 0.0,
+             "running-average update of the background at background pixels (mog2: its learning rate, 0 = automatic)")
+      .range(0, 1)
+      .param("history", ParamKind::Int, 500, "mog2: frames in its history")
+      .range(1, 100000)
+      .param("var_threshold", ParamKind::Float, 16.0,
+             "mog2: squared Mahalanobis distance that makes a pixel foreground")
+      .range(0, 10000)
+      .param("detect_shadows", ParamKind::Bool, true,
+             "mog2: mark shadows (they are left out of the mask)");
+}
+
+void ForegroundExtractor::open(const Params& params, OpenContext&) {
+  const std::string method = params.str("method");
+  method_ = method == "mog2"        ? Method::Mog2
+            : method == "euclidean" ? Method::Euclidean
+                                    : Method::PerChannel;
+  gray_ = params.str("space") == "gray";
+  combine_ = params.str("combine") == "any" ? ChannelCombine::Any : ChannelCombine::All;
+  threshold_ = params.number("threshold");
+  learn_frames_ = static_cast<int>(params.integer("learn_frames"));
+  learn_rate_ = params.number("learn_rate");
+  learned_ = 0;
+  if (method_ == Method::Mog2) {
+    mog2_ = cv::createBackgroundSubtractorMOG2(static_cast<int>(params.integer("history")),
+                                               params.number("var_threshold"),
+                                               params.flag("detect_shadows"));
+    mog2_rate_ = learn_rate_ > 0 ? learn_rate_ : -1;
+    return;
+  }
+  const std::string file = params.str("background");
+  file_background_ = !file.empty();
+  if (file_background_) {
+    cv::Mat background = cv::imread(file, cv::IMREAD_COLOR);
+    if (background.empty())
+      throw Error("cannot read background image '" + file + "' (missing or not an image)");
+    set_background(background);
+  }
+}
+
+void ForegroundExtractor::set_background(const cv::Mat& background) {
+  if (background.type() != CV_8UC3)
+    throw Error("background must be 8-bit BGR (CV_8UC3), got " + size_text(background));
+  background_ = background.clone();
+  if (gray_) cv::cvtColor(background_, background_gray_, cv::COLOR_BGR2GRAY);
+  if (learn_rate_ > 0) background_.convertTo(accumulator_, CV_32F);
+}
+
+void ForegroundExtractor::learn(const cv::Mat& image) {
+  if (learned_ == 0) accumulator_ = cv::Mat::zeros(image.size(), CV_32FC3);
+  cv::accumulate(image, accumulator_);
+  if (++learned_ < learn_frames_) return;
+  accumulator_ *= 1.0 / learned_;
+  accumulator_.convertTo(background_, CV_8U);  // rounds to nearest
+  if (gray_) cv::cvtColor(background_, background_gray_, cv::COLOR_BGR2GRAY);
+}
+
+void ForegroundExtractor::update(const cv::Mat& image, const cv::Mat& mask) {
+  // Selective update: foreground pixels would drag the model towards the objects.
+  cv::bitwise_not(mask, update_mask_);
+  cv::accumulateWeighted(image, accumulator_, learn_rate_, update_mask_);
+  background_ = model_pool_.acquire(image.size(), CV_8UC3);
+  accumulator_.convertTo(background_, CV_8U);
+  if (gray_) cv::cvtColor(background_, background_gray_, cv::COLOR_BGR2GRAY);
+}
+
+void ForegroundExtractor::process(Context& ctx) {
+  const cv::Mat& image = ctx.in(kImage);
+  if (image.type() != CV_8UC3)
+    throw Error("image must be 8-bit BGR (CV_8UC3), got " + size_text(image));
+  cv::Mat mask = pool_.acquire(image.size(), CV_8UC1);
+
+  if (method_ == Method::Mog2) {
+    mog2_->apply(image, mask, mog2_rate_);
+    cv::threshold(mask, mask, 254, 255, cv::THRESH_BINARY);  // 127 = shadow -> background
+    ctx.emit(kMask, std::move(mask));
+    cv::Mat model = model_pool_.acquire(image.size(), CV_8UC3);
+    mog2_->getBackgroundImage(model);
+    ctx.emit(kModel, std::move(model));
+    return;
+  }
+
+  if (const cv::Mat* port = ctx.get(kBackground); port != nullptr && port->data != port_background_.data) {
+    port_background_ = *port;
+    set_background(*port);
+  }
+  if (background_.empty()) {
+    if (learned_ >= learn_frames_)
+      throw Error("no background: connect the 'background' input, set the 'background' "
+                  "file, or learn it with learn_frames > 0");
+    learn(image);
+    mask.setTo(0);
+    ctx.emit(kMask, std::move(mask));
+    return;
+  }
+
+  if (method_ == Method::Euclidean) {
+    foreground_euclidean(image, background_, threshold_, mask);
+  } else if (gray_) {
+    cv::cvtColor(image, image_gray_, cv::COLOR_BGR2GRAY);
+    foreground_gray(image_gray_, background_gray_, static_cast<int>(threshold_), mask);
+  } else {
+    foreground_bgr(image, background_, static_cast<int>(threshold_), combine_, mask);
+  }
+  ctx.emit(kModel, background_);
+  if (learn_rate_ > 0) update(image, mask);
+  ctx.emit(kMask, std::move(mask));
+}
+
+}  // namespace mxr
