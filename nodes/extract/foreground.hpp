@@ -27,7 +27,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/video/background_segm.hpp>
 
-#include "nodes/extract/mat_pool.hpp"
+#include "nodes/mat_pool.hpp"
 #include "runtime/node.hpp"
 
 namespace mxr {

@@ -15,7 +15,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
-#include "nodes/extract/mat_pool.hpp"
+#include "nodes/mat_pool.hpp"
 #include "runtime/node.hpp"
 
 namespace mxr {
