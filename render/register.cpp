@@ -1,7 +1,8 @@
 #include "nodes/register_all.hpp"
+#include "render/render_node.hpp"
 
 namespace mxr {
 
-void register_render_nodes(Registry& registry) { (void)registry; }
+void register_render_nodes(Registry& registry) { registry.add<render::RenderScene>(); }
 
 }  // namespace mxr

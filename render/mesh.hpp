@@ -1,0 +1,38 @@
+// Triangle meshes for the scene: the primitives of scene.hpp built on the CPU, and OBJ
+// files read with tinyobjloader. Uploaded once in open(); drawing never rebuilds them.
+#pragma once
+
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <string>
+#include <vector>
+
+#include "render/scene.hpp"
+
+namespace mxr::render {
+
+struct Vertex {
+  glm::vec3 position;
+  glm::vec3 normal;
+  glm::vec3 colour;  // multiplied by the object's colour (white except for axes)
+};
+
+struct MeshData {
+  std::vector<Vertex> vertices;
+  std::vector<std::uint32_t> indices;  // triangles
+};
+
+MeshData make_cube();                                    // edge 1, centred
+MeshData make_sphere(int stacks = 16, int slices = 24);  // diameter 1, centred
+MeshData make_arrow();  // along +x from -0.5 to 0.5, head 0.4 long, 0.5 wide
+MeshData make_plane();  // 1 x 1 in z = 0, centred, normal -z (out of a marker)
+MeshData make_axes();   // x red, y green, z blue, 0..1, 0.04 thick
+
+// Reads an OBJ file (triangulated; normals computed per face where the file has none).
+// Throws mxr::Error naming the file when it cannot be read or holds no triangles.
+MeshData load_obj(const std::string& path);
+
+// The mesh of an object's shape.
+MeshData mesh_for(const SceneObject& object);
+
+}  // namespace mxr::render

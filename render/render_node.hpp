@@ -1,0 +1,78 @@
+// render.scene: the thesis's Graphics object (3.6, 4.4, 5.6) as a node. Draws the video
+// as background, the scene's virtual objects at their markers' poses (highlighted while
+// an event says a hand touches them), the hand spheres and the blob boxes, in one or two
+// eyes, and sends the read-back frame on `image`.
+//
+// Runs in a main_thread partition: open() makes the OpenGL context (headless EGL, or a
+// GLFW window with window=true) and the runtime calls open(), process() and close() on
+// the thread that called run(), so every GL call happens on that one thread.
+//
+// Inputs (all optional; the Seq ones fire the node together, rig is the newest seen):
+//   video        image.bgr8  the (left) camera frame, background of eye 1
+//   video_right  image.bgr8  the right camera frame, background of eye 2 (else video)
+//   markers      markers     poses that carry the scene's objects
+//   spheres      spheres3d   hand spheres, drawn see-through
+//   blobs        blobs2d     boxes drawn in eye 1's pixels
+//   events       events      objects named in "enter"/"stay" events are highlighted
+//   rig          rig         (Latest) K1, K2, R, T: each eye gets its own camera (5.6.2)
+// Outputs:
+//   image        image.bgr8  the frame: eye_size, or both eyes side by side / top-bottom
+// Params: width, height, fx, fy, cx, cy (intrinsics when no rig), near, far, stereo
+//   (mono | side_by_side | top_bottom | anaglyph | quad_buffer), interaxial, screen_depth
+//   (off-axis stereo without a rig, 2.6.2), objects (scene.hpp), window, title,
+//   background, hand_colour, hand_alpha, blob_colour, read_back.
+//
+//   {"id": "render", "type": "render.scene", "partition": "main",
+//    "params": {"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5,
+//               "objects": [{"name": "box", "shape": "cube", "marker": 0,
+//                            "offset": [0, 0, -0.025], "scale": 0.05}]}}
+#pragma once
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "nodes/types.hpp"
+#include "render/camera.hpp"
+#include "runtime/node.hpp"
+
+namespace mxr::render {
+
+class GlContext;
+class Renderer;
+
+class RenderScene : public Node {
+ public:
+  static constexpr In<cv::Mat> kVideo{0, "video"};
+  static constexpr In<cv::Mat> kVideoRight{1, "video_right"};
+  static constexpr In<Markers> kMarkers{2, "markers"};
+  static constexpr In<Spheres3d> kSpheres{3, "spheres"};
+  static constexpr In<Blobs2d> kBlobs{4, "blobs"};
+  static constexpr In<Events> kEvents{5, "events"};
+  static constexpr In<Rig> kRig{6, "rig"};
+  static constexpr Out<cv::Mat> kImage{0, "image"};
+
+  static NodeSpec spec();
+  RenderScene();
+  ~RenderScene() override;
+
+  void open(const Params& params, OpenContext& ctx) override;
+  void process(Context& ctx) override;
+  void close(Context& ctx) override;
+
+ private:
+  std::array<EyeCamera, 2> eyes_for(const Rig* rig) const;
+  cv::Mat next_output();
+
+  // The context is declared first so it outlives the renderer's GL objects.
+  std::unique_ptr<GlContext> context_;
+  std::unique_ptr<Renderer> renderer_;
+  Intrinsics intrinsics_;
+  double interaxial_ = 0, screen_depth_ = 1;
+  bool read_back_ = true;
+  bool closed_window_ = false;
+  std::vector<bool> highlighted_;
+  std::vector<cv::Mat> pool_;  // read-back frames; reused once downstream let go of them
+};
+
+}  // namespace mxr::render

@@ -1,0 +1,398 @@
+// render.scene rendered headless (EGL surfaceless, llvmpipe) and read back: pixels are
+// checked against cv::projectPoints and the input video.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "nodes/register_all.hpp"
+#include "nodes/types.hpp"
+#include "render/camera.hpp"
+#include "runtime/node_runner.hpp"
+
+using mxr::json;
+
+namespace {
+
+const double kFx = 525, kFy = 530, kCx = 318.3, kCy = 241.6;
+const int kW = 640, kH = 480;
+
+const mxr::Registry& registry() {
+  static const mxr::Registry r = [] {
+    mxr::Registry reg;
+    mxr::register_vision_types(reg.port_types());
+    mxr::register_render_nodes(reg);
+    return reg;
+  }();
+  return r;
+}
+
+json camera_params() { return {{"fx", kFx}, {"fy", kFy}, {"cx", kCx}, {"cy", kCy}}; }
+
+cv::Matx33d camera_matrix(double fx, double fy, double cx, double cy) {
+  return {fx, 0, cx, 0, fy, cy, 0, 0, 1};
+}
+
+cv::Mat noise_video(std::uint64_t seed) {
+  cv::Mat m(kH, kW, CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
+}
+
+mxr::Marker marker_at(int id, cv::Vec3d rvec, cv::Vec3d t) {
+  mxr::Marker m;
+  m.id = id;
+  m.has_pose = true;
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  m.rotation = cv::Matx33d(R);
+  m.translation = t;
+  return m;
+}
+
+// The 8 corners of a cube of edge `edge` centred at `centre` (marker frame), in pixels.
+std::vector<cv::Point2f> cube_pixels(const cv::Matx33d& K, cv::Vec3d rvec, cv::Vec3d tvec,
+                                     cv::Point3d centre, double edge) {
+  std::vector<cv::Point3d> corners;
+  for (int i = 0; i < 8; ++i)
+    corners.push_back(centre + cv::Point3d((i & 1 ? 0.5 : -0.5) * edge, (i & 2 ? 0.5 : -0.5) * edge,
+                                           (i & 4 ? 0.5 : -0.5) * edge));
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(corners, rvec, tvec, K, cv::noArray(), px);
+  return {px.begin(), px.end()};
+}
+
+// Compares a rendered silhouette with the convex hull of projected corners: every pixel
+// more than 1 px inside must be covered, none more than 1 px outside may be, and each
+// silhouette corner must have a covered pixel within 1 px.
+// Also counts pixels that differ from ideal rasterization (covered iff the pixel centre
+// is inside) by more than 0.1 px from an edge.
+struct Silhouette {
+  int missed_inside = 0, covered_outside = 0, covered = 0, off_ideal = 0;
+  double worst_corner = 0;
+};
+
+Silhouette check_silhouette(const cv::Mat& mask, const std::vector<cv::Point2f>& points) {
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(points, hull);
+  Silhouette s;
+  std::vector<cv::Point2f> covered;
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x) {
+      const double d = cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(x), static_cast<float>(y)), true);
+      const bool on = mask.at<std::uint8_t>(y, x) != 0;
+      if (on) covered.emplace_back(static_cast<float>(x), static_cast<float>(y));
+      if (d > 1 && !on) ++s.missed_inside;
+      if (d < -1 && on) ++s.covered_outside;
+      if (std::abs(d) > 0.1 && on != (d > 0)) ++s.off_ideal;
+    }
+  s.covered = static_cast<int>(covered.size());
+  // Distance from each silhouette corner to the nearest covered pixel (its square).
+  for (const auto& c : hull) {
+    double best = 1e9;
+    for (const auto& p : covered) {
+      const double dx = std::max(std::abs(p.x - c.x) - 0.5, 0.0);
+      const double dy = std::max(std::abs(p.y - c.y) - 0.5, 0.0);
+      best = std::min(best, std::hypot(dx, dy));
+    }
+    s.worst_corner = std::max(s.worst_corner, best);
+  }
+  return s;
+}
+
+cv::Mat differs(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat diff, mask;
+  cv::absdiff(a, b, diff);
+  cv::cvtColor(diff, mask, cv::COLOR_BGR2GRAY);
+  return mask > 0;
+}
+
+void require_silhouette(const Silhouette& s) {
+  CAPTURE(s.missed_inside);
+  CAPTURE(s.covered_outside);
+  CAPTURE(s.worst_corner);
+  CAPTURE(s.off_ideal);
+  CHECK(s.covered > 100);
+  CHECK(s.missed_inside == 0);
+  CHECK(s.covered_outside == 0);
+  CHECK(s.worst_corner <= 1.0);
+  CHECK(s.off_ideal == 0);
+}
+
+const char* kCubeOnMarker = R"([{"name": "box", "shape": "cube", "marker": 7,
+  "offset": [0, 0, -0.025], "scale": 0.05, "colour": [1, 0, 0]}])";
+
+}  // namespace
+
+TEST_CASE("mono AR: with no object in view the output is the input video, bit for bit") {
+  json params = camera_params();
+  params["objects"] = json::parse(kCubeOnMarker);
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat video = noise_video(1);
+  r.push<cv::Mat>("video", video, 1);
+  r.push<mxr::Markers>("markers", {marker_at(3, {0.1, 0.2, 0}, {0, 0, 0.5})}, 1);  // not id 7
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  REQUIRE(out.size() == video.size());
+  CHECK(cv::norm(out, video, cv::NORM_INF) == 0);
+}
+
+TEST_CASE("mono AR: a cube on a marker covers the pixels cv::projectPoints gives it") {
+  struct Pose {
+    cv::Vec3d rvec, tvec;
+  };
+  const Pose poses[] = {{{0.0, 0.0, 0.0}, {0.0, 0.0, 0.6}},
+                        {{0.4, -0.3, 0.2}, {0.05, -0.03, 0.5}},
+                        {{-0.7, 0.5, 1.1}, {-0.08, 0.06, 0.7}},
+                        {{2.6, 0.3, -0.4}, {0.02, 0.01, 0.35}}};
+  const cv::Mat video = noise_video(2);
+  json params = camera_params();
+  params["objects"] = json::parse(kCubeOnMarker);
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  int seq = 1;
+  for (const Pose& p : poses) {
+    r.push<cv::Mat>("video", video, seq);
+    r.push<mxr::Markers>("markers", {marker_at(7, p.rvec, p.tvec)}, seq);
+    ++seq;
+  }
+  r.run();
+  REQUIRE(r.outputs("image").size() == std::size(poses));
+  for (std::size_t i = 0; i < std::size(poses); ++i) {
+    CAPTURE(i);
+    const cv::Mat& out = r.output<cv::Mat>("image", i);
+    const cv::Mat mask = differs(out, video);
+    require_silhouette(check_silhouette(
+        mask, cube_pixels(camera_matrix(kFx, kFy, kCx, kCy), poses[i].rvec, poses[i].tvec,
+                          {0, 0, -0.025}, 0.05)));
+  }
+}
+
+TEST_CASE("side_by_side AR with a rig: each eye over its own video, with its own camera") {
+  mxr::Rig rig;
+  rig.image_size = {kW, kH};
+  rig.K1 = cv::Mat(camera_matrix(520, 522, 322.5, 236.0));
+  rig.K2 = cv::Mat(camera_matrix(540, 538, 312.0, 244.5));
+  cv::Rodrigues(cv::Vec3d(0.02, -0.05, 0.01), rig.R);
+  rig.T = (cv::Mat_<double>(3, 1) << -0.07, 0.002, 0.004);
+  const cv::Vec3d rvec(0.3, 0.4, -0.2), tvec(0.01, 0.02, 0.45);
+
+  json params = camera_params();
+  params["stereo"] = "side_by_side";
+  params["objects"] = json::parse(kCubeOnMarker);
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat left = noise_video(3), right = noise_video(4);
+  r.push<mxr::Rig>("rig", rig, 1);
+  r.push<cv::Mat>("video", left, 1);
+  r.push<cv::Mat>("video_right", right, 1);
+  r.push<mxr::Markers>("markers", {marker_at(7, rvec, tvec)}, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  REQUIRE(out.size() == cv::Size(2 * kW, kH));
+
+  require_silhouette(check_silhouette(differs(out(cv::Rect(0, 0, kW, kH)), left),
+                                      cube_pixels(cv::Matx33d(rig.K1), rvec, tvec, {0, 0, -0.025}, 0.05)));
+  // The right camera sees the marker at R * pose + T.
+  cv::Mat Rm, r2;
+  cv::Rodrigues(rvec, Rm);
+  cv::Rodrigues(rig.R * Rm, r2);
+  const cv::Mat t2 = rig.R * cv::Mat(tvec) + rig.T;
+  require_silhouette(check_silhouette(
+      differs(out(cv::Rect(kW, 0, kW, kH)), right),
+      cube_pixels(cv::Matx33d(rig.K2), cv::Vec3d(r2), cv::Vec3d(t2), {0, 0, -0.025}, 0.05)));
+}
+
+TEST_CASE("top_bottom puts the left eye on top, the right eye below") {
+  json params = camera_params();
+  params["stereo"] = "top_bottom";
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat left = noise_video(5), right = noise_video(6);
+  r.push<cv::Mat>("video", left, 1);
+  r.push<cv::Mat>("video_right", right, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  REQUIRE(out.size() == cv::Size(kW, 2 * kH));
+  CHECK(cv::norm(out(cv::Rect(0, 0, kW, kH)), left, cv::NORM_INF) == 0);
+  CHECK(cv::norm(out(cv::Rect(0, kH, kW, kH)), right, cv::NORM_INF) == 0);
+}
+
+TEST_CASE("side_by_side without a right video shows the one video in both eyes") {
+  json params = camera_params();
+  params["stereo"] = "side_by_side";
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat left = noise_video(7);
+  r.push<cv::Mat>("video", left, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  CHECK(cv::norm(out(cv::Rect(0, 0, kW, kH)), left, cv::NORM_INF) == 0);
+  CHECK(cv::norm(out(cv::Rect(kW, 0, kW, kH)), left, cv::NORM_INF) == 0);
+}
+
+TEST_CASE("anaglyph: red from the left eye, green and blue from the right eye") {
+  json params = camera_params();
+  params["stereo"] = "anaglyph";
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat left = noise_video(8), right = noise_video(9);
+  r.push<cv::Mat>("video", left, 1);
+  r.push<cv::Mat>("video_right", right, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  REQUIRE(out.size() == cv::Size(kW, kH));
+  std::vector<cv::Mat> o, l, rt;
+  cv::split(out, o);
+  cv::split(left, l);
+  cv::split(right, rt);
+  CHECK(cv::norm(o[2], l[2], cv::NORM_INF) == 0);   // R
+  CHECK(cv::norm(o[1], rt[1], cv::NORM_INF) == 0);  // G
+  CHECK(cv::norm(o[0], rt[0], cv::NORM_INF) == 0);  // B
+}
+
+TEST_CASE("off-axis stereo: a point at depth W has parallax B (1 - S / W) within 1 px") {
+  const double B = 0.065, S = 1.2;
+  for (double W : {0.6, 1.2, 2.4, 12.0}) {
+    CAPTURE(W);
+    // A small sphere in the camera frame, sized to stay ~20 px wide at any depth.
+    json params = camera_params();
+    params["stereo"] = "side_by_side";
+    params["interaxial"] = B;
+    params["screen_depth"] = S;
+    params["objects"] = json::array({{{"name", "dot"}, {"shape", "sphere"}, {"offset", {0.0, 0.0, W}},
+                                      {"scale", 20 * W / kFx}, {"colour", {1, 1, 1}}, {"lit", false}}});
+    mxr::NodeRunner r(registry(), "render.scene", params);
+    r.push<mxr::Markers>("markers", {}, 1);  // virtual only: any input fires the node
+    r.run();
+    const cv::Mat& out = r.output<cv::Mat>("image", 0);
+    std::array<double, 2> x{};
+    for (int eye = 0; eye < 2; ++eye) {
+      cv::Mat gray;
+      cv::cvtColor(out(cv::Rect(eye * kW, 0, kW, kH)), gray, cv::COLOR_BGR2GRAY);
+      const cv::Moments m = cv::moments(gray > 0, true);
+      REQUIRE(m.m00 > 50);
+      x[eye] = m.m10 / m.m00;
+    }
+    const mxr::render::Intrinsics K{kFx, kFy, kCx, kCy, kW, kH};
+    const double expected = mxr::render::parallax_px(K, B, S, W);
+    CAPTURE(expected);
+    CHECK(std::abs((x[1] - x[0]) - expected) <= 1.0);
+  }
+}
+
+TEST_CASE("quad_buffer without a window is an error naming modes that work") {
+  json params = camera_params();
+  params["stereo"] = "quad_buffer";
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry(), "render.scene", params),
+                       doctest::Contains("use side_by_side, top_bottom or anaglyph"), mxr::Error);
+}
+
+TEST_CASE("a video of the wrong size is an error that gives both sizes") {
+  mxr::NodeRunner r(registry(), "render.scene", camera_params());
+  r.push<cv::Mat>("video", cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0)), 1);
+  CHECK_THROWS_WITH_AS(r.run(), doctest::Contains("must be 640x480 8-bit BGR (params width, height), got 320x240"),
+                       mxr::Error);
+}
+
+TEST_CASE("events highlight a touched object until it is left") {
+  json params = camera_params();
+  params["objects"] = json::array({{{"name", "button"}, {"shape", "cube"}, {"offset", {0, 0, 0.5}},
+                                    {"scale", 0.05}, {"colour", {1, 0, 0}}, {"highlight", {0, 1, 0}},
+                                    {"lit", false}}});
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const mxr::Event enter{"enter", "button", 0, -0.01}, stay{"stay", "button", 0, -0.02},
+      exit{"exit", "button", 0, 0.01}, other{"enter", "elsewhere", 0, -0.01};
+  const std::vector<mxr::Events> events = {{}, {enter}, {stay}, {exit}, {other}};
+  for (std::size_t i = 0; i < events.size(); ++i) r.push<mxr::Events>("events", events[i], static_cast<int>(i) + 1);
+  r.run();
+  REQUIRE(r.outputs("image").size() == events.size());
+  const cv::Point centre(318, 242);  // the cube is drawn around (cx, cy)
+  const cv::Vec3b red(0, 0, 255), green(0, 255, 0);
+  CHECK(r.output<cv::Mat>("image", 0).at<cv::Vec3b>(centre) == red);
+  CHECK(r.output<cv::Mat>("image", 1).at<cv::Vec3b>(centre) == green);
+  CHECK(r.output<cv::Mat>("image", 2).at<cv::Vec3b>(centre) == green);
+  CHECK(r.output<cv::Mat>("image", 3).at<cv::Vec3b>(centre) == red);
+  CHECK(r.output<cv::Mat>("image", 4).at<cv::Vec3b>(centre) == red);
+}
+
+TEST_CASE("hand spheres are drawn see-through, with the sphere's projected size") {
+  json params = camera_params();
+  params["hand_colour"] = {1, 1, 1};
+  params["hand_alpha"] = 0.5;
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat black(kH, kW, CV_8UC3, cv::Scalar::all(0));
+  mxr::Sphere3d hand;
+  hand.centre = {0, 0, 0.5};
+  hand.radius = 0.05;
+  r.push<cv::Mat>("video", black, 1);
+  r.push<mxr::Spheres3d>("spheres", {hand}, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  const cv::Vec3b c = out.at<cv::Vec3b>(242, 318);
+  CHECK(c[0] > 80);   // lit white at half opacity over black: about 113
+  CHECK(c[0] < 130);
+  const cv::Mat mask = differs(out, black);
+  // Projected radius r f / Z (the disc seen from the front; a 24-slice sphere is a bit less).
+  const double area = CV_PI * (0.05 * kFx / 0.5) * (0.05 * kFy / 0.5);
+  CHECK(cv::countNonZero(mask) == doctest::Approx(area).epsilon(0.04));
+}
+
+TEST_CASE("blob boxes are drawn on their bbox's edge pixels in the left eye") {
+  json params = camera_params();
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat video = noise_video(10);
+  mxr::Blob2d blob;
+  blob.bbox = {100, 50, 40, 30};
+  r.push<cv::Mat>("video", video, 1);
+  r.push<mxr::Blobs2d>("blobs", {blob}, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  const cv::Vec3b green(0, 255, 0);
+  CHECK(out.at<cv::Vec3b>(50, 100) == green);
+  CHECK(out.at<cv::Vec3b>(51, 139) == green);
+  CHECK(out.at<cv::Vec3b>(79, 120) == green);
+  CHECK(out.at<cv::Vec3b>(65, 120) == video.at<cv::Vec3b>(65, 120));  // inside: video
+  CHECK(out.at<cv::Vec3b>(49, 100) == video.at<cv::Vec3b>(49, 100));  // just outside
+  CHECK(out.at<cv::Vec3b>(50, 140) == video.at<cv::Vec3b>(50, 140));
+  const cv::Mat mask = differs(out, video);
+  CHECK(cv::countNonZero(mask) == 2 * 40 * 2 + 2 * 26 * 2);  // four 2-px bars
+}
+
+TEST_CASE("frames sent downstream are never overwritten by later frames") {
+  mxr::NodeRunner r(registry(), "render.scene", camera_params());
+  std::vector<cv::Mat> videos;
+  for (int i = 0; i < 7; ++i) {  // more frames than the node's pool holds
+    videos.push_back(noise_video(100 + i));
+    r.push<cv::Mat>("video", videos.back(), i + 1);
+  }
+  r.run();
+  REQUIRE(r.outputs("image").size() == videos.size());
+  for (std::size_t i = 0; i < videos.size(); ++i)
+    CHECK(cv::norm(r.output<cv::Mat>("image", i), videos[i], cv::NORM_INF) == 0);
+}
+
+TEST_CASE("an OBJ mesh renders where its vertices project") {
+  const auto path = (std::filesystem::temp_directory_path() / "mxr_test_square.obj").string();
+  std::ofstream(path) << "v -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5 0.5 0\nf 1 2 3 4\n";
+  json params = camera_params();
+  params["objects"] = json::array({{{"name", "card"}, {"shape", "mesh"}, {"mesh", path},
+                                    {"offset", {0.03, -0.02, 0.8}}, {"rotation", {20, 30, 10}},
+                                    {"scale", 0.2}, {"lit", false}, {"colour", {1, 1, 1}}}});
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat video(kH, kW, CV_8UC3, cv::Scalar::all(0));
+  r.push<cv::Mat>("video", video, 1);
+  r.run();
+  std::filesystem::remove(path);
+  // The same transform on the CPU: rotate x, then y, then z, then offset.
+  cv::Mat Rx, Ry, Rz;
+  cv::Rodrigues(cv::Vec3d(20 * CV_PI / 180, 0, 0), Rx);
+  cv::Rodrigues(cv::Vec3d(0, 30 * CV_PI / 180, 0), Ry);
+  cv::Rodrigues(cv::Vec3d(0, 0, 10 * CV_PI / 180), Rz);
+  cv::Mat rvec;
+  cv::Rodrigues(Rz * Ry * Rx, rvec);
+  std::vector<cv::Point3d> corners = {{-0.1, -0.1, 0}, {0.1, -0.1, 0}, {0.1, 0.1, 0}, {-0.1, 0.1, 0}};
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(corners, rvec, cv::Vec3d(0.03, -0.02, 0.8), camera_matrix(kFx, kFy, kCx, kCy),
+                    cv::noArray(), px);
+  require_silhouette(check_silhouette(differs(r.output<cv::Mat>("image", 0), video),
+                                      {px.begin(), px.end()}));
+}
