@@ -8,8 +8,6 @@ namespace mxr::render {
 
 namespace {
 
-constexpr std::size_t kPoolSize = 4;  // frames downstream may hold before we allocate
-
 std::string rgb_rule(const json& v) {
   if (v.size() != 3) return "must be [r, g, b] (got " + v.dump() + ")";
   for (const auto& c : v)
@@ -107,8 +105,6 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
                                         options.mode == StereoMode::QuadBuffer)
                     : GlContext::headless();
   renderer_ = std::make_unique<Renderer>(options, std::move(scene));
-  const cv::Size out = renderer_->output_size();
-  for (std::size_t i = 0; i < kPoolSize; ++i) pool_.emplace_back(out, CV_8UC3);
 }
 
 std::array<EyeCamera, 2> RenderScene::eyes_for(const Rig* rig) const {
@@ -127,12 +123,6 @@ std::array<EyeCamera, 2> RenderScene::eyes_for(const Rig* rig) const {
   if (stereo) return off_axis_eyes(intrinsics_, interaxial_, screen_depth_);
   const EyeCamera centre{intrinsics_, glm::dmat4(1.0)};
   return {centre, centre};
-}
-
-cv::Mat RenderScene::next_output() {
-  for (const cv::Mat& m : pool_)
-    if (m.u != nullptr && m.u->refcount == 1) return m;  // nobody downstream holds it now
-  return cv::Mat(renderer_->output_size(), CV_8UC3);  // all in use: a fresh one, not pooled
 }
 
 void RenderScene::process(Context& ctx) {
@@ -173,7 +163,7 @@ void RenderScene::process(Context& ctx) {
   renderer_->draw(frame);
   if (context_->has_window()) renderer_->present(*context_);
   if (read_back_) {
-    cv::Mat out = next_output();
+    cv::Mat out = pool_.acquire(renderer_->output_size(), CV_8UC3);
     renderer_->read_back(out);
     ctx.emit(kImage, std::move(out));
   }

@@ -32,6 +32,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "nodes/mat_pool.hpp"
 #include "nodes/types.hpp"
 #include "render/camera.hpp"
 #include "runtime/node.hpp"
@@ -62,7 +63,6 @@ class RenderScene : public Node {
 
  private:
   std::array<EyeCamera, 2> eyes_for(const Rig* rig) const;
-  cv::Mat next_output();
 
   // The context is declared first so it outlives the renderer's GL objects.
   std::unique_ptr<GlContext> context_;
@@ -72,7 +72,7 @@ class RenderScene : public Node {
   bool read_back_ = true;
   bool closed_window_ = false;
   std::vector<bool> highlighted_;
-  std::vector<cv::Mat> pool_;  // read-back frames; reused once downstream let go of them
+  MatPool pool_;  // read-back frames, reused once downstream lets go of them
 };
 
 }  // namespace mxr::render

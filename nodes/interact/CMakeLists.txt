@@ -1,4 +1,5 @@
 add_library(mxr_interact STATIC
+  collision.cpp
   register.cpp
 )
 target_link_libraries(mxr_interact PUBLIC mxr_types)
