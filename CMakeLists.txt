@@ -21,10 +21,10 @@ if(MXR_SANITIZE)
 endif()
 
 find_package(Threads REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d features2d aruco)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video calib3d features2d aruco)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
-find_package(CLI11 QUIET)
+find_package(CLI11 REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(glfw3 REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
@@ -42,6 +42,7 @@ add_library(mxr_runtime STATIC
   runtime/params.cpp
   runtime/port_types.cpp
   runtime/registry.cpp
+  runtime/schema.cpp
   runtime/scheduler.cpp
   runtime/stats.cpp
 )
@@ -69,7 +70,7 @@ foreach(area ${MXR_AREAS})
 endforeach()
 
 add_executable(graphrun tools/graphrun/main.cpp)
-target_link_libraries(graphrun PRIVATE mxr_nodes)
+target_link_libraries(graphrun PRIVATE mxr_nodes CLI11::CLI11)
 
 if(MXR_BUILD_TESTS)
   find_package(doctest REQUIRED)

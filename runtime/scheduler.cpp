@@ -419,24 +419,26 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
   --running_count;
   if (options.trace) trace.push_back({n, current_thread, s.seq, start, duration});
   if (done) return;
+  bool emitted = false;
   for (std::size_t port = 0; port < s.outputs.size(); ++port) {
     for (Packet& p : s.outputs[port]) {
+      emitted = true;
       if (ok)
-        for (int qi : s.out_queues[port]) {
-          push(queues[qi], p);
-        }
+        for (int qi : s.out_queues[port]) push(queues[qi], p);
       p = Packet();
     }
     s.outputs[port].clear();
   }
   for (Packet& p : s.inputs) p = Packet();
-  if (!s.closing) {
+  // A source's last call, which only ends its stream, is not a firing.
+  bool fired = !s.closing && (!s.source || emitted || !s.end_requested);
+  if (fired) {
     ++s.stats.fired;
     s.stats.process.add(duration);
     if (s.sink && !s.source) latency.add(now_ns() - s.capture);
   }
   if (s.source && !s.closing) {
-    if (ok) ++s.next_seq;
+    if (ok && emitted) ++s.next_seq;
     frames = std::max(frames, s.next_seq);
     owner.progress_done_.store(frames, std::memory_order_relaxed);
     if (s.end_requested) s.source_ended = true;

@@ -1,4 +1,8 @@
 add_library(mxr_io STATIC
+  image_files.cpp
   register.cpp
+  sinks.cpp
+  sources.cpp
+  test_pattern.cpp
 )
 target_link_libraries(mxr_io PUBLIC mxr_types)

@@ -1,0 +1,282 @@
+// graphrun: validate, describe and run mxr graph files.
+//
+//   graphrun run graphs/hand_ar.json --frames 300 --stats
+//   graphrun validate graphs/*.json
+//   graphrun describe stereo.block_match
+//
+// Exit codes: 0 success, 1 runtime failure, 2 invalid graph or usage.
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <thread>
+#include <unistd.h>
+
+#include "nodes/register_all.hpp"
+#include "runtime/graph.hpp"
+#include "runtime/scheduler.hpp"
+#include "runtime/schema.hpp"
+
+namespace {
+
+constexpr int kOk = 0, kRuntimeFailure = 1, kInvalid = 2;
+
+void write_json_file(const std::string& path, const mxr::json& j) {
+  std::ofstream out(path);
+  out << j.dump(2) << '\n';
+  if (!out) throw mxr::Error("cannot write '" + path + "'");
+}
+
+// SIGINT stops the sources and lets the graph drain; a second one ends the process.
+// Signals are taken by this thread with sigtimedwait, so no handler touches the run.
+class Monitor {
+ public:
+  Monitor(mxr::Scheduler& s, bool progress) : scheduler_(s), progress_(progress) {
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~Monitor() {
+    done_ = true;
+    thread_.join();
+    if (drawn_) std::fputs("\n", stderr);
+  }
+
+ private:
+  void loop() {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    timespec tick{0, 100'000'000};
+    int interrupts = 0;
+    while (!done_) {
+      if (sigtimedwait(&set, nullptr, &tick) > 0) {
+        if (++interrupts > 1) std::_Exit(130);
+        std::fputs("\ngraphrun: stopping sources, draining (Ctrl-C again to quit now)\n", stderr);
+        scheduler_.request_stop();
+      }
+      if (progress_) draw();
+    }
+  }
+  void draw() {
+    std::int64_t total = scheduler_.progress_total(), done = scheduler_.progress_done();
+    if (total <= 0) return;
+    int width = 40, filled = static_cast<int>(width * std::min<std::int64_t>(done, total) / total);
+    std::fprintf(stderr, "\r[%s%s] %lld/%lld", std::string(filled, '#').c_str(),
+                 std::string(width - filled, ' ').c_str(), static_cast<long long>(done),
+                 static_cast<long long>(total));
+    drawn_ = true;
+  }
+
+  mxr::Scheduler& scheduler_;
+  bool progress_;
+  std::atomic<bool> done_{false};
+  bool drawn_ = false;
+  std::thread thread_;
+};
+
+struct RunArgs {
+  std::string graph;
+  std::vector<std::string> sets;
+  std::int64_t frames = -1;
+  bool stats = false, quiet = false;
+  std::string stats_json, trace;
+};
+
+int run(const RunArgs& a) {
+  const mxr::Registry& registry = mxr::builtin_registry();
+  mxr::Graph graph;
+  try {
+    graph = mxr::load_graph_file(a.graph, registry, a.sets);
+  } catch (const mxr::GraphError& e) {
+    for (const auto& m : e.messages()) std::cerr << m << '\n';
+    return kInvalid;
+  }
+  mxr::Scheduler scheduler(graph, {a.frames, !a.trace.empty()});
+  try {
+    scheduler.open();
+  } catch (const std::exception& e) {
+    std::cerr << a.graph << ": " << e.what() << '\n';
+    return kRuntimeFailure;
+  }
+  int code = kOk;
+  {
+    Monitor monitor(scheduler, !a.quiet && isatty(STDERR_FILENO));
+    try {
+      scheduler.run();
+    } catch (const std::exception& e) {
+      std::cerr << a.graph << ": " << e.what() << '\n';
+      code = kRuntimeFailure;
+    }
+  }
+  mxr::RunStats stats = scheduler.stats();
+  try {
+    if (a.stats) std::cout << stats.table();
+    if (!a.stats_json.empty()) write_json_file(a.stats_json, stats.to_json());
+    if (!a.trace.empty()) write_json_file(a.trace, scheduler.trace_json());
+  } catch (const std::exception& e) {
+    std::cerr << "graphrun: " << e.what() << '\n';
+    return kRuntimeFailure;
+  }
+  if (!a.quiet)
+    std::fprintf(stderr, "graphrun: %s: %lld frames in %.2f s\n", graph.name.empty() ? a.graph.c_str() : graph.name.c_str(),
+                 static_cast<long long>(stats.frames), stats.wall_s);
+  return code;
+}
+
+int validate(const std::vector<std::string>& files) {
+  int code = kOk;
+  for (const auto& f : files) {
+    try {
+      mxr::load_graph_file(f, mxr::builtin_registry());
+      std::cout << f << ": ok\n";
+    } catch (const mxr::GraphError& e) {
+      for (const auto& m : e.messages()) std::cerr << m << '\n';
+      code = kInvalid;
+    }
+  }
+  return code;
+}
+
+int list_nodes(bool as_json) {
+  const auto all = mxr::builtin_registry().all();
+  if (as_json) {
+    mxr::json j = mxr::json::array();
+    for (const auto* t : all) j.push_back(t->spec.describe());
+    std::cout << j.dump(2) << '\n';
+    return kOk;
+  }
+  for (const auto* t : all) std::printf("%-24s %s\n", t->spec.type.c_str(), t->spec.doc.c_str());
+  return kOk;
+}
+
+int describe(const std::string& type, bool as_json) {
+  const mxr::NodeType* t = mxr::builtin_registry().find(type);
+  if (!t) {
+    std::cerr << "graphrun: unknown node type '" << type << "' (graphrun nodes lists them)\n";
+    return kInvalid;
+  }
+  mxr::json j = t->spec.describe();
+  if (as_json) {
+    std::cout << j.dump(2) << '\n';
+    return kOk;
+  }
+  std::cout << t->spec.type << ": " << t->spec.doc << "\n\ninputs:\n";
+  for (const auto& in : t->spec.inputs)
+    std::printf("  %-16s %-14s %s%s%s\n", in.name.c_str(), in.type.c_str(), in.required ? "" : "(optional) ",
+                in.sync == mxr::Sync::Latest ? "(latest) " : "", in.doc.c_str());
+  std::cout << "outputs:\n";
+  for (const auto& out : t->spec.outputs)
+    std::printf("  %-16s %-14s %s%s\n", out.name.c_str(), out.type.c_str(), out.doc.c_str(),
+                out.type_param.empty() ? "" : (" (type set by " + out.type_param + ")").c_str());
+  std::cout << "params:\n";
+  for (const auto& p : t->spec.params) {
+    std::string range;
+    if (p.min || p.max)
+      range = " [" + (p.min ? mxr::json(*p.min).dump() : std::string("-inf")) + ", " +
+              (p.max ? mxr::json(*p.max).dump() : std::string("inf")) + "]";
+    if (!p.choices.empty()) range = " " + mxr::json(p.choices).dump();
+    std::printf("  %-20s %-8s default %s%s%s\n      %s\n", p.name.c_str(), mxr::to_string(p.kind),
+                p.required() ? "(required)" : p.default_value.dump().c_str(), range.c_str(),
+                p.unit.empty() ? "" : (" " + p.unit).c_str(), p.doc.c_str());
+  }
+  return kOk;
+}
+
+int dot(const std::string& file) {
+  mxr::Graph g;
+  try {
+    g = mxr::load_graph_file(file, mxr::builtin_registry());
+  } catch (const mxr::GraphError& e) {
+    for (const auto& m : e.messages()) std::cerr << m << '\n';
+    return kInvalid;
+  }
+  std::cout << "digraph \"" << (g.name.empty() ? file : g.name) << "\" {\n  rankdir=LR;\n  node [shape=box, fontname=\"Helvetica\"];\n";
+  for (std::size_t p = 0; p < g.partitions.size(); ++p) {
+    std::cout << "  subgraph cluster_" << p << " {\n    label=\"" << g.partitions[p].name
+              << (g.partitions[p].main_thread ? " (main thread)" : "") << "\";\n";
+    for (const auto& n : g.nodes)
+      if (n.partition == static_cast<int>(p))
+        std::cout << "    \"" << n.id << "\" [label=\"" << n.id << "\\n" << n.type->spec.type << "\"];\n";
+    std::cout << "  }\n";
+  }
+  for (const auto& e : g.edges)
+    std::cout << "  \"" << g.nodes[e.from.node].id << "\" -> \"" << g.nodes[e.to.node].id << "\" [label=\""
+              << g.nodes[e.from.node].type->spec.outputs[e.from.port].name << " -> "
+              << g.nodes[e.to.node].type->spec.inputs[e.to.port].name << "\\n" << e.type
+              << (e.queue.policy == mxr::QueuePolicy::Block ? "" : std::string(" ") + mxr::to_string(e.queue.policy))
+              << "\"];\n";
+  std::cout << "}\n";
+  return kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Taken by the monitor thread with sigtimedwait; blocked before any thread starts.
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+
+  CLI::App app{"graphrun: run and inspect mxr dataflow graphs"};
+  app.require_subcommand(1);
+  RunArgs r;
+  auto* run_cmd = app.add_subcommand("run", "run a graph");
+  run_cmd->add_option("graph", r.graph, "graph file")->required();
+  run_cmd->add_option("--set", r.sets, "override a param: ID.PARAM=VALUE (JSON, else a string)");
+  run_cmd->add_option("--frames", r.frames, "cap every source at N frames")->check(CLI::NonNegativeNumber);
+  run_cmd->add_flag("--stats", r.stats, "print per-node and per-edge statistics");
+  run_cmd->add_option("--stats-json", r.stats_json, "write statistics as JSON to FILE");
+  run_cmd->add_option("--trace", r.trace, "write a Chrome trace-event JSON to FILE (Perfetto)");
+  run_cmd->add_flag("--quiet", r.quiet, "no progress or summary on stderr");
+
+  std::vector<std::string> files;
+  auto* validate_cmd = app.add_subcommand("validate", "check graph files without running them");
+  validate_cmd->add_option("graphs", files, "graph files")->required();
+
+  bool as_json = false;
+  auto* nodes_cmd = app.add_subcommand("nodes", "list node types");
+  nodes_cmd->add_flag("--json", as_json, "as JSON");
+
+  std::string type;
+  auto* describe_cmd = app.add_subcommand("describe", "ports and params of a node type");
+  describe_cmd->add_option("type", type, "node type")->required();
+  describe_cmd->add_flag("--json", as_json, "as JSON");
+
+  std::string dot_file;
+  auto* dot_cmd = app.add_subcommand("dot", "the graph in Graphviz dot");
+  dot_cmd->add_option("graph", dot_file, "graph file")->required();
+
+  bool base = false;
+  auto* schema_cmd = app.add_subcommand("schema", "JSON Schema of graph files, with every node's params");
+  schema_cmd->add_flag("--base", base, "only the file format (what schemas/graph.schema.json holds)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kInvalid;
+  }
+  try {
+    if (*run_cmd) return run(r);
+    if (*validate_cmd) return validate(files);
+    if (*nodes_cmd) return list_nodes(as_json);
+    if (*describe_cmd) return describe(type, as_json);
+    if (*dot_cmd) return dot(dot_file);
+    if (*schema_cmd) {
+      std::cout << mxr::graph_schema(base ? nullptr : &mxr::builtin_registry()).dump(2) << '\n';
+      return kOk;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "graphrun: " << e.what() << '\n';
+    return kRuntimeFailure;
+  }
+  return kInvalid;
+}
