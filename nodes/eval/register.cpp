@@ -1,7 +1,10 @@
+#include "nodes/eval/mask_metrics.hpp"
 #include "nodes/register_all.hpp"
 
 namespace mxr {
 
-void register_eval_nodes(Registry& registry) { (void)registry; }
+void register_eval_nodes(Registry& registry) {
+  registry.add<MaskEvaluator>();
+}
 
 }  // namespace mxr

@@ -6,4 +6,4 @@ add_library(mxr_extract STATIC
   register.cpp
   shadow.cpp
 )
-target_link_libraries(mxr_extract PUBLIC mxr_types)
+target_link_libraries(mxr_extract PUBLIC mxr_types opencv_video)

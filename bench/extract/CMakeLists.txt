@@ -1,0 +1,1 @@
+mxr_add_bench(bench_extract bench_extract.cpp LIBS mxr_extract)

@@ -1,0 +1,9 @@
+mxr_add_test(test_extract
+  test_colour.cpp
+  test_foreground.cpp
+  test_shadow.cpp
+  test_morph.cpp
+  test_mask_ops.cpp
+  test_mask_metrics.cpp
+  LIBS mxr_extract mxr_eval
+)
