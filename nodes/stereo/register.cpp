@@ -1,7 +1,16 @@
 #include "nodes/register_all.hpp"
+#include "nodes/stereo/nodes.hpp"
 
 namespace mxr {
 
-void register_stereo_nodes(Registry& registry) { (void)registry; }
+void register_stereo_nodes(Registry& registry) {
+  registry.add<stereo::CalibrateNode>();
+  registry.add<stereo::RectifyNode>();
+  registry.add<stereo::BlockMatchNode>();
+  registry.add<stereo::OpenCvBmNode>();
+  registry.add<stereo::OpenCvSgbmNode>();
+  registry.add<stereo::DepthNode>();
+  registry.add<stereo::ColorizeNode>();
+}
 
 }  // namespace mxr

@@ -1,0 +1,203 @@
+// The block matcher's row loop, written once over an `Ops` policy that does the work on a
+// run of disparities (a plain loop, or SIMD). Included by block_match.cpp (baseline
+// instruction set) and block_match_avx2.cpp (compiled with -mavx2); everything here has
+// internal linkage so the two compilations never merge.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "nodes/stereo/block_match.hpp"
+
+namespace mxr::stereo::kernel {
+
+inline constexpr std::int16_t kInvalid = std::numeric_limits<std::int16_t>::min();
+
+// What one band of rows needs: the prefiltered images, the texture map and the output.
+struct Frame {
+  const cv::Mat* left;     // CV_8UC1 prefiltered left
+  const cv::Mat* right;    // CV_8UC1 prefiltered right, mirrored, padded by `pad` each side
+  const cv::Mat* texture;  // CV_32SC1 window sums of texture, or empty
+  cv::Mat* out;            // CV_16SC1 disparity * 16, kInvalid where none
+  int pad;
+  int x_min, x_max;  // the columns with a full window and search range
+  const std::uint8_t* zero_left;
+  const std::uint8_t* zero_right;
+};
+
+// Per-thread running sums. T is the cost type (uint16_t or uint32_t).
+template <class T>
+struct Band {
+  std::vector<T> col;              // [x][d]: SAD of column x over the window's rows
+  std::vector<T> sad;              // [d]: SAD of the current window
+  std::vector<T> right_cost;       // [mirrored right x]: best cost seen for that right pixel
+  std::vector<T> right_disp;       // and its disparity
+  std::vector<std::int16_t> best;  // integer disparity per column of the row, -1 = none
+
+  void resize(int width, int pad, int ndisp) {
+    col.assign(static_cast<std::size_t>(width) * ndisp, 0);
+    sad.assign(ndisp, 0);
+    right_cost.assign(width + 2 * pad, 0);
+    right_disp.assign(width + 2 * pad, 0);
+    best.assign(width, -1);
+  }
+};
+
+// block_match_avx2.cpp: the row loop compiled for AVX2.
+void match_rows_avx2(const BlockMatchParams& p, const Frame& f, Band<std::uint16_t>& b, int y0,
+                     int y1);
+void match_rows_avx2(const BlockMatchParams& p, const Frame& f, Band<std::uint32_t>& b, int y0,
+                     int y1);
+
+namespace {
+
+inline std::uint8_t absdiff(std::uint8_t a, std::uint8_t b) {
+  return static_cast<std::uint8_t>(std::max(a, b) - std::min(a, b));
+}
+
+// Plain loops over d; the compiler vectorises them for whatever target it compiles for.
+template <class T>
+struct LoopOps {
+  // Column sums gain |la - ra[d]|, lose |ls - rs[d]|; the window sum gains the new column
+  // and loses `old` (when not null).
+  static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* __restrict ra,
+                     const std::uint8_t* __restrict rs, T* __restrict cx,
+                     const T* __restrict old, T* __restrict sad, int n) {
+    if (old) {
+      for (int d = 0; d < n; ++d) {
+        const T c = T(cx[d] + absdiff(la, ra[d]) - absdiff(ls, rs[d]));
+        cx[d] = c;
+        sad[d] = T(sad[d] + c - old[d]);
+      }
+    } else {
+      for (int d = 0; d < n; ++d) {
+        const T c = T(cx[d] + absdiff(la, ra[d]) - absdiff(ls, rs[d]));
+        cx[d] = c;
+        sad[d] = T(sad[d] + c);
+      }
+    }
+  }
+  // The lowest cost and the lowest disparity that has it.
+  static int winner(const T* __restrict sad, int n, T& best_cost) {
+    T m = std::numeric_limits<T>::max();
+    for (int d = 0; d < n; ++d) m = std::min(m, sad[d]);
+    T best = T(n);
+    for (int d = 0; d < n; ++d) best = std::min(best, sad[d] == m ? T(d) : T(n));
+    best_cost = m;
+    return best;
+  }
+  // No disparity but the best and its neighbours costs at most t.
+  static bool unique(const T* __restrict sad, int n, T t, int best) {
+    T close = 0;
+    for (int d = 0; d < n; ++d)
+      close = T(close + ((sad[d] <= t) & (unsigned(d - best + 1) > 2u) ? 1 : 0));
+    return close == 0;
+  }
+  // Right pixel j = base + d keeps the lowest cost any left pixel offered it.
+  static void right_update(const T* __restrict sad, T* __restrict rc, T* __restrict rd, int n) {
+    for (int d = 0; d < n; ++d) {
+      const bool lower = sad[d] < rc[d];
+      rc[d] = lower ? sad[d] : rc[d];
+      rd[d] = lower ? T(d) : rd[d];
+    }
+  }
+};
+
+// Rows [y0, y1) of the output.
+template <class T, class Ops>
+void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, int y1) {
+  const int height = f.left->rows;
+  const int ndisp = p.num_disparities, r = p.block_size / 2, w = p.block_size;
+  y0 = std::max(y0, r);
+  y1 = std::min(y1, height - r);
+  if (y0 >= y1 || f.x_min > f.x_max) return;
+  // Right pixel x - min_disparity - d sits at mirrored column base0 - x + d.
+  const int base0 = f.left->cols - 1 + p.min_disparity + f.pad;
+  const int c0 = f.x_min - r, c1 = f.x_max + r;  // the columns the windows use
+  T* col = b.col.data();
+  T* sad = b.sad.data();
+  const bool lr = p.lr_check >= 0;
+  const int tex_threshold = f.texture->empty() ? 0 : p.texture_threshold;
+
+  // Column sums over rows y0 - r .. y0 + r - 1; each output row then adds row y + r and
+  // removes row y - r - 1 (a zero row for the band's first output row).
+  std::fill(b.col.begin(), b.col.end(), T(0));
+  for (int y = y0 - r; y < y0 + r; ++y) {
+    const std::uint8_t* lrow = f.left->ptr<std::uint8_t>(y);
+    const std::uint8_t* rrow = f.right->ptr<std::uint8_t>(y);
+    for (int x = c0; x <= c1; ++x)
+      Ops::update(lrow[x], 0, rrow + base0 - x, f.zero_right, col + std::size_t(x) * ndisp,
+                  nullptr, sad, ndisp);
+  }
+
+  for (int y = y0; y < y1; ++y) {
+    const std::uint8_t* ladd = f.left->ptr<std::uint8_t>(y + r);
+    const std::uint8_t* radd = f.right->ptr<std::uint8_t>(y + r);
+    const std::uint8_t* lsub = y > y0 ? f.left->ptr<std::uint8_t>(y - r - 1) : f.zero_left;
+    const std::uint8_t* rsub = y > y0 ? f.right->ptr<std::uint8_t>(y - r - 1) : f.zero_right;
+    const std::int32_t* tex = tex_threshold > 0 ? f.texture->ptr<std::int32_t>(y) : nullptr;
+    std::int16_t* out = f.out->ptr<std::int16_t>(y);
+    std::fill(b.sad.begin(), b.sad.end(), T(0));
+    if (lr) {
+      std::fill(b.right_cost.begin(), b.right_cost.end(), std::numeric_limits<T>::max());
+      std::fill(b.right_disp.begin(), b.right_disp.end(), T(0));
+    }
+
+    for (int xc = c0; xc <= c1; ++xc) {
+      // Column xc enters the window of pixel x = xc - r; column xc - w leaves it.
+      Ops::update(ladd[xc], lsub[xc], radd + base0 - xc, rsub + base0 - xc,
+                  col + std::size_t(xc) * ndisp,
+                  xc - w >= c0 ? col + std::size_t(xc - w) * ndisp : nullptr, sad, ndisp);
+      const int x = xc - r;
+      if (x < f.x_min) continue;
+
+      T best_cost;
+      const int bd = Ops::winner(sad, ndisp, best_cost);
+      if (lr)
+        Ops::right_update(sad, b.right_cost.data() + base0 - x, b.right_disp.data() + base0 - x,
+                          ndisp);
+
+      bool ok = tex == nullptr || tex[x] >= tex_threshold;
+      if (ok && p.uniqueness_ratio > 0) {
+        // No disparity other than the best and its neighbours within the ratio.
+        // uniqueness_ratio <= 100 and costs below 2^25 keep this within 32 bits.
+        const std::uint32_t thresh = best_cost + std::uint32_t(best_cost) * p.uniqueness_ratio / 100;
+        const T t = static_cast<T>(std::min<std::uint32_t>(thresh, std::numeric_limits<T>::max()));
+        ok = Ops::unique(sad, ndisp, t, bd);
+      }
+      if (!ok) {
+        out[x] = kInvalid;
+        b.best[x] = -1;
+        continue;
+      }
+      int d16 = (p.min_disparity + bd) * 16;
+      if (p.subpixel && bd > 0 && bd < ndisp - 1) {
+        // Parabola through the best cost and its two neighbours.
+        const float cm = sad[bd - 1], c = sad[bd], cp = sad[bd + 1];
+        const float denom = cm - 2 * c + cp;
+        if (denom > 0) {
+          const float shift = 8 * (cm - cp) / denom;  // in 1/16 px, within +-8
+          d16 += static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f));
+        }
+      }
+      out[x] = static_cast<std::int16_t>(d16);
+      b.best[x] = static_cast<std::int16_t>(bd);
+    }
+
+    if (lr) {
+      // The right pixel this one matched must match back within lr_check.
+      const T* rd = b.right_disp.data();
+      for (int x = f.x_min; x <= f.x_max; ++x) {
+        const int bd = b.best[x];
+        if (bd >= 0 && std::abs(int(rd[base0 - x + bd]) - bd) > p.lr_check) out[x] = kInvalid;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mxr::stereo::kernel

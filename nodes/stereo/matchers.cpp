@@ -1,0 +1,223 @@
+// Node wrappers of the three matchers: mxr's block matcher, cv::StereoBM, cv::StereoSGBM.
+#include <cmath>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+
+#include "nodes/stereo/nodes.hpp"
+#include "runtime/error.hpp"
+
+namespace mxr::stereo {
+
+namespace {
+
+std::string multiple_of_16(const json& v) {
+  return v.get<std::int64_t>() % 16 == 0
+             ? ""
+             : "must be a multiple of 16 (got " + std::to_string(v.get<std::int64_t>()) + ")";
+}
+std::string odd(const json& v) {
+  return v.get<std::int64_t>() % 2 == 1 ? ""
+                                        : "must be odd (got " + std::to_string(v.get<std::int64_t>()) + ")";
+}
+
+// The params every matcher has, under the same names.
+NodeSpec& common_params(NodeSpec& s, int min_block, int default_block) {
+  return s
+      .param("num_disparities", ParamKind::Int, 64, "disparities searched, from min_disparity up")
+      .range(16, 256)
+      .unit("px")
+      .check(multiple_of_16)
+      .param("min_disparity", ParamKind::Int, 0, "smallest disparity searched")
+      .range(-1024, 1024)
+      .unit("px")
+      .param("block_size", ParamKind::Int, default_block, "matching window edge (odd)")
+      .range(min_block, 41)
+      .unit("px")
+      .check(odd)
+      .param("prefilter_cap", ParamKind::Int, 31, "prefiltered values are clamped to +-cap")
+      .range(1, 63)
+      .param("uniqueness_ratio", ParamKind::Int, 15,
+             "reject unless every other disparity (but the best +-1) costs this % more")
+      .range(0, 100)
+      .unit("%")
+      .param("speckle_window", ParamKind::Int, 0,
+             "blobs of similar disparity up to this size are removed (0 = off)")
+      .range(0, std::nullopt)
+      .unit("px")
+      .param("speckle_range", ParamKind::Int, 2, "largest disparity step inside one blob")
+      .range(0, std::nullopt)
+      .unit("px")
+      .param("lr_check", ParamKind::Int, -1,
+             "left-right consistency: largest |dL - dR| kept (-1 = off)")
+      .range(-1, std::nullopt)
+      .unit("px");
+}
+
+void check_pair(const cv::Mat& left, const cv::Mat& right) {
+  if (left.size() != right.size())
+    throw Error("left is " + std::to_string(left.cols) + "x" + std::to_string(left.rows) +
+                " but right is " + std::to_string(right.cols) + "x" + std::to_string(right.rows));
+  for (const cv::Mat* m : {&left, &right})
+    if (m->depth() != CV_8U || (m->channels() != 1 && m->channels() != 3))
+      throw Error("matchers need 8-bit BGR or grey images, got " + to_json(*m)["type"].get<std::string>());
+  if (left.type() != right.type()) throw Error("left and right differ in type");
+}
+
+const cv::Mat& grey(const cv::Mat& image, cv::Mat& buffer) {
+  if (image.channels() == 1) return image;
+  cv::cvtColor(image, buffer, cv::COLOR_BGR2GRAY);
+  return buffer;
+}
+
+// OpenCV's fixed-point disparity (16 * d, (min_disparity - 1) * 16 where none) to float
+// pixels with NaN where none.
+void fixed_to_float(const cv::Mat& fixed, int min_disparity, cv::Mat& out) {
+  const int invalid = (min_disparity - 1) * 16;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int y = 0; y < fixed.rows; ++y) {
+    const std::int16_t* s = fixed.ptr<std::int16_t>(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < fixed.cols; ++x) o[x] = s[x] <= invalid ? nan : s[x] * (1.0f / 16);
+  }
+}
+
+int integer(const Params& p, const char* name) { return static_cast<int>(p.integer(name)); }
+
+}  // namespace
+
+NodeSpec BlockMatchNode::spec() {
+  NodeSpec s("stereo.block_match",
+             "mxr's SAD block matcher (thesis 4.3.1): prefilter, running-sum SAD, postfilters");
+  s.input(kLeft, "image.bgr8", "rectified left image (BGR or grey)")
+      .input(kRight, "image.bgr8", "rectified right image, same size")
+      .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
+  common_params(s, 5, 9)
+      .param("prefilter", ParamKind::Enum, "normalized_response",
+             "normalized_response: pixel minus local mean; xsobel: horizontal Sobel; none")
+      .choices({"normalized_response", "xsobel", "none"})
+      .param("prefilter_size", ParamKind::Int, 9, "normalized_response window (odd)")
+      .range(5, 255)
+      .check(odd)
+      .param("texture_threshold", ParamKind::Int, 10,
+             "windows whose summed texture is below this give no result")
+      .range(0, std::nullopt)
+      .param("subpixel", ParamKind::Bool, true, "parabola fit through the best cost's neighbours")
+      .param("threads", ParamKind::Int, 1, "row bands matched in parallel")
+      .range(1, 64);
+  return s;
+}
+
+void BlockMatchNode::open(const Params& p, OpenContext&) {
+  BlockMatchParams b;
+  b.num_disparities = integer(p, "num_disparities");
+  b.min_disparity = integer(p, "min_disparity");
+  b.block_size = integer(p, "block_size");
+  const std::string pf = p.str("prefilter");
+  b.prefilter = pf == "xsobel" ? Prefilter::XSobel
+                : pf == "none" ? Prefilter::None
+                               : Prefilter::NormalizedResponse;
+  b.prefilter_size = integer(p, "prefilter_size");
+  b.prefilter_cap = integer(p, "prefilter_cap");
+  b.texture_threshold = integer(p, "texture_threshold");
+  b.uniqueness_ratio = integer(p, "uniqueness_ratio");
+  b.speckle_window = integer(p, "speckle_window");
+  b.speckle_range = integer(p, "speckle_range");
+  b.lr_check = integer(p, "lr_check");
+  b.subpixel = p.flag("subpixel");
+  b.threads = integer(p, "threads");
+  matcher_ = std::make_unique<BlockMatcher>(b);
+}
+
+void BlockMatchNode::process(Context& ctx) {
+  const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
+  check_pair(left, right);
+  cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);
+  matcher_->compute(grey(left, left_grey_), grey(right, right_grey_), disparity);
+  ctx.emit(kDisparity, std::move(disparity));
+}
+
+NodeSpec OpenCvBmNode::spec() {
+  NodeSpec s("stereo.opencv_bm", "cv::StereoBM block matcher, for comparison");
+  s.input(kLeft, "image.bgr8", "rectified left image (BGR or grey)")
+      .input(kRight, "image.bgr8", "rectified right image, same size")
+      .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
+  common_params(s, 5, 9)
+      .param("prefilter", ParamKind::Enum, "normalized_response",
+             "normalized_response or xsobel (StereoBM has no 'none')")
+      .choices({"normalized_response", "xsobel"})
+      .param("prefilter_size", ParamKind::Int, 9, "normalized_response window (odd)")
+      .range(5, 255)
+      .check(odd)
+      .param("texture_threshold", ParamKind::Int, 10,
+             "windows whose summed texture is below this give no result")
+      .range(0, std::nullopt);
+  return s;
+}
+
+void OpenCvBmNode::open(const Params& p, OpenContext&) {
+  bm_ = cv::StereoBM::create(integer(p, "num_disparities"), integer(p, "block_size"));
+  bm_->setMinDisparity(integer(p, "min_disparity"));
+  bm_->setPreFilterType(p.str("prefilter") == "xsobel" ? cv::StereoBM::PREFILTER_XSOBEL
+                                                       : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
+  bm_->setPreFilterSize(integer(p, "prefilter_size"));
+  bm_->setPreFilterCap(integer(p, "prefilter_cap"));
+  bm_->setTextureThreshold(integer(p, "texture_threshold"));
+  bm_->setUniquenessRatio(integer(p, "uniqueness_ratio"));
+  bm_->setSpeckleWindowSize(integer(p, "speckle_window"));
+  // StereoBM compares speckle disparities in its 1/16 px units.
+  bm_->setSpeckleRange(integer(p, "speckle_range") * 16);
+  bm_->setDisp12MaxDiff(integer(p, "lr_check"));
+}
+
+void OpenCvBmNode::process(Context& ctx) {
+  const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
+  check_pair(left, right);
+  bm_->compute(grey(left, left_grey_), grey(right, right_grey_), fixed_);
+  cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);
+  fixed_to_float(fixed_, bm_->getMinDisparity(), disparity);
+  ctx.emit(kDisparity, std::move(disparity));
+}
+
+NodeSpec OpenCvSgbmNode::spec() {
+  NodeSpec s("stereo.opencv_sgbm", "cv::StereoSGBM semi-global matcher, for comparison");
+  s.input(kLeft, "image.bgr8", "rectified left image (BGR or grey)")
+      .input(kRight, "image.bgr8", "rectified right image, same size")
+      .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
+  common_params(s, 1, 5)
+      .param("p1", ParamKind::Int, 0, "penalty for a 1 px disparity step (0 = 8 * channels * block^2)")
+      .range(0, std::nullopt)
+      .param("p2", ParamKind::Int, 0, "penalty for larger steps (0 = 32 * channels * block^2)")
+      .range(0, std::nullopt)
+      .param("mode", ParamKind::Enum, "sgbm", "sgbm (5 paths), hh (8 paths), sgbm_3way, hh4")
+      .choices({"sgbm", "hh", "sgbm_3way", "hh4"});
+  return s;
+}
+
+void OpenCvSgbmNode::open(const Params& p, OpenContext&) {
+  const int block = integer(p, "block_size");
+  const std::string mode = p.str("mode");
+  // The penalties are scaled for 3 channels: the node matches the BGR images.
+  const int p1 = integer(p, "p1") ? integer(p, "p1") : 8 * 3 * block * block;
+  const int p2 = integer(p, "p2") ? integer(p, "p2") : 32 * 3 * block * block;
+  if (p2 <= p1)
+    throw Error("p2 (" + std::to_string(p2) + ") must be larger than p1 (" + std::to_string(p1) + ")");
+  sgbm_ = cv::StereoSGBM::create(
+      integer(p, "min_disparity"), integer(p, "num_disparities"), block, p1, p2,
+      integer(p, "lr_check"), integer(p, "prefilter_cap"), integer(p, "uniqueness_ratio"),
+      integer(p, "speckle_window"), integer(p, "speckle_range"),
+      mode == "hh"          ? cv::StereoSGBM::MODE_HH
+      : mode == "sgbm_3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
+      : mode == "hh4"       ? cv::StereoSGBM::MODE_HH4
+                            : cv::StereoSGBM::MODE_SGBM);
+}
+
+void OpenCvSgbmNode::process(Context& ctx) {
+  const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
+  check_pair(left, right);
+  sgbm_->compute(left, right, fixed_);
+  cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);
+  fixed_to_float(fixed_, sgbm_->getMinDisparity(), disparity);
+  ctx.emit(kDisparity, std::move(disparity));
+}
+
+}  // namespace mxr::stereo
