@@ -95,27 +95,27 @@ Params validate_params(const NodeSpec& spec, const json& given, const std::strin
                        std::vector<Diagnostic>& problems) {
   json values = json::object();
   if (!given.is_object()) {
-    problems.push_back({pointer, "", "params must be an object, got " + type_of(given)});
+    problems.push_back({pointer, "", "", "params must be an object, got " + type_of(given), false});
     return Params(values);
   }
   std::vector<std::string> names;
   for (const auto& p : spec.params) names.push_back(p.name);
   for (const auto& [key, value] : given.items()) {
     if (!spec.find_param(key))
-      problems.push_back({pointer + "/" + pointer_token(key), "",
-                          "unknown param '" + key + "' for " + spec.type + hint(key, names)});
+      problems.push_back({pointer + "/" + pointer_token(key), "", "",
+                          "unknown param '" + key + "' for " + spec.type + hint(key, names), true});
   }
   for (const ParamSpec& p : spec.params) {
     auto it = given.find(p.name);
     if (it == given.end()) {
       if (p.required())
-        problems.push_back({pointer, "", "missing required param '" + p.name + "' (" + to_string(p.kind) + ")"});
+        problems.push_back({pointer, "", "", "missing required param '" + p.name + "' (" + to_string(p.kind) + ")", false});
       else
         values[p.name] = p.default_value;
       continue;
     }
     if (std::string err = p.validate(*it); !err.empty())
-      problems.push_back({pointer + "/" + pointer_token(p.name), "", err});
+      problems.push_back({pointer + "/" + pointer_token(p.name), "", "", err, false});
     else
       values[p.name] = *it;
   }
@@ -150,8 +150,15 @@ class Loader {
   }
 
  private:
-  void problem(std::string pointer, std::string message, std::string node_id = "") {
-    problems_.push_back({std::move(pointer), std::move(node_id), std::move(message)});
+  void problem(std::string pointer, std::string message, std::string node_id = "", std::string node_type = "") {
+    problems_.push_back({std::move(pointer), std::move(node_id), std::move(node_type), std::move(message), false});
+  }
+  void key_problem(std::string pointer, std::string message, std::string node_id = "", std::string node_type = "") {
+    problems_.push_back({std::move(pointer), std::move(node_id), std::move(node_type), std::move(message), true});
+  }
+  // Problems about node n of graph_.nodes.
+  void node_problem(int n, std::string pointer, std::string message) {
+    problem(std::move(pointer), std::move(message), graph_.nodes[n].id, graph_.nodes[n].type->spec.type);
   }
 
   void apply_overrides(const std::vector<std::string>& overrides) {
@@ -188,7 +195,7 @@ class Loader {
                                                  "partitions", "nodes", "edges", "ui"};
     for (const auto& [key, v] : doc.items())
       if (std::find(top.begin(), top.end(), key) == top.end())
-        problem("/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, top));
+        key_problem("/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, top));
     if (doc.value("format", json()) != json("mxr.graph"))
       problem("/format", "expected \"mxr.graph\", got " + (doc.contains("format") ? doc["format"].dump() : std::string("nothing")));
     if (doc.value("version", json()) != json(1))
@@ -228,7 +235,7 @@ class Loader {
               if (!v.is_boolean()) problem(ptr + "/main_thread", "expected a boolean, got " + v.dump());
               else spec.main_thread = v.get<bool>();
             } else if (key != "doc") {
-              problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"threads", "main_thread", "doc"}));
+              key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"threads", "main_thread", "doc"}));
             }
           }
           if (spec.main_thread && p.contains("threads"))
@@ -260,37 +267,43 @@ class Loader {
     for (std::size_t i = 0; i < nodes.size(); ++i) {
       std::string ptr = "/nodes/" + std::to_string(i);
       const json& n = nodes[i];
-      node_index_.push_back(-1);
       if (!n.is_object()) {
         problem(ptr, "expected a node object, got " + type_of(n));
         continue;
       }
-      std::string id;
+      NodeInstance inst;
+      inst.pointer = ptr;
+      std::string tname;  // the type, when it is a known one
+      if (!n.contains("type") || !n["type"].is_string()) {
+        problem(ptr, "a node needs a string 'type'");
+      } else {
+        std::string t = n["type"].get<std::string>();
+        inst.type = registry_.find(t);
+        if (inst.type) tname = t;
+      }
+      std::string& id = inst.id;
+      bool duplicate = false;
       if (!n.contains("id") || !n["id"].is_string() || n["id"].get<std::string>().empty()) {
-        problem(ptr, "a node needs a non-empty string 'id'");
+        problem(ptr, "a node needs a non-empty string 'id'", "", tname);
       } else {
         id = n["id"].get<std::string>();
         bool ok = std::all_of(id.begin(), id.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'; });
-        if (!ok) problem(ptr + "/id", "node ids use letters, digits, '_' and '-' (got \"" + id + "\")", id);
-        if (auto it = seen.find(id); it != seen.end())
-          problem(ptr + "/id", "duplicate node id (first at " + location(it->second) + ")", id);
-        else
+        if (!ok) problem(ptr + "/id", "node ids use letters, digits, '_' and '-' (got \"" + id + "\")", id, tname);
+        if (auto it = seen.find(id); it != seen.end()) {
+          problem(ptr + "/id", "duplicate node id (first at " + location(it->second) + ")", id, tname);
+          duplicate = true;
+        } else {
           seen[id] = ptr + "/id";
+        }
+      }
+      if (n.contains("type") && n["type"].is_string() && !inst.type) {
+        std::string t = n["type"].get<std::string>();
+        problem(ptr + "/type", "unknown node type '" + t + "'" + hint(t, types), id);
       }
       for (const auto& [key, v] : n.items()) {
         static const std::vector<std::string> keys = {"id", "type", "partition", "params", "on_error", "ui", "doc"};
         if (std::find(keys.begin(), keys.end(), key) == keys.end())
-          problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys), id);
-      }
-      NodeInstance inst;
-      inst.id = id;
-      inst.pointer = ptr;
-      if (!n.contains("type") || !n["type"].is_string()) {
-        problem(ptr, "a node needs a string 'type'", id);
-      } else {
-        std::string t = n["type"].get<std::string>();
-        inst.type = registry_.find(t);
-        if (!inst.type) problem(ptr + "/type", "unknown node type '" + t + "'" + hint(t, types), id);
+          key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys), id, tname);
       }
       if (n.contains("partition")) {
         const json& p = n["partition"];
@@ -298,7 +311,7 @@ class Loader {
         std::vector<std::string> names;
         for (const auto& ps : graph_.partitions) names.push_back(ps.name);
         if (idx < 0)
-          problem(ptr + "/partition", "unknown partition " + p.dump() + hint(p.is_string() ? p.get<std::string>() : "", names), id);
+          problem(ptr + "/partition", "unknown partition " + p.dump() + hint(p.is_string() ? p.get<std::string>() : "", names), id, tname);
         inst.partition = idx;
       } else {
         inst.partition = default_partition();
@@ -306,17 +319,15 @@ class Loader {
       if (n.contains("on_error")) {
         const json& e = n["on_error"];
         if (e == json("skip")) inst.on_error = OnError::Skip;
-        else if (e != json("stop")) problem(ptr + "/on_error", "expected \"stop\" or \"skip\", got " + e.dump(), id);
+        else if (e != json("stop")) problem(ptr + "/on_error", "expected \"stop\" or \"skip\", got " + e.dump(), id, tname);
       }
       if (inst.type) {
         std::vector<Diagnostic> ps;
         inst.params = validate_params(inst.type->spec, n.value("params", json::object()), ptr + "/params", ps);
-        for (auto& d : ps) problem(d.pointer, d.message, id);
+        for (auto& d : ps) problems_.push_back({d.pointer, id, tname, d.message, d.at_key});
       }
-      if (inst.type && !id.empty()) {
-        node_index_.back() = static_cast<int>(graph_.nodes.size());
-        graph_.nodes.push_back(std::move(inst));
-      }
+      // A node that cannot be built is left out, so that it causes no further errors.
+      if (inst.type && !id.empty() && !duplicate && inst.partition >= 0) graph_.nodes.push_back(std::move(inst));
     }
   }
 
@@ -356,9 +367,8 @@ class Loader {
       if (ports[i].name == port) return {node, static_cast<int>(i)};
     std::vector<std::string> names;
     for (const auto& p : ports) names.push_back(p.name);
-    problem(ptr, std::string("node '") + id + "' (" + spec.type + ") has no " + (output ? "output" : "input") +
-                     " '" + port + "'" + (names.empty() ? std::string(" (it has none)") : hint(port, names)),
-            id);
+    node_problem(node, ptr, std::string("has no ") + (output ? "output" : "input") + " '" + port + "'" +
+                                (names.empty() ? std::string(" (it has none)") : hint(port, names)));
     return {};
   }
 
@@ -377,7 +387,7 @@ class Loader {
       for (const auto& [key, v] : e.items()) {
         static const std::vector<std::string> keys = {"from", "to", "queue", "ui", "doc"};
         if (std::find(keys.begin(), keys.end(), key) == keys.end())
-          problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys));
+          key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys));
       }
       EdgeSpec edge;
       edge.pointer = ptr;
@@ -406,7 +416,7 @@ class Loader {
         else if (v == json("latest")) spec.policy = QueuePolicy::Latest;
         else problem(ptr + "/policy", "expected one of [block, drop_oldest, latest], got " + v.dump());
       } else {
-        problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"capacity", "policy"}));
+        key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"capacity", "policy"}));
       }
     }
     if (spec.policy == QueuePolicy::Latest) {
@@ -442,7 +452,7 @@ class Loader {
       if (!registry_.port_types().compatible(e.type, in.type))
         problem(e.pointer, "type mismatch: " + graph_.port_name(e.from, true) + " gives '" + e.type + "', " +
                                graph_.port_name(e.to, false) + " expects '" + in.type + "'",
-                graph_.nodes[e.to.node].id);
+                graph_.nodes[e.to.node].id, graph_.nodes[e.to.node].type->spec.type);
     }
   }
 
@@ -453,7 +463,7 @@ class Loader {
       if (auto it = connected.find(key); it != connected.end())
         problem(e.pointer + "/to", "input " + graph_.port_name(e.to, false) + " is already connected (by " +
                                        location(it->second) + "); an input takes one edge",
-                graph_.nodes[e.to.node].id);
+                graph_.nodes[e.to.node].id, graph_.nodes[e.to.node].type->spec.type);
       else
         connected[key] = e.pointer;
     }
@@ -462,7 +472,7 @@ class Loader {
       const auto& ins = node.type->spec.inputs;
       for (std::size_t p = 0; p < ins.size(); ++p)
         if (ins[p].required && !connected.count({static_cast<int>(n), static_cast<int>(p)}))
-          problem(node.pointer, "required input '" + ins[p].name + "' (" + ins[p].type + ") is not connected", node.id);
+          node_problem(static_cast<int>(n), node.pointer, "required input '" + ins[p].name + "' (" + ins[p].type + ") is not connected");
     }
   }
 
@@ -484,7 +494,7 @@ class Loader {
           for (; it != stack.end(); ++it) cycle += graph_.nodes[*it].id + " -> ";
           cycle += graph_.nodes[w].id;
           if (reported.insert(cycle).second)
-            problem(graph_.nodes[w].pointer, "cycle " + cycle + " has no util.delay in it", graph_.nodes[w].id);
+            node_problem(w, graph_.nodes[w].pointer, "cycle " + cycle + " has no util.delay in it");
         } else if (state[w] == 0) {
           visit(w);
         }
@@ -496,10 +506,13 @@ class Loader {
       if (state[v] == 0) visit(static_cast<int>(v));
   }
 
-  std::string location(const std::string& pointer) const {
+  TextPos position(const Diagnostic& d) const {
+    return d.at_key ? positions_->key_at(d.pointer) : positions_->at(d.pointer);
+  }
+
+  std::string location(const std::string& pointer, bool at_key = false) const {
     if (auto it = overridden_.find(pointer); it != overridden_.end()) return "--set " + it->second;
-    // An unknown key is reported at the key, anything else at its value.
-    TextPos p = positions_->key_at(pointer);
+    TextPos p = at_key ? positions_->key_at(pointer) : positions_->at(pointer);
     return graph_.file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col);
   }
 
@@ -508,16 +521,13 @@ class Loader {
     std::vector<const Diagnostic*> sorted;
     for (const auto& d : problems_) sorted.push_back(&d);
     std::stable_sort(sorted.begin(), sorted.end(), [&](const Diagnostic* a, const Diagnostic* b) {
-      TextPos pa = positions_->key_at(a->pointer), pb = positions_->key_at(b->pointer);
+      TextPos pa = position(*a), pb = position(*b);
       return std::tie(pa.line, pa.col) < std::tie(pb.line, pb.col);
     });
     for (const Diagnostic* d : sorted) {
-      std::string where = location(d->pointer) + ": " + (d->pointer.empty() ? "/" : d->pointer) + ": ";
-      if (!d->node_id.empty()) {
-        int idx = graph_.find_node(d->node_id);
-        where += "node '" + d->node_id + "'" +
-                 (idx >= 0 ? " (" + graph_.nodes[idx].type->spec.type + ")" : std::string()) + ": ";
-      }
+      std::string where = location(d->pointer, d->at_key) + ": " + (d->pointer.empty() ? "/" : d->pointer) + ": ";
+      if (!d->node_id.empty())
+        where += "node '" + d->node_id + "'" + (d->node_type.empty() ? "" : " (" + d->node_type + ")") + ": ";
       out.push_back(where + d->message);
     }
     return out;
@@ -530,7 +540,6 @@ class Loader {
   std::vector<Diagnostic> problems_;
   std::vector<std::string> override_errors_;
   std::map<std::string, std::string> overridden_;  // pointer -> the --set that wrote it
-  std::vector<int> node_index_;
   int main_partition_ = -1;
 };
 

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Every test: install, build (Release), run the whole suite; then the whole suite again
+# under ASan + UBSan, and the scheduler tests under TSan.
+#   scripts/run_tests.sh           all of it
+#   scripts/run_tests.sh --quick   the Release suite only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+quick=0
+[ "${1:-}" = "--quick" ] && quick=1
+jobs=$(nproc)
+
+scripts/setup.sh build
+ctest --test-dir build --output-on-failure -j"$jobs"
+((quick)) && exit 0
+
+echo "== ASan + UBSan: the whole suite"
+scripts/setup.sh build-asan -DMXR_SANITIZE=address,undefined -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build-asan --output-on-failure -j"$jobs"
+
+echo "== TSan: the scheduler tests"
+MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-tsan --output-on-failure -j"$jobs" -L scheduler

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs what is missing (Debian 12 packages), configures and builds mxr.
+#   scripts/setup.sh [BUILD_DIR] [extra cmake args...]
+# Idempotent: with everything installed and built it only checks, in seconds.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(
+  cmake g++ make pkg-config
+  libopencv-dev libopencv-contrib-dev libeigen3-dev nlohmann-json3-dev
+  doctest-dev libcli11-dev libbenchmark-dev
+  libglfw3-dev libglm-dev libgl-dev libegl-dev libgl1-mesa-dri libegl-mesa0 libtinyobjloader-dev
+  libapriltag-dev
+  xvfb xauth
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}" >&2
+  sudo_cmd=()
+  [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+build=${1:-build}
+shift || true
+jobs=$(nproc)
+if [ ! -f "$build/CMakeCache.txt" ] || [ $# -gt 0 ]; then
+  cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+fi
+cmake --build "$build" -j"$jobs" ${MXR_TARGETS:+--target $MXR_TARGETS}

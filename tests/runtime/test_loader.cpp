@@ -1,0 +1,204 @@
+// The graph loader: every class of mistake is reported as
+//   file:line:col: /json/pointer: node 'id' (type): what, expected vs got
+// and every mistake of a file is reported in one go.
+#include <doctest/doctest.h>
+
+#include "runtime/graph.hpp"
+#include "tests/runtime/test_nodes.hpp"
+
+using namespace mxr;
+using mxr::testing::test_registry;
+
+namespace {
+
+// The messages the loader gives for `text`; empty when it loads.
+std::vector<std::string> problems(const std::string& text, std::vector<std::string> sets = {}) {
+  try {
+    load_graph_text(text, "g.json", test_registry(), sets);
+  } catch (const GraphError& e) {
+    for (const auto& m : e.messages()) MESSAGE(m);  // shown when a check below fails
+    return e.messages();
+  }
+  return {};
+}
+
+std::string one_problem(const std::string& text) {
+  auto p = problems(text);
+  REQUIRE(p.size() == 1);
+  return p[0];
+}
+
+// A valid two-node graph with `extra` spliced into the counter's params.
+std::string counter_graph(const std::string& params) {
+  return R"({"format": "mxr.graph", "version": 1,
+"nodes": [
+  {"id": "src", "type": "source.counter", "params": {)" +
+         params + R"(}},
+  {"id": "out", "type": "sink.null"}
+],
+"edges": [{"from": "src.value", "to": "out.in"}]
+})";
+}
+
+}  // namespace
+
+TEST_CASE("a valid graph loads, with defaults filled in") {
+  Graph g = load_graph_text(counter_graph(R"("count": 3)"), "g.json", test_registry());
+  REQUIRE(g.nodes.size() == 2);
+  CHECK(g.nodes[0].params.integer("count") == 3);
+  CHECK(g.nodes[0].params.number("fps") == 0.0);
+  CHECK(g.edges[0].type == "int");
+}
+
+TEST_CASE("JSON syntax errors give line and column") {
+  std::string msg = one_problem("{\"format\": \"mxr.graph\",\n  \"nodes\": [,]}");
+  CHECK(msg.rfind("g.json:2:13: parse error", 0) == 0);
+}
+
+TEST_CASE("format and version are checked") {
+  auto p = problems(R"({"format": "other", "version": 2, "nodes": []})");
+  REQUIRE(p.size() == 2);
+  CHECK(p[0] == "g.json:1:12: /format: expected \"mxr.graph\", got \"other\"");
+  CHECK(p[1] == "g.json:1:32: /version: expected version 1, got 2");
+}
+
+TEST_CASE("unknown keys are errors, with a hint") {
+  CHECK(one_problem(R"({"format": "mxr.graph", "version": 1, "nodes": [], "edgez": []})") ==
+        "g.json:1:52: /edgez: unknown key 'edgez' (did you mean 'edges'?)");
+}
+
+TEST_CASE("unknown params, bad values, ranges and enums name node, pointer, expected and got") {
+  CHECK(one_problem(counter_graph(R"("cont": 3)")) ==
+        "g.json:3:54: /nodes/0/params/cont: node 'src' (source.counter): unknown param 'cont' for source.counter (did you mean 'count'?)");
+  CHECK(one_problem(counter_graph(R"("count": "many")")) ==
+        "g.json:3:63: /nodes/0/params/count: node 'src' (source.counter): expected an integer, got string \"many\"");
+  CHECK(one_problem(counter_graph(R"("count": -5)")) ==
+        "g.json:3:63: /nodes/0/params/count: node 'src' (source.counter): must be in [-1, inf] (got -5)");
+  CHECK(one_problem(counter_graph(R"("fps": 2.5, "count": 1.5)")) ==
+        "g.json:3:75: /nodes/0/params/count: node 'src' (source.counter): expected an integer, got number 1.5");
+  std::string pattern = R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "t", "type": "source.test_pattern", "params": {"pattern": "zebra"}}]})";
+  CHECK(one_problem(pattern) ==
+        "g.json:2:68: /nodes/0/params/pattern: node 't' (source.test_pattern): expected one of [bars, checkerboard, ball, noise], got \"zebra\"");
+}
+
+TEST_CASE("missing required params are errors") {
+  CHECK(one_problem(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "v", "type": "source.video"}]})") ==
+        "g.json:2:3: /nodes/0/params: node 'v' (source.video): missing required param 'path' (string)");
+}
+
+TEST_CASE("duplicate ids, unknown types and unknown partitions") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "a", "type": "source.counter"},
+  {"id": "a", "type": "source.countr"},
+  {"id": "b", "type": "sink.null", "partition": "gpu"}]})");
+  REQUIRE(p.size() == 3);
+  CHECK(p[0] == "g.json:3:10: /nodes/1/id: node 'a': duplicate node id (first at g.json:2:10)");
+  CHECK(p[1] == "g.json:3:23: /nodes/1/type: node 'a': unknown node type 'source.countr' (did you mean 'source.counter'?)");
+  // The node is left out of the graph, so its unconnected input is not reported as well.
+  CHECK(p[2] == "g.json:4:49: /nodes/2/partition: node 'b' (sink.null): unknown partition \"gpu\" (expected one of: default)");
+}
+
+TEST_CASE("edges: unknown nodes and ports, type mismatches, doubly connected inputs") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "src", "type": "source.counter"},
+  {"id": "img", "type": "source.test_pattern"},
+  {"id": "rec", "type": "test.record"}],
+"edges": [
+  {"from": "src.valu", "to": "rec.in"},
+  {"from": "nope.value", "to": "rec.in"},
+  {"from": "img.image", "to": "rec.in"},
+  {"from": "src.value", "to": "rec.in"}]})");
+  REQUIRE(p.size() == 4);
+  CHECK(p[0] == "g.json:6:12: /edges/0/from: node 'src' (source.counter): has no output 'valu' (did you mean 'value'?)");
+  CHECK(p[1] == "g.json:7:12: /edges/1/from: unknown node 'nope' (expected one of: src, img, rec)");
+  CHECK(p[2] == "g.json:8:3: /edges/2: node 'rec' (test.record): type mismatch: img.image gives 'image.bgr8', rec.in expects 'int'");
+  CHECK(p[3] == "g.json:9:31: /edges/3/to: node 'rec' (test.record): input rec.in is already connected (by g.json:8:3); an input takes one edge");
+}
+
+TEST_CASE("an input connected twice is an error") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "a", "type": "source.counter"},
+  {"id": "rec", "type": "test.record"}],
+"edges": [
+  {"from": "a.value", "to": "rec.in"},
+  {"from": "a.value", "to": "rec.in"}]})");
+  REQUIRE(p.size() == 1);
+  CHECK(p[0] == "g.json:6:29: /edges/1/to: node 'rec' (test.record): input rec.in is already connected (by g.json:5:3); an input takes one edge");
+}
+
+TEST_CASE("any ports take the type of what feeds them") {
+  CHECK(one_problem(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "img", "type": "source.test_pattern"},
+  {"id": "p", "type": "util.passthrough"},
+  {"id": "rec", "type": "test.record"}],
+"edges": [{"from": "img.image", "to": "p.in"}, {"from": "p.out", "to": "rec.in"}]})") ==
+        "g.json:5:48: /edges/1: node 'rec' (test.record): type mismatch: p.out gives 'image.bgr8', rec.in expects 'int'");
+}
+
+TEST_CASE("cycles need a util.delay") {
+  std::string cycle = R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "a", "type": "util.passthrough"},
+  {"id": "b", "type": "util.passthrough"}],
+"edges": [{"from": "a.out", "to": "b.in"}, {"from": "b.out", "to": "a.in"}]})";
+  CHECK(one_problem(cycle) == "g.json:2:3: /nodes/0: node 'a' (util.passthrough): cycle a -> b -> a has no util.delay in it");
+  std::string delayed = R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "a", "type": "util.passthrough"},
+  {"id": "b", "type": "util.delay"}],
+"edges": [{"from": "a.out", "to": "b.in"}, {"from": "b.out", "to": "a.in"}]})";
+  CHECK(problems(delayed).empty());
+}
+
+TEST_CASE("partitions: at most one main thread; queues: policy and capacity") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1,
+"partitions": {"m1": {"main_thread": true}, "m2": {"main_thread": true}, "pool": {"threads": 0}},
+"nodes": [{"id": "a", "type": "source.counter"}, {"id": "b", "type": "sink.null"}],
+"edges": [{"from": "a.value", "to": "b.in", "queue": {"policy": "lifo", "capacity": 0}}]})");
+  REQUIRE(p.size() == 4);
+  CHECK(p[0] == "g.json:2:67: /partitions/m2/main_thread: at most one main-thread partition (already: 'm1')");
+  CHECK(p[1] == "g.json:2:94: /partitions/pool/threads: expected an integer >= 1, got 0");
+  CHECK(p[2] == "g.json:4:65: /edges/0/queue/policy: expected one of [block, drop_oldest, latest], got \"lifo\"");
+  CHECK(p[3] == "g.json:4:85: /edges/0/queue/capacity: expected an integer >= 1, got 0");
+}
+
+TEST_CASE("five mistakes in one file: all five reported, in file order") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1,
+"nodes": [
+  {"id": "src", "type": "source.test_pattern", "params": {"widht": 320}},
+  {"id": "bad", "type": "source.nothing"},
+  {"id": "rec", "type": "test.record", "params": {"x": 1}},
+  {"id": "src", "type": "sink.null"}
+],
+"edges": [{"from": "src.image", "to": "rec.in"}]})");
+  REQUIRE(p.size() == 5);
+  CHECK(p[0] == "g.json:3:59: /nodes/0/params/widht: node 'src' (source.test_pattern): unknown param 'widht' for source.test_pattern (did you mean 'width'?)");
+  CHECK(p[1].rfind("g.json:4:25: /nodes/1/type: node 'bad': unknown node type 'source.nothing' (expected one of: sink.image, ", 0) == 0);
+  CHECK(p[2] == "g.json:5:51: /nodes/2/params/x: node 'rec' (test.record): unknown param 'x' for test.record");
+  CHECK(p[3] == "g.json:6:10: /nodes/3/id: node 'src' (sink.null): duplicate node id (first at g.json:3:10)");
+  CHECK(p[4] == "g.json:8:11: /edges/0: node 'rec' (test.record): type mismatch: src.image gives 'image.bgr8', rec.in expects 'int'");
+}
+
+TEST_CASE("--set overrides go through the same checks and say where they came from") {
+  Graph g = load_graph_text(counter_graph(R"("count": 3)"), "g.json", test_registry(), {"src.count=7", "src.fps=2.5"});
+  CHECK(g.nodes[0].params.integer("count") == 7);
+  CHECK(g.nodes[0].params.number("fps") == 2.5);
+  auto p = problems(counter_graph(""), {"src.count=lots", "ghost.fps=1", "nodot"});
+  REQUIRE(p.size() == 3);
+  CHECK(p[0] == "--set ghost.fps=1: no node 'ghost' in the graph");
+  CHECK(p[1] == "--set nodot: expected ID.PARAM=VALUE");
+  CHECK(p[2] == "--set src.count=lots: /nodes/0/params/count: node 'src' (source.counter): expected an integer, got string \"lots\"");
+}
+
+TEST_CASE("outputs typed by a param: source.images format") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "gt", "type": "source.images", "params": {"pattern": "x/*.png", "format": "disparity"}},
+  {"id": "m", "type": "test.mat_record"}],
+"edges": [{"from": "gt.image", "to": "m.image"}]})");
+  REQUIRE(p.size() == 1);
+  CHECK(p[0] == "g.json:4:11: /edges/0: node 'm' (test.mat_record): type mismatch: gt.image gives 'disparity', m.image expects 'image.bgr8'");
+}
+
+TEST_CASE("a missing graph file is an error naming it") {
+  CHECK_THROWS_WITH_AS(load_graph_file("no/such.json", test_registry()), "no/such.json: cannot open graph file", GraphError);
+}

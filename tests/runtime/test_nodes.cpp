@@ -1,0 +1,211 @@
+#include "tests/runtime/test_nodes.hpp"
+
+#include <chrono>
+#include <opencv2/core.hpp>
+
+#include "nodes/register_all.hpp"
+#include "nodes/types.hpp"
+
+namespace mxr::testing {
+
+Recorder& Recorder::get() {
+  static Recorder r;
+  return r;
+}
+
+void Recorder::clear() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  by_id_.clear();
+}
+
+Recorded Recorder::at(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return by_id_[id];
+}
+
+void Recorder::with(const std::string& id, const std::function<void(Recorded&)>& f) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  f(by_id_[id]);
+}
+
+namespace {
+
+using Int = std::int64_t;
+
+// test.burst: each firing emits `burst` packets with consecutive seqs, `firings` times.
+class Burst : public Node {
+ public:
+  static constexpr Out<Int> kOut{0, "out"};
+  static NodeSpec spec() {
+    return NodeSpec("test.burst", "emits bursts of ints with consecutive seqs")
+        .output(kOut, "int", "values = seqs")
+        .param("burst", ParamKind::Int, 1, "packets per firing")
+        .param("firings", ParamKind::Int, 1, "firings before end of stream");
+  }
+  void open(const Params& p, OpenContext&) override {
+    burst_ = p.integer("burst");
+    firings_ = p.integer("firings");
+  }
+  void process(Context& ctx) override {
+    if (fired_ == firings_) return ctx.end_of_stream();
+    for (Int i = 0; i < burst_; ++i) {
+      Int seq = fired_ * burst_ + i;
+      ctx.emit_packet(kOut.index, Packet::make<Int>(seq, seq, ctx.capture()));
+    }
+    ++fired_;
+  }
+
+ private:
+  Int burst_ = 1, firings_ = 1, fired_ = 0;
+};
+
+// test.record: records seqs, values and threads of int packets.
+class Record : public Node {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static NodeSpec spec() {
+    return NodeSpec("test.record", "records what it receives").input(kIn, "int", "values");
+  }
+  void open(const Params&, OpenContext& ctx) override { id_ = ctx.node_id(); }
+  void process(Context& ctx) override {
+    Int v = ctx.in(kIn);
+    Int seq = ctx.seq();
+    Recorder::get().with(id_, [&](Recorded& r) {
+      r.seqs.push_back(seq);
+      r.values.push_back(v);
+      r.threads.push_back(std::this_thread::get_id());
+    });
+  }
+  void close(Context&) override {
+    Recorder::get().with(id_, [](Recorded& r) { r.closed = true; });
+  }
+
+ private:
+  std::string id_;
+};
+
+// test.latest_record: like test.record, through a Latest input.
+class LatestRecord : public Node {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static NodeSpec spec() {
+    return NodeSpec("test.latest_record", "records the newest value").latest_input(kIn, "int", "values");
+  }
+  void open(const Params&, OpenContext& ctx) override { id_ = ctx.node_id(); }
+  void process(Context& ctx) override {
+    const Int* v = ctx.get(kIn);
+    Int seq = ctx.seq();
+    Recorder::get().with(id_, [&](Recorded& r) {
+      r.seqs.push_back(seq);
+      r.values.push_back(v ? *v : -1);
+    });
+  }
+
+ private:
+  std::string id_;
+};
+
+// test.mat_record: records the data pointer of each image, to prove no copies.
+class MatRecord : public Node {
+ public:
+  static constexpr In<cv::Mat> kIn{0, "image"};
+  static NodeSpec spec() {
+    return NodeSpec("test.mat_record", "records image data pointers").input(kIn, "image.bgr8", "images");
+  }
+  void open(const Params&, OpenContext& ctx) override { id_ = ctx.node_id(); }
+  void process(Context& ctx) override {
+    const void* data = ctx.in(kIn).data;
+    Int seq = ctx.seq();
+    Recorder::get().with(id_, [&](Recorded& r) {
+      r.seqs.push_back(seq);
+      r.data.push_back(data);
+    });
+  }
+
+ private:
+  std::string id_;
+};
+
+// test.add: a + b, a two-input join.
+class Add : public Node {
+ public:
+  static constexpr In<Int> kA{0, "a"};
+  static constexpr In<Int> kB{1, "b"};
+  static constexpr Out<Int> kSum{0, "sum"};
+  static NodeSpec spec() {
+    return NodeSpec("test.add", "a + b")
+        .input(kA, "int", "a")
+        .input(kB, "int", "b")
+        .output(kSum, "int", "a + b");
+  }
+  void process(Context& ctx) override { ctx.emit(kSum, ctx.in(kA) + ctx.in(kB)); }
+};
+
+// test.filter: drops the packets whose seq is a multiple of `every`; may sleep.
+class Filter : public Node {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static constexpr Out<Int> kOut{0, "out"};
+  static NodeSpec spec() {
+    return NodeSpec("test.filter", "passes ints except every n-th; optionally slow")
+        .input(kIn, "int", "in")
+        .output(kOut, "int", "out")
+        .param("every", ParamKind::Int, 0, "drop seqs that are multiples of this; 0 = none")
+        .param("sleep_us", ParamKind::Int, 0, "sleep per firing");
+  }
+  void open(const Params& p, OpenContext&) override {
+    every_ = p.integer("every");
+    sleep_ = p.integer("sleep_us");
+  }
+  void process(Context& ctx) override {
+    if (sleep_ > 0) std::this_thread::sleep_for(std::chrono::microseconds(sleep_));
+    if (every_ > 0 && ctx.seq() % every_ == 0) return;
+    ctx.emit(kOut, ctx.in(kIn));
+  }
+
+ private:
+  Int every_ = 0, sleep_ = 0;
+};
+
+// test.throw: throws at seq `at`.
+class Throw : public Node {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static constexpr Out<Int> kOut{0, "out"};
+  static NodeSpec spec() {
+    return NodeSpec("test.throw", "fails at one seq")
+        .input(kIn, "int", "in")
+        .output(kOut, "int", "out")
+        .param("at", ParamKind::Int, 3, "the seq to fail at");
+  }
+  void open(const Params& p, OpenContext&) override { at_ = p.integer("at"); }
+  void process(Context& ctx) override {
+    if (ctx.seq() == at_) throw Error("bad frame");
+    ctx.emit(kOut, ctx.in(kIn));
+  }
+
+ private:
+  Int at_ = 3;
+};
+
+}  // namespace
+
+const Registry& test_registry() {
+  static const Registry registry = [] {
+    Registry r;
+    register_vision_types(r.port_types());
+    register_io_nodes(r);
+    register_util_nodes(r);
+    r.add<Burst>();
+    r.add<Record>();
+    r.add<LatestRecord>();
+    r.add<MatRecord>();
+    r.add<Add>();
+    r.add<Filter>();
+    r.add<Throw>();
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace mxr::testing

@@ -1,0 +1,267 @@
+// Scheduler semantics: chains, joins, fan-out, queue policies, end of stream, failures,
+// stop, the main-thread partition. Every test has a timeout: a hang is a failure.
+#include <doctest/doctest.h>
+
+#include <atomic>
+#include <numeric>
+#include <thread>
+
+#include "tests/runtime/graph_helpers.hpp"
+
+using namespace mxr;
+using namespace mxr::testing;
+
+namespace {
+
+json chain_doc(int length, std::int64_t count, int threads) {
+  json nodes = json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", count}}}}});
+  json edges = json::array();
+  std::string prev = "src.value";
+  for (int i = 0; i < length; ++i) {
+    std::string id = "p" + std::to_string(i);
+    nodes.push_back({{"id", id}, {"type", "util.passthrough"}});
+    edges.push_back({{"from", prev}, {"to", id + ".in"}});
+    prev = id + ".out";
+  }
+  nodes.push_back({{"id", "rec"}, {"type", "test.record"}});
+  edges.push_back({{"from", prev}, {"to", "rec.in"}});
+  return graph_doc(nodes, edges, threads);
+}
+
+std::vector<std::int64_t> iota(std::int64_t from, std::int64_t n) {
+  std::vector<std::int64_t> v(static_cast<std::size_t>(n));
+  std::iota(v.begin(), v.end(), from);
+  return v;
+}
+
+}  // namespace
+
+TEST_SUITE("scheduler") {
+
+TEST_CASE("a chain delivers every packet in order, closes, with 1 and 4 threads" * doctest::timeout(30)) {
+  for (int threads : {1, 4}) {
+    CAPTURE(threads);
+    RunStats stats = run_doc(chain_doc(10, 2000, threads));
+    Recorded r = Recorder::get().at("rec");
+    CHECK(r.seqs == iota(0, 2000));
+    CHECK(r.values == iota(0, 2000));
+    CHECK(r.closed);
+    CHECK(stats.frames == 2000);
+    CHECK(node_stats(stats, "p5").fired == 2000);
+    CHECK(node_stats(stats, "rec").dropped == 0);
+    for (const auto& e : stats.edges) CHECK(e.high_water <= static_cast<std::size_t>(e.capacity));
+  }
+}
+
+TEST_CASE("--frames caps every source" * doctest::timeout(30)) {
+  RunStats stats = run_doc(chain_doc(2, -1, 2), {25, false});
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 25));
+  CHECK(stats.frames == 25);
+}
+
+TEST_CASE("fan-out of 4 shares one image: same pixels pointer in every consumer" * doctest::timeout(30)) {
+  json nodes = json::array({{{"id", "src"}, {"type", "source.test_pattern"},
+                             {"params", {{"pattern", "noise"}, {"width", 64}, {"height", 48}, {"count", 20}}}}});
+  json edges = json::array();
+  for (int i = 0; i < 4; ++i) {
+    std::string id = "m" + std::to_string(i);
+    nodes.push_back({{"id", id}, {"type", "test.mat_record"}});
+    edges.push_back({{"from", "src.image"}, {"to", id + ".image"}});
+  }
+  run_doc(graph_doc(nodes, edges, 2));
+  Recorded r0 = Recorder::get().at("m0");
+  REQUIRE(r0.data.size() == 20);
+  for (int i = 1; i < 4; ++i) {
+    Recorded ri = Recorder::get().at("m" + std::to_string(i));
+    CHECK(ri.seqs == r0.seqs);
+    CHECK(ri.data == r0.data);
+  }
+}
+
+TEST_CASE("queue policies: exact drop counts from a deterministic burst" * doctest::timeout(30)) {
+  // One firing emits 10 packets at once into a queue of capacity 3.
+  auto doc = [](const char* policy, int capacity) {
+    json q = {{"policy", policy}};
+    if (std::string(policy) != "latest") q["capacity"] = capacity;
+    return graph_doc(json::array({{{"id", "src"}, {"type", "test.burst"}, {"params", {{"burst", 10}, {"firings", 1}}}},
+                                  {{"id", "rec"}, {"type", "test.record"}}}),
+                     json::array({{{"from", "src.out"}, {"to", "rec.in"}, {"queue", q}}}), 1);
+  };
+  SUBCASE("drop_oldest keeps the newest 3") {
+    RunStats s = run_doc(doc("drop_oldest", 3));
+    CHECK(Recorder::get().at("rec").seqs == std::vector<std::int64_t>{7, 8, 9});
+    CHECK(node_stats(s, "rec").dropped == 7);
+    CHECK(s.edges[0].dropped == 7);
+  }
+  SUBCASE("latest keeps the newest 1") {
+    RunStats s = run_doc(doc("latest", 1));
+    CHECK(Recorder::get().at("rec").seqs == std::vector<std::int64_t>{9});
+    CHECK(node_stats(s, "rec").dropped == 9);
+  }
+  SUBCASE("block loses nothing") {
+    RunStats s = run_doc(doc("block", 3));
+    CHECK(Recorder::get().at("rec").seqs == iota(0, 10));
+    CHECK(node_stats(s, "rec").dropped == 0);
+  }
+}
+
+TEST_CASE("block is lossless back-pressure behind a slow consumer" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 200}}}},
+                                    {{"id", "slow"}, {"type", "test.filter"}, {"params", {{"sleep_us", 200}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "slow.in"}, {"queue", {{"capacity", 2}}}},
+                                    {{"from", "slow.out"}, {"to", "rec.in"}}}),
+                       2);
+  RunStats s = run_doc(doc);
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 200));
+  CHECK(s.edges[0].high_water <= 2);
+  CHECK(s.edges[0].dropped == 0);
+}
+
+TEST_CASE("a diamond with unequal capacities and a slow branch joins every frame" * doctest::timeout(30)) {
+  //        +-> fast (capacity 1) -+
+  //  src --+                      +--> add --> rec
+  //        +-> slow (capacity 8) -+
+  for (int threads : {1, 4}) {
+    CAPTURE(threads);
+    json doc = graph_doc(
+        json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 300}}}},
+                     {{"id", "fast"}, {"type", "util.passthrough"}},
+                     {{"id", "slow"}, {"type", "test.filter"}, {"params", {{"sleep_us", 50}}}},
+                     {{"id", "add"}, {"type", "test.add"}},
+                     {{"id", "rec"}, {"type", "test.record"}}}),
+        json::array({{{"from", "src.value"}, {"to", "fast.in"}, {"queue", {{"capacity", 1}}}},
+                     {{"from", "src.value"}, {"to", "slow.in"}, {"queue", {{"capacity", 8}}}},
+                     {{"from", "fast.out"}, {"to", "add.a"}, {"queue", {{"capacity", 1}}}},
+                     {{"from", "slow.out"}, {"to", "add.b"}, {"queue", {{"capacity", 8}}}},
+                     {{"from", "add.sum"}, {"to", "rec.in"}}}),
+        threads);
+    RunStats s = run_doc(doc);
+    Recorded r = Recorder::get().at("rec");
+    CHECK(r.seqs == iota(0, 300));
+    std::vector<std::int64_t> doubled;
+    for (std::int64_t i = 0; i < 300; ++i) doubled.push_back(2 * i);
+    CHECK(r.values == doubled);
+    CHECK(node_stats(s, "add").dropped == 0);
+  }
+}
+
+TEST_CASE("a join drops stale packets when one branch skips frames, and never hangs" * doctest::timeout(30)) {
+  // `skip` drops seqs 0, 3, 6, ..., 27 of 0..29: the join fires for the other 20 and
+  // drops the 10 unmatched packets from its other input as stale.
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 30}}}},
+                                    {{"id", "skip"}, {"type", "test.filter"}, {"params", {{"every", 3}}}},
+                                    {{"id", "add"}, {"type", "test.add"}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "add.a"}},
+                                    {{"from", "src.value"}, {"to", "skip.in"}},
+                                    {{"from", "skip.out"}, {"to", "add.b"}},
+                                    {{"from", "add.sum"}, {"to", "rec.in"}}}),
+                       2);
+  RunStats s = run_doc(doc);
+  std::vector<std::int64_t> expected;
+  for (std::int64_t i = 0; i < 30; ++i)
+    if (i % 3) expected.push_back(i);
+  CHECK(Recorder::get().at("rec").seqs == expected);
+  CHECK(node_stats(s, "add").dropped == 10);
+}
+
+TEST_CASE("a join whose branch swallows packets under back-pressure does not deadlock" * doctest::timeout(30)) {
+  // `skip` drops every other frame while the direct edge has capacity 1: without the
+  // stall relief the source would wait on a full queue the join cannot drain.
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 50}}}},
+                                    {{"id", "skip"}, {"type", "test.filter"}, {"params", {{"every", 2}}}},
+                                    {{"id", "add"}, {"type", "test.add"}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "add.a"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "src.value"}, {"to", "skip.in"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "skip.out"}, {"to", "add.b"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "add.sum"}, {"to", "rec.in"}}}),
+                       1);
+  run_doc(doc);
+  Recorded r = Recorder::get().at("rec");
+  CHECK(r.seqs.size() == 25);
+  for (std::size_t i = 0; i < r.seqs.size(); ++i) CHECK(r.values[i] == 2 * r.seqs[i]);
+}
+
+TEST_CASE("a node that throws stops the run, naming id, type and seq" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 100}}}},
+                                    {{"id", "boom"}, {"type", "test.throw"}, {"params", {{"at", 3}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "boom.in"}}, {{"from", "boom.out"}, {"to", "rec.in"}}}), 2);
+  CHECK_THROWS_WITH_AS(run_doc(doc), "node 'boom' (test.throw) failed at seq 3: bad frame", Error);
+  Recorded r = Recorder::get().at("rec");
+  CHECK(r.seqs == iota(0, 3));
+}
+
+TEST_CASE("on_error skip drops the failing frame and counts it" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 10}}}},
+                                    {{"id", "boom"}, {"type", "test.throw"}, {"on_error", "skip"}, {"params", {{"at", 3}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "boom.in"}}, {{"from", "boom.out"}, {"to", "rec.in"}}}), 2);
+  RunStats s = run_doc(doc);
+  CHECK(Recorder::get().at("rec").seqs == std::vector<std::int64_t>{0, 1, 2, 4, 5, 6, 7, 8, 9});
+  CHECK(node_stats(s, "boom").errors == 1);
+}
+
+TEST_CASE("request_stop ends an endless source and drains the graph" * doctest::timeout(30)) {
+  Recorder::get().clear();
+  Graph g = load(chain_doc(3, -1, 2));
+  Scheduler s(g);
+  s.open();
+  std::thread stopper([&] {
+    while (Recorder::get().at("rec").seqs.size() < 100) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    s.request_stop();
+  });
+  s.run();
+  stopper.join();
+  Recorded r = Recorder::get().at("rec");
+  CHECK(r.seqs.size() >= 100);
+  CHECK(r.seqs == iota(0, static_cast<std::int64_t>(r.seqs.size())));  // drained: nothing lost
+  CHECK(r.closed);
+}
+
+TEST_CASE("a main_thread partition runs on the thread that called run()" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 50}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}, {"partition", "main"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "rec.in"}}}), 2);
+  doc["partitions"]["main"] = {{"main_thread", true}};
+  run_doc(doc);
+  Recorded r = Recorder::get().at("rec");
+  REQUIRE(r.threads.size() == 50);
+  for (auto id : r.threads) CHECK(id == std::this_thread::get_id());
+}
+
+TEST_CASE("a Latest input fires on news and sees the newest value" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "test.burst"}, {"params", {{"burst", 5}, {"firings", 1}}}},
+                                    {{"id", "rec"}, {"type", "test.latest_record"}}}),
+                       json::array({{{"from", "src.out"}, {"to", "rec.in"}, {"queue", {{"policy", "latest"}}}}}), 1);
+  run_doc(doc);
+  Recorded r = Recorder::get().at("rec");
+  CHECK(r.values == std::vector<std::int64_t>{4});
+}
+
+TEST_CASE("util.delay shifts seqs and lets a cycle through" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 5}}}},
+                                    {{"id", "d"}, {"type", "util.delay"}, {"params", {{"frames", 2}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "d.in"}}, {{"from", "d.out"}, {"to", "rec.in"}}}), 1);
+  run_doc(doc);
+  Recorded r = Recorder::get().at("rec");
+  CHECK(r.seqs == iota(2, 5));
+  CHECK(r.values == iota(0, 5));
+}
+
+TEST_CASE("stats: per-node counts and a latency per frame" * doctest::timeout(30)) {
+  RunStats s = run_doc(chain_doc(2, 100, 2));
+  CHECK(s.latency.count() == 100);
+  CHECK(node_stats(s, "src").fired == 100);
+  CHECK(node_stats(s, "rec").process.count() == 100);
+  json j = s.to_json();
+  CHECK(j["frames"] == 100);
+  CHECK(j["nodes"]["p1"]["type"] == "util.passthrough");
+  CHECK(j["nodes"]["p1"]["fired"] == 100);
+  CHECK(j["latency_ms"].contains("p99"));
+}
+
+}  // TEST_SUITE
