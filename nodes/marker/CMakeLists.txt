@@ -1,4 +1,17 @@
 add_library(mxr_marker STATIC
+  apriltag_detector.cpp
+  apriltag_node.cpp
+  aruco_detector.cpp
+  aruco_node.cpp
+  camera.cpp
+  draw.cpp
+  image_input.cpp
+  marker_depth.cpp
+  pose.cpp
+  pose_params.cpp
   register.cpp
 )
-target_link_libraries(mxr_marker PUBLIC mxr_types PkgConfig::APRILTAG)
+# Debian splits libapriltag's common/ helpers (image_u8_destroy, ...) into
+# libapriltag-utils, which apriltag.pc does not list.
+find_library(APRILTAG_UTILS_LIB apriltag-utils REQUIRED)
+target_link_libraries(mxr_marker PUBLIC mxr_types PkgConfig::APRILTAG ${APRILTAG_UTILS_LIB})

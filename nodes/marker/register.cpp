@@ -1,7 +1,16 @@
+#include "nodes/marker/apriltag_node.hpp"
+#include "nodes/marker/aruco_node.hpp"
+#include "nodes/marker/draw.hpp"
+#include "nodes/marker/marker_depth.hpp"
 #include "nodes/register_all.hpp"
 
 namespace mxr {
 
-void register_marker_nodes(Registry& registry) { (void)registry; }
+void register_marker_nodes(Registry& registry) {
+  registry.add<marker::AprilTagNode>();
+  registry.add<marker::ArucoNode>();
+  registry.add<marker::DrawNode>();
+  registry.add<marker::MarkerDepthNode>();
+}
 
 }  // namespace mxr

@@ -1,0 +1,66 @@
+// AprilTag 3 detection (Olson 2011; Wang & Olson 2016; Krogius et al. 2019) through the
+// Debian libapriltag, with its results in mxr's conventions:
+// - corners in marker order (top-left, top-right, bottom-right, bottom-left of the tag's
+//   black square as the tag is drawn; clockwise in an upright view), which is OpenCV
+//   ArUco's order; the library's own order is the reverse (counter-clockwise from the
+//   bottom-left);
+// - OpenCV pixel convention: the library puts (0, 0) at the top-left corner of the
+//   top-left pixel, so 0.5 px is subtracted from its corners and centre.
+#pragma once
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "nodes/types.hpp"
+
+struct apriltag_detector;
+struct apriltag_family;
+
+namespace mxr::marker {
+
+struct AprilTagConfig {
+  std::string family = "tag36h11";
+  // Defaults are those of AprilTag's own regression references (test_detection.c):
+  // libapriltag's decimate 2 misses small tags (9 of 12 and 18 of 25 in the shared photos),
+  // and its refine_edges moves corners up to 0.8 px off those references.
+  double decimate = 1.0;      // quad_decimate: quads are found on an image this much smaller
+  double sigma = 0.0;         // quad_sigma: Gaussian blur (px) before quad finding
+  int threads = 1;
+  bool refine_edges = false;  // snap quad edges to strong gradients (full resolution)
+  double sharpening = 0.25;   // decode_sharpening
+  double min_margin = 0.0;    // drop detections with a lower decision margin
+  int max_hamming = 2;        // bits corrected when decoding (0..3)
+};
+
+// The families libapriltag 3.3 ships, by their library names.
+const std::vector<std::string>& apriltag_families();
+
+class AprilTagDetector {
+ public:
+  // Throws mxr::Error on an unknown family or a value out of range.
+  explicit AprilTagDetector(const AprilTagConfig& config);
+  ~AprilTagDetector();
+  AprilTagDetector(const AprilTagDetector&) = delete;
+  AprilTagDetector& operator=(const AprilTagDetector&) = delete;
+
+  // `gray` is CV_8UC1. Replaces the contents of `out`; order as the library reports.
+  void detect(const cv::Mat& gray, Markers& out);
+
+  const AprilTagConfig& config() const { return config_; }
+
+ private:
+  AprilTagConfig config_;
+  apriltag_family* family_ = nullptr;
+  void (*destroy_family_)(apriltag_family*) = nullptr;
+  apriltag_detector* detector_ = nullptr;
+};
+
+// The tag's own image from its family's bit code: total_width x total_width px, CV_8UC1,
+// white border included (one module per pixel). `black_lo` / `black_hi` receive where the
+// black square's outer edge lies, in pixel-edge units (0 = the image's left edge).
+cv::Mat apriltag_image(const std::string& family, int id, double* black_lo = nullptr,
+                       double* black_hi = nullptr);
+
+}  // namespace mxr::marker

@@ -1,0 +1,49 @@
+// marker.apriltag: AprilTag 3 fiducials and their pose (thesis 3.5.2, 5.2.3: the marker
+// tracker; the thesis wrapped ALVAR).
+//
+//   inputs:  image    image.gray8 or image.bgr8 (any)
+//   outputs: markers  markers: id, family, corners (marker order: top-left, top-right,
+//                     bottom-right, bottom-left as the tag is drawn; OpenCV pixel
+//                     convention), centre, hamming, decision margin; with tag_size and
+//                     intrinsics also rotation (marker -> camera), translation (m) and
+//                     reprojection error (px, RMS over the corners)
+//   params:  family, decimate, sigma, threads, refine_edges, sharpening, min_margin,
+//            max_hamming (libapriltag's detector settings), tag_size (see pose_params.hpp),
+//            camera or fx, fy, cx, cy, dist
+//
+//   {"id": "tags", "type": "marker.apriltag",
+//    "params": {"family": "tag36h11", "tag_size": 0.16, "camera": "calib/left.yml"}}
+//
+// Defaults are AprilTag's regression-reference settings (decimate 1, no edge refinement),
+// which reproduce its reference corners; for pose, set refine_edges: true (corners of
+// small tags move from ~0.4 px to ~0.15 px of the truth), and for speed decimate: 2 with it.
+// Pose: planar IPPE, the lower-reprojection-error solution of the two (pose.hpp).
+// A fresh Markers vector is emitted per frame (a few hundred bytes); the grey conversion
+// buffer is reused.
+#pragma once
+
+#include <memory>
+#include <optional>
+
+#include "nodes/marker/apriltag_detector.hpp"
+#include "nodes/marker/pose_params.hpp"
+
+namespace mxr::marker {
+
+class AprilTagNode : public Node {
+ public:
+  static constexpr In<Packet> kImage{0, "image"};
+  static constexpr Out<Markers> kMarkers{0, "markers"};
+  static NodeSpec spec();
+
+  void open(const Params& params, OpenContext& ctx) override;
+  void process(Context& ctx) override;
+
+ private:
+  std::unique_ptr<AprilTagDetector> detector_;
+  std::optional<TagSizes> sizes_;
+  CameraIntrinsics camera_;
+  cv::Mat gray_;
+};
+
+}  // namespace mxr::marker

@@ -1,0 +1,41 @@
+// OpenCV ArUco detection (Garrido-Jurado et al. 2014; OpenCV 4.6 contrib cv::aruco) with
+// its results in mxr's marker type. ArUco already reports corners in marker order
+// (top-left, top-right, bottom-right, bottom-left of the marker as drawn) and in OpenCV's
+// pixel convention, so only the names change. OpenCV 4.6 does not report how many bits
+// it corrected or a decision margin: hamming is -1 and decision_margin 0.
+#pragma once
+
+#include <opencv2/aruco.hpp>
+#include <string>
+#include <vector>
+
+#include "nodes/types.hpp"
+
+namespace mxr::marker {
+
+struct ArucoConfig {
+  std::string dictionary = "DICT_6X6_250";
+  std::string corner_refinement = "subpix";  // none, subpix, contour, apriltag
+};
+
+// The predefined dictionaries by their OpenCV names (DICT_4X4_50 ... DICT_APRILTAG_36h11).
+const std::vector<std::string>& aruco_dictionaries();
+int aruco_dictionary_id(const std::string& name);  // throws mxr::Error when unknown
+const std::vector<std::string>& aruco_corner_refinements();
+
+class ArucoDetector {
+ public:
+  explicit ArucoDetector(const ArucoConfig& config);  // throws mxr::Error on unknown names
+
+  // `image` is CV_8UC1 or CV_8UC3. Replaces the contents of `out`.
+  void detect(const cv::Mat& image, Markers& out);
+
+ private:
+  ArucoConfig config_;
+  cv::Ptr<cv::aruco::Dictionary> dictionary_;
+  cv::Ptr<cv::aruco::DetectorParameters> params_;
+  std::vector<std::vector<cv::Point2f>> corners_;
+  std::vector<int> ids_;
+};
+
+}  // namespace mxr::marker

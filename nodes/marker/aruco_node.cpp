@@ -1,0 +1,44 @@
+#include "nodes/marker/aruco_node.hpp"
+
+#include "nodes/marker/image_input.hpp"
+
+namespace mxr::marker {
+
+NodeSpec ArucoNode::spec() {
+  NodeSpec s("marker.aruco", "OpenCV ArUco fiducial markers with 6-DOF pose");
+  s.input(kImage, kAnyType, "image.gray8 or image.bgr8 to search")
+      .output(kMarkers, "markers", "detected markers, corners in marker order, OpenCV pixels")
+      .param("dictionary", ParamKind::Enum, "DICT_6X6_250", "predefined ArUco dictionary")
+      .choices(aruco_dictionaries())
+      .param("corner_refinement", ParamKind::Enum, "subpix", "how corners are refined after detection")
+      .choices(aruco_corner_refinements());
+  add_tag_size_param(s);
+  add_intrinsics_params(s);
+  return s;
+}
+
+void ArucoNode::open(const Params& params, OpenContext& ctx) {
+  (void)ctx;
+  ArucoConfig c;
+  c.dictionary = params.str("dictionary");
+  c.corner_refinement = params.str("corner_refinement");
+  TagSizes sizes(params.raw("tag_size"));
+  std::optional<CameraIntrinsics> camera = read_intrinsics(params);
+  if (sizes.any() && !camera)
+    throw Error("tag_size asks for a pose but no intrinsics are given: set 'camera' or fx, fy, cx, cy");
+  if (sizes.any()) {
+    sizes_ = sizes;
+    camera_ = *camera;
+  }
+  detector_ = std::make_unique<ArucoDetector>(c);
+}
+
+void ArucoNode::process(Context& ctx) {
+  const cv::Mat& image = gray_or_bgr_input(ctx, kImage);
+  Markers markers;
+  detector_->detect(image, markers);
+  if (sizes_) set_marker_poses(markers, *sizes_, camera_);
+  ctx.emit(kMarkers, std::move(markers));
+}
+
+}  // namespace mxr::marker

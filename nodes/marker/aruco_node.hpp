@@ -1,0 +1,42 @@
+// marker.aruco: OpenCV ArUco fiducials, the same `markers` output as marker.apriltag so a
+// graph can swap one for the other.
+//
+//   inputs:  image    image.gray8 or image.bgr8 (any)
+//   outputs: markers  markers: id, family (the dictionary name), corners (marker order:
+//                     top-left, top-right, bottom-right, bottom-left as the marker is
+//                     drawn; OpenCV pixels), centre (diagonals' crossing), hamming = -1
+//                     (OpenCV 4.6 does not report it); pose as marker.apriltag
+//   params:  dictionary (DICT_4X4_50 ... DICT_APRILTAG_36h11), corner_refinement
+//            (none, subpix, contour, apriltag), tag_size, camera or fx, fy, cx, cy, dist
+//
+//   {"id": "aruco", "type": "marker.aruco",
+//    "params": {"dictionary": "DICT_6X6_250", "tag_size": 0.05, "fx": 628, "fy": 628, "cx": 324, "cy": 261}}
+//
+// OpenCV's own pose convention (y up, z out of the marker) is not used: poses are in
+// DESIGN.md's marker frame (x right, y down, z into the marker), as marker.apriltag's.
+#pragma once
+
+#include <memory>
+#include <optional>
+
+#include "nodes/marker/aruco_detector.hpp"
+#include "nodes/marker/pose_params.hpp"
+
+namespace mxr::marker {
+
+class ArucoNode : public Node {
+ public:
+  static constexpr In<Packet> kImage{0, "image"};
+  static constexpr Out<Markers> kMarkers{0, "markers"};
+  static NodeSpec spec();
+
+  void open(const Params& params, OpenContext& ctx) override;
+  void process(Context& ctx) override;
+
+ private:
+  std::unique_ptr<ArucoDetector> detector_;
+  std::optional<TagSizes> sizes_;
+  CameraIntrinsics camera_;
+};
+
+}  // namespace mxr::marker

@@ -1,0 +1,42 @@
+// Params shared by the marker nodes: camera intrinsics (a `camera` file or fx, fy, cx, cy
+// + dist) and the tag size that turns corners into a pose.
+//
+//   "tag_size": 0.16                          every marker is 16 cm (black square edge)
+//   "tag_size": {"3": 0.05, "default": 0.16}  id 3 is 5 cm, the others 16 cm
+//   "tag_size": {"3": 0.05}                   only id 3 gets a pose
+//   "tag_size": 0                             no pose (the default)
+#pragma once
+
+#include <map>
+#include <optional>
+
+#include "nodes/marker/camera.hpp"
+#include "nodes/types.hpp"
+#include "runtime/node.hpp"
+
+namespace mxr::marker {
+
+// camera, fx, fy, cx, cy, dist.
+void add_intrinsics_params(NodeSpec& spec);
+// None when neither a camera file nor fx and fy are given; throws mxr::Error when both
+// are, or when the file cannot be read.
+std::optional<CameraIntrinsics> read_intrinsics(const Params& params);
+
+void add_tag_size_param(NodeSpec& spec);
+
+// Edge length per marker id, from `tag_size`.
+class TagSizes {
+ public:
+  explicit TagSizes(const json& tag_size);
+  double of(int id) const;  // 0 when this id gets no pose
+  bool any() const { return default_ > 0 || !by_id_.empty(); }
+
+ private:
+  double default_ = 0;
+  std::map<int, double> by_id_;
+};
+
+// Poses for the markers that have a size, through `camera`.
+void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera);
+
+}  // namespace mxr::marker

@@ -1,0 +1,6 @@
+mxr_add_test(test_marker
+  synth.cpp
+  reference.cpp
+  test_apriltag.cpp
+  test_pose.cpp
+LIBS mxr_marker)
