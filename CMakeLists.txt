@@ -15,6 +15,11 @@ option(MXR_BUILD_BENCH "Build the benchmarks" ON)
 set(MXR_SANITIZE "" CACHE STRING "Sanitizers: address,undefined or thread")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12 warns about std::string's own memcpy on "literal" + std::string at -O2
+# (GCC bug 105329, a false positive inside libstdc++).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 if(MXR_SANITIZE)
   add_compile_options(-fsanitize=${MXR_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${MXR_SANITIZE})
