@@ -9,7 +9,8 @@ namespace {
 
 __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 void in_range_row(const float* d, std::uint8_t* out, int n, float min, float max) {
-  for (int i = 0; i < n; ++i) out[i] = d[i] >= min && d[i] <= max ? 255 : 0;  // NaN: false
+  // `&`, not `&&`: both compares always run, so the loop vectorises. NaN compares false.
+  for (int i = 0; i < n; ++i) out[i] = (d[i] >= min) & (d[i] <= max) ? 255 : 0;
 }
 
 void check_mask(const cv::Mat& m, const char* port) {

@@ -34,10 +34,12 @@ void shadow_row(const std::uint8_t* px, const std::uint8_t* bg, const std::uint8
     int dh = h > hb ? h - hb : hb - h;
     dh = dh > 90 ? 180 - dh : dh;  // hue is an angle
     const float vf = static_cast<float>(v), vbf = static_cast<float>(vb);
-    const bool is_shadow = in[i] != 0 && vf >= alpha * vbf && vf <= beta * vbf &&
-                           dh <= tau_h && s - sb <= tau_s;
+    // `&`, not `&&`: every test always runs, so the loop vectorises.
+    const bool foreground = in[i] != 0;
+    const bool is_shadow = foreground & (vf >= alpha * vbf) & (vf <= beta * vbf) &
+                           (dh <= tau_h) & (s - sb <= tau_s);
     shadow[i] = is_shadow ? 255 : 0;
-    object[i] = in[i] != 0 && !is_shadow ? 255 : 0;
+    object[i] = foreground & !is_shadow ? 255 : 0;
   }
 }
 

@@ -1,0 +1,1 @@
+mxr_add_bench(bench_body bench_body.cpp LIBS mxr_body)
