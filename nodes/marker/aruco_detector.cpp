@@ -94,6 +94,7 @@ ArucoDetector::ArucoDetector(const ArucoConfig& config)
       params_(cv::aruco::DetectorParameters::create()) {
   params_->cornerRefinementMethod =
       lookup(refinement_table(), config.corner_refinement, "ArUco corner refinement");
+  if (config.dictionary.rfind("DICT_APRILTAG_", 0) == 0) first_corner_ = 2;
 }
 
 void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
@@ -105,7 +106,7 @@ void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
     Marker m;
     m.id = ids_[i];
     m.family = config_.dictionary;
-    for (int c = 0; c < 4; ++c) m.corners[c] = corners_[i][c];
+    for (int c = 0; c < 4; ++c) m.corners[c] = corners_[i][(c + first_corner_) % 4];
     m.centre = diagonal_crossing(corners_[i]);
     m.hamming = -1;
     out.push_back(std::move(m));

@@ -1,8 +1,10 @@
 // OpenCV ArUco detection (Garrido-Jurado et al. 2014; OpenCV 4.6 contrib cv::aruco) with
 // its results in mxr's marker type. ArUco already reports corners in marker order
 // (top-left, top-right, bottom-right, bottom-left of the marker as drawn) and in OpenCV's
-// pixel convention, so only the names change. OpenCV 4.6 does not report how many bits
-// it corrected or a decision margin: hamming is -1 and decision_margin 0.
+// pixel convention. One exception: OpenCV's DICT_APRILTAG_* codes are the AprilTag
+// family's tags turned by 180 degrees, so for those the corners are turned back to follow
+// the family's published images (and marker.apriltag). OpenCV 4.6 does not report how many
+// bits it corrected or a decision margin: hamming is -1 and decision_margin 0.
 #pragma once
 
 #include <opencv2/aruco.hpp>
@@ -15,7 +17,8 @@ namespace mxr::marker {
 
 struct ArucoConfig {
   std::string dictionary = "DICT_6X6_250";
-  std::string corner_refinement = "subpix";  // none, subpix, contour, apriltag
+  // none (OpenCV's default: whole-pixel corners), subpix, contour, apriltag.
+  std::string corner_refinement = "none";
 };
 
 // The predefined dictionaries by their OpenCV names (DICT_4X4_50 ... DICT_APRILTAG_36h11).
@@ -34,6 +37,7 @@ class ArucoDetector {
   ArucoConfig config_;
   cv::Ptr<cv::aruco::Dictionary> dictionary_;
   cv::Ptr<cv::aruco::DetectorParameters> params_;
+  int first_corner_ = 0;  // ArUco corner that is the marker's top-left
   std::vector<std::vector<cv::Point2f>> corners_;
   std::vector<int> ids_;
 };

@@ -10,7 +10,7 @@ NodeSpec ArucoNode::spec() {
       .output(kMarkers, "markers", "detected markers, corners in marker order, OpenCV pixels")
       .param("dictionary", ParamKind::Enum, "DICT_6X6_250", "predefined ArUco dictionary")
       .choices(aruco_dictionaries())
-      .param("corner_refinement", ParamKind::Enum, "subpix", "how corners are refined after detection")
+      .param("corner_refinement", ParamKind::Enum, "none", "corner refinement after detection (subpix for pose)")
       .choices(aruco_corner_refinements());
   add_tag_size_param(s);
   add_intrinsics_params(s);

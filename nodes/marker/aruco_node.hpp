@@ -7,10 +7,16 @@
 //                     drawn; OpenCV pixels), centre (diagonals' crossing), hamming = -1
 //                     (OpenCV 4.6 does not report it); pose as marker.apriltag
 //   params:  dictionary (DICT_4X4_50 ... DICT_APRILTAG_36h11), corner_refinement
-//            (none, subpix, contour, apriltag), tag_size, camera or fx, fy, cx, cy, dist
+//            (none = OpenCV's default, whole-pixel corners; subpix, contour, apriltag),
+//            tag_size, camera or fx, fy, cx, cy, dist
+//
+// For pose set corner_refinement: subpix; whole-pixel corners cost ~0.5 px per corner.
+// ArUco needs a white quiet zone round the black square: on a mid-grey background with a
+// one-module margin it finds the margin's outline and rejects it.
 //
 //   {"id": "aruco", "type": "marker.aruco",
-//    "params": {"dictionary": "DICT_6X6_250", "tag_size": 0.05, "fx": 628, "fy": 628, "cx": 324, "cy": 261}}
+//    "params": {"dictionary": "DICT_6X6_250", "corner_refinement": "subpix", "tag_size": 0.05,
+//               "camera": "calib/left.yml"}}
 //
 // OpenCV's own pose convention (y up, z out of the marker) is not used: poses are in
 // DESIGN.md's marker frame (x right, y down, z into the marker), as marker.apriltag's.

@@ -21,7 +21,8 @@ std::vector<Detection> read(const std::string& path) {
   return out;
 }
 
-Match match(const std::vector<Detection>& ref, const Markers& found, double max_corner_px) {
+Match match(const std::vector<Detection>& ref, const Markers& found, double max_corner_px,
+            Metric metric) {
   Match m;
   std::vector<bool> used(found.size(), false);
   for (const Detection& r : ref) {
@@ -36,8 +37,10 @@ Match match(const std::vector<Detection>& ref, const Markers& found, double max_
     }
     if (best < 0) continue;
     double worst = 0;
-    for (int c = 0; c < 4; ++c)
-      worst = std::max(worst, cv::norm(cv::Point2d(found[best].corners[c]) - r.corners[c]));
+    for (int c = 0; c < 4; ++c) {
+      cv::Point2d d = cv::Point2d(found[best].corners[c]) - r.corners[c];
+      worst = std::max(worst, metric == Metric::Euclidean ? cv::norm(d) : std::max(std::abs(d.x), std::abs(d.y)));
+    }
     if (worst > max_corner_px) continue;
     used[best] = true;
     ++m.matched;

@@ -26,8 +26,11 @@ struct Match {
   int unmatched_found = 0;  // detections no reference detection claims
 };
 
+enum class Metric { Euclidean, PerAxis };  // PerAxis: max(|dx|, |dy|), OpenCV's test's rule
+
 // Pairs each reference detection (already in marker order and OpenCV pixels) with the
 // detection of the same id whose centre is nearest, within `max_corner_px` for all four corners.
-Match match(const std::vector<Detection>& ref, const Markers& found, double max_corner_px);
+Match match(const std::vector<Detection>& ref, const Markers& found, double max_corner_px,
+            Metric metric = Metric::Euclidean);
 
 }  // namespace mxr::marker::reference
