@@ -4,5 +4,6 @@ mxr_add_test(test_marker
   test_apriltag.cpp
   test_aruco.cpp
   test_draw.cpp
+  test_marker_depth.cpp
   test_pose.cpp
 LIBS mxr_marker)
