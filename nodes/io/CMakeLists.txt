@@ -3,6 +3,7 @@ add_library(mxr_io STATIC
   register.cpp
   sinks.cpp
   sources.cpp
+  synthetic_stereo.cpp
   test_pattern.cpp
 )
 target_link_libraries(mxr_io PUBLIC mxr_types)

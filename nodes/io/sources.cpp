@@ -2,10 +2,12 @@
 // stream (-1 = the whole input, or forever for generators and looping inputs); `loop`
 // starts a finite input again. graphrun --frames N caps every source on top.
 #include <cstdint>
+#include <optional>
 #include <opencv2/videoio.hpp>
 
 #include "nodes/io/image_files.hpp"
 #include "nodes/io/nodes.hpp"
+#include "nodes/io/synthetic_stereo.hpp"
 #include "nodes/io/test_pattern.hpp"
 #include "nodes/mat_pool.hpp"
 #include "nodes/types.hpp"
@@ -252,6 +254,78 @@ class Video : public Node {
   std::int64_t count_ = -1;
 };
 
+// source.synthetic_stereo: a rectified stereo pair of a textured wall and a coloured ball
+// moving in depth, with the rig and the exact truth: mxr's own default input.
+class SyntheticStereo : public Node {
+ public:
+  static constexpr Out<cv::Mat> kLeft{0, "left"};
+  static constexpr Out<cv::Mat> kRight{1, "right"};
+  static constexpr Out<Rig> kRig{2, "rig"};
+  static constexpr Out<Spheres3d> kTruth{3, "truth"};
+  static constexpr Out<cv::Mat> kDisparity{4, "disparity"};
+  static NodeSpec spec() {
+    NodeSpec s("source.synthetic_stereo", "Synthetic stereo rig: a ball moving in front of a textured wall, with truth");
+    s.output(kLeft, "image.bgr8", "left image")
+        .output(kRight, "image.bgr8", "right image")
+        .output(kRig, "rig", "the rig (rectified, no distortion)")
+        .output(kTruth, "spheres3d", "the ball's true centre and radius")
+        .output(kDisparity, "disparity", "true left disparity");
+    pacing_params(s, 120)
+        .param("width", ParamKind::Int, 640, "image width").range(64, 4096).unit("px")
+        .param("height", ParamKind::Int, 480, "image height").range(48, 4096).unit("px")
+        .param("focal", ParamKind::Float, 500.0, "focal length").range(10, 10000).unit("px")
+        .param("baseline", ParamKind::Float, 0.06, "distance between the cameras").range(0.001, 10).unit("m")
+        .param("wall_depth", ParamKind::Float, 2.0, "depth of the textured wall").range(0.1, 100).unit("m")
+        .param("ball_radius", ParamKind::Float, 0.07, "the ball's radius").range(0.001, 10).unit("m")
+        .param("near", ParamKind::Float, 0.7, "the ball's nearest depth").range(0.05, 100).unit("m")
+        .param("far", ParamKind::Float, 1.4, "the ball's farthest depth").range(0.05, 100).unit("m")
+        .param("hue", ParamKind::Int, 60, "the ball's hue (OpenCV scale)").range(0, 179)
+        .param("frames_per_cycle", ParamKind::Int, 120, "frames for one loop of the ball's path").range(1, 100000)
+        .param("seed", ParamKind::Int, 7, "texture seed").range(0, 1 << 30);
+    return s;
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    SyntheticScene scene;
+    scene.size = {static_cast<int>(p.integer("width")), static_cast<int>(p.integer("height"))};
+    scene.focal = p.number("focal");
+    scene.baseline = p.number("baseline");
+    scene.wall_depth = p.number("wall_depth");
+    scene.ball_radius = p.number("ball_radius");
+    scene.near = p.number("near");
+    scene.far = p.number("far");
+    scene.hue = static_cast<int>(p.integer("hue"));
+    scene.frames_per_cycle = static_cast<int>(p.integer("frames_per_cycle"));
+    scene.seed = static_cast<unsigned>(p.integer("seed"));
+    if (scene.near > scene.far) throw Error("near (" + std::to_string(scene.near) + " m) is beyond far (" + std::to_string(scene.far) + " m)");
+    if (scene.far + scene.ball_radius >= scene.wall_depth)
+      throw Error("the ball (far " + std::to_string(scene.far) + " m + radius) must stay in front of the wall at " +
+                  std::to_string(scene.wall_depth) + " m");
+    renderer_.emplace(scene);
+    rig_ = synthetic_rig(scene);
+    count_ = p.integer("count");
+    ctx.set_fps(p.number("fps"));
+    ctx.set_length(count_);
+  }
+  void process(Context& ctx) override {
+    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
+    const cv::Size size = renderer_->scene().size;
+    cv::Mat left = left_.acquire(size, CV_8UC3), right = right_.acquire(size, CV_8UC3);
+    cv::Mat disparity = disparity_.acquire(size, CV_32F);
+    renderer_->render(ctx.seq(), left, right, &disparity);
+    ctx.emit(kLeft, left);
+    ctx.emit(kRight, right);
+    ctx.emit(kRig, rig_);
+    ctx.emit(kTruth, Spheres3d{synthetic_ball(renderer_->scene(), ctx.seq())});
+    ctx.emit(kDisparity, disparity);
+  }
+
+ private:
+  std::optional<SyntheticStereoRenderer> renderer_;
+  Rig rig_;
+  std::int64_t count_ = 0;
+  MatPool left_, right_, disparity_;
+};
+
 }  // namespace
 
 void register_io_sources(Registry& registry) {
@@ -260,6 +334,7 @@ void register_io_sources(Registry& registry) {
   registry.add<Images>();
   registry.add<StereoImages>();
   registry.add<Video>();
+  registry.add<SyntheticStereo>();
 }
 
 }  // namespace mxr
