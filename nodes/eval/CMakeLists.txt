@@ -1,4 +1,5 @@
 add_library(mxr_eval STATIC
+  disparity_metrics.cpp
   mask_metrics.cpp
   register.cpp
 )

@@ -136,7 +136,7 @@ struct BlockMatcher::Impl {
   BandPool pool;
   std::vector<Band<std::uint16_t>> bands16;
   std::vector<Band<std::uint32_t>> bands32;
-  cv::Mat left_pf, right_pf, right_mirror, right_padded, texture, tex_src, scratch16, mean;
+  cv::Mat left_pf, right_pf, right_mirror, right_padded, texture, tex_src, scratch16, sum32;
   cv::Mat fixed;  // CV_16S disparity * 16
   cv::Mat speckle_buffer;
   std::vector<std::uint8_t> zero_left, zero_right;
@@ -152,13 +152,29 @@ struct BlockMatcher::Impl {
 
   void prefilter(const cv::Mat& src, cv::Mat& dst) {
     switch (p.prefilter) {
-      case Prefilter::NormalizedResponse:
-        // Brightness normalised: the pixel minus its neighbourhood's mean, clamped.
-        cv::blur(src, mean, cv::Size(p.prefilter_size, p.prefilter_size), cv::Point(-1, -1),
-                 cv::BORDER_REPLICATE);
-        cv::subtract(src, mean, scratch16, cv::noArray(), CV_16S);
-        clamp_to_u8(scratch16, p.prefilter_cap, dst);
+      case Prefilter::NormalizedResponse: {
+        // The pixel, lightly smoothed (weights 5 and 1 on a cross, as cv::StereoBM does),
+        // minus its neighbourhood's mean, times 4 so the 8-bit result keeps fractions of a
+        // grey level before the clamp. Measured on the Middlebury pairs: both the smoothing
+        // and the gain lower the bad-pixel rates.
+        static const cv::Mat cross = (cv::Mat_<float>(3, 3) << 0, 1, 0, 1, 5, 1, 0, 1, 0);
+        cv::filter2D(src, scratch16, CV_16S, cross, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+        cv::boxFilter(src, sum32, CV_32S, cv::Size(p.prefilter_size, p.prefilter_size),
+                      cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+        const float a = 4.0f / 9, b = 4.0f / (p.prefilter_size * p.prefilter_size);
+        const float cap = static_cast<float>(p.prefilter_cap);
+        dst.create(src.size(), CV_8UC1);
+        for (int y = 0; y < src.rows; ++y) {
+          const std::int16_t* c = scratch16.ptr<std::int16_t>(y);
+          const std::int32_t* m = sum32.ptr<std::int32_t>(y);
+          std::uint8_t* o = dst.ptr<std::uint8_t>(y);
+          for (int x = 0; x < src.cols; ++x) {
+            const float v = std::clamp(c[x] * a - static_cast<float>(m[x]) * b, -cap, cap);
+            o[x] = static_cast<std::uint8_t>(v + cap + 0.5f);
+          }
+        }
         break;
+      }
       case Prefilter::XSobel:
         cv::Sobel(src, scratch16, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
         clamp_to_u8(scratch16, p.prefilter_cap, dst);

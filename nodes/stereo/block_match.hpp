@@ -7,7 +7,8 @@
 //   params   num_disparities (multiple of 16), min_disparity, block_size (odd, 5..41),
 //            prefilter (normalized_response | xsobel | none), prefilter_size, prefilter_cap,
 //            texture_threshold, uniqueness_ratio, speckle_window, speckle_range,
-//            lr_check (max |dL - dR| px, -1 = off), subpixel, threads
+//            lr_check (max |dL - dR| px, -1 = off), subpixel (equiangular | parabola |
+//            none), threads
 //
 // The left pixel (x, y) matches the right pixel (x - d, y). Pixels whose window or search
 // range leaves the image (the left border of width min_disparity + num_disparities - 1
@@ -29,6 +30,12 @@ namespace mxr::stereo {
 
 enum class Prefilter { NormalizedResponse, XSobel, None };
 
+// Sub-pixel refinement from the best cost and its two neighbours. Equiangular: two lines
+// of equal and opposite slope (the shape of an SAD cost near its minimum; Shimizu &
+// Okutomi 2005), as cv::StereoBM does. Parabola: the least-squares quadratic, which on
+// SAD pulls estimates towards half pixels.
+enum class Subpixel { Equiangular, Parabola, None };
+
 struct BlockMatchParams {
   int num_disparities = 64;
   int min_disparity = 0;
@@ -44,7 +51,7 @@ struct BlockMatchParams {
   int speckle_window = 0;  // max speckle size in px; 0 = off
   int speckle_range = 0;   // max disparity difference inside one speckle, px
   int lr_check = -1;       // max |left - right disparity| px; < 0 = off
-  bool subpixel = true;    // parabola fit through the best cost and its neighbours
+  Subpixel subpixel = Subpixel::Equiangular;
   int threads = 1;
 };
 

@@ -175,12 +175,12 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
         continue;
       }
       int d16 = (p.min_disparity + bd) * 16;
-      if (p.subpixel && bd > 0 && bd < ndisp - 1) {
-        // Parabola through the best cost and its two neighbours.
+      if (p.subpixel != Subpixel::None && bd > 0 && bd < ndisp - 1) {
         const float cm = sad[bd - 1], c = sad[bd], cp = sad[bd + 1];
-        const float denom = cm - 2 * c + cp;
+        const float denom = p.subpixel == Subpixel::Parabola ? 2 * (cm - 2 * c + cp)
+                                                             : 2 * (std::max(cm, cp) - c);
         if (denom > 0) {
-          const float shift = 8 * (cm - cp) / denom;  // in 1/16 px, within +-8
+          const float shift = 16 * (cm - cp) / denom;  // in 1/16 px, within +-8
           d16 += static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f));
         }
       }

@@ -70,12 +70,10 @@ void row_alignment(const Rig& rig, const ChessboardViews& views, double& mean, d
   mean = n ? sum / n : 0;
 }
 
-Calibration calibrate_stereo(const ChessboardViews& views, const CalibrationSettings& settings) {
+namespace {
+
+Calibration solve(const ChessboardViews& views, const CalibrationSettings& settings) {
   const int n = static_cast<int>(views.left.size());
-  if (n < settings.min_views)
-    throw Error("stereo calibration: the board was found in both views of " + std::to_string(n) +
-                " of " + std::to_string(views.offered) + " pairs, min_views is " +
-                std::to_string(settings.min_views));
   std::vector<cv::Point3f> board;
   for (int y = 0; y < settings.board.height; ++y)
     for (int x = 0; x < settings.board.width; ++x)
@@ -84,6 +82,7 @@ Calibration calibrate_stereo(const ChessboardViews& views, const CalibrationSett
   const std::vector<std::vector<cv::Point3f>> objects(n, board);
 
   Calibration c;
+  c.views = views;
   Rig& rig = c.rig;
   rig.image_size = views.image_size;
   // Each camera alone first: a good start for the joint problem.
@@ -106,7 +105,38 @@ Calibration calibrate_stereo(const ChessboardViews& views, const CalibrationSett
   return c;
 }
 
-// ---- stereo.calibrate ----------------------------------------------------------------
+}  // namespace
+
+Calibration calibrate_stereo(const ChessboardViews& views, const CalibrationSettings& settings) {
+  const int n = static_cast<int>(views.left.size());
+  if (n < settings.min_views)
+    throw Error("stereo calibration: the board was found in both views of " + std::to_string(n) +
+                " of " + std::to_string(views.offered) + " pairs, min_views is " +
+                std::to_string(settings.min_views));
+  Calibration first = solve(views, settings);
+  if (settings.max_view_error <= 0) return first;
+  // Views that fit far worse than the rest (a corner found in the wrong place, motion
+  // blur) are left out once and the rig solved again, if enough views remain.
+  ChessboardViews kept;
+  kept.image_size = views.image_size;
+  kept.offered = views.offered;
+  std::vector<std::int64_t> dropped;
+  for (int v = 0; v < n; ++v) {
+    if (first.view_errors[v] > settings.max_view_error) {
+      dropped.push_back(views.seq[v]);
+      continue;
+    }
+    kept.left.push_back(views.left[v]);
+    kept.right.push_back(views.right[v]);
+    kept.seq.push_back(views.seq[v]);
+  }
+  if (dropped.empty() || static_cast<int>(kept.left.size()) < settings.min_views) return first;
+  Calibration second = solve(kept, settings);
+  second.dropped = std::move(dropped);
+  return second;
+}
+
+// stereo.calibrate
 
 NodeSpec CalibrateNode::spec() {
   return NodeSpec("stereo.calibrate",
@@ -126,6 +156,10 @@ NodeSpec CalibrateNode::spec() {
       .unit("m")
       .param("min_views", ParamKind::Int, 5, "fewest pairs with the board in both views")
       .range(3, std::nullopt)
+      .param("max_view_error", ParamKind::Float, 1.0,
+             "views whose RMS error exceeds this are dropped and the rig solved again (0 = keep all)")
+      .range(0, std::nullopt)
+      .unit("px")
       .param("alpha", ParamKind::Float, 0.0,
              "rectification scaling: 0 = only valid pixels, 1 = all pixels, -1 = OpenCV default")
       .range(-1, 1)
@@ -139,6 +173,7 @@ void CalibrateNode::open(const Params& p, OpenContext&) {
   settings_.square = p.number("square");
   settings_.min_views = static_cast<int>(p.integer("min_views"));
   settings_.alpha = p.number("alpha");
+  settings_.max_view_error = p.number("max_view_error");
   out_ = p.str("out");
   report_ = p.str("report");
   views_ = ChessboardViews{};
@@ -161,9 +196,11 @@ void CalibrateNode::close(Context& ctx) {
   if (!report_.empty()) {
     json views = json::array();
     for (std::size_t i = 0; i < c.view_errors.size(); ++i)
-      views.push_back({{"seq", views_.seq[i]}, {"rms", c.view_errors[i]}});
+      views.push_back({{"seq", c.views.seq[i]}, {"rms", c.view_errors[i]}});
     json j = {{"pairs", views_.offered},
-              {"views_used", views_.left.size()},
+              {"views_found", views_.left.size()},
+              {"views_used", c.views.left.size()},
+              {"views_dropped", c.dropped},
               {"rms", c.rig.rms},
               {"rms_left_alone", c.rms_left},
               {"rms_right_alone", c.rms_right},

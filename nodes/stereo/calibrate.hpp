@@ -17,6 +17,7 @@ struct CalibrationSettings {
   double square = 0.025; // metres
   int min_views = 5;
   double alpha = 0;      // stereoRectify free scaling (-1 = OpenCV's default)
+  double max_view_error = 1.0;  // px; views above are dropped and the rig solved again (0 = off)
 };
 
 // The views where both cameras found the board.
@@ -37,13 +38,16 @@ bool add_view(ChessboardViews& views, const cv::Mat& left_grey, const cv::Mat& r
 
 struct Calibration {
   Rig rig;                          // with rectification maps
-  std::vector<double> view_errors;  // RMS reprojection error per view, px (both cameras)
+  ChessboardViews views;            // the views the rig was solved from
+  std::vector<std::int64_t> dropped;  // seq of the views left out (max_view_error)
+  std::vector<double> view_errors;  // RMS reprojection error per used view, px (both cameras)
   double rms_left = 0, rms_right = 0;  // each camera's own calibration RMS, px
   // |y_left - y_right| of the rectified corners, px: how well rows line up.
   double row_error_mean = 0, row_error_max = 0;
 };
 
-// Throws mxr::Error when there are fewer than settings.min_views views.
+// Throws mxr::Error when there are fewer than settings.min_views views. Views whose RMS
+// error is above settings.max_view_error are dropped once (if min_views remain).
 Calibration calibrate_stereo(const ChessboardViews& views, const CalibrationSettings& settings);
 
 // Rectification maps (cv::remap's fast CV_16SC2 form) from the rig's K, D, R, P.

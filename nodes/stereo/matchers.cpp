@@ -101,7 +101,9 @@ NodeSpec BlockMatchNode::spec() {
       .param("texture_threshold", ParamKind::Int, 10,
              "windows whose summed texture is below this give no result")
       .range(0, std::nullopt)
-      .param("subpixel", ParamKind::Bool, true, "parabola fit through the best cost's neighbours")
+      .param("subpixel", ParamKind::Enum, "equiangular",
+             "refinement from the best cost's neighbours: equiangular (V) or parabola fit, or none")
+      .choices({"equiangular", "parabola", "none"})
       .param("threads", ParamKind::Int, 1, "row bands matched in parallel")
       .range(1, 64);
   return s;
@@ -123,7 +125,10 @@ void BlockMatchNode::open(const Params& p, OpenContext&) {
   b.speckle_window = integer(p, "speckle_window");
   b.speckle_range = integer(p, "speckle_range");
   b.lr_check = integer(p, "lr_check");
-  b.subpixel = p.flag("subpixel");
+  const std::string sub = p.str("subpixel");
+  b.subpixel = sub == "parabola" ? Subpixel::Parabola
+               : sub == "none"   ? Subpixel::None
+                                 : Subpixel::Equiangular;
   b.threads = integer(p, "threads");
   matcher_ = std::make_unique<BlockMatcher>(b);
 }

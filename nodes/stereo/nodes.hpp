@@ -98,7 +98,8 @@ class RectifyNode : public Node {
 // stereo.calibrate: chessboard stereo calibration (thesis 2.4.7, 2.5.6).
 //   inputs  left, right  image.bgr8 views of the board, same instant
 //   outputs rig  rig, once, at end of stream
-//   params  board [cols, rows] inner corners, square (m), min_views, alpha (stereoRectify
+//   params  board [cols, rows] inner corners, square (m), min_views, max_view_error (px:
+//           views fitting worse are dropped and the rig solved again), alpha (stereoRectify
 //           free scaling: 0 = only valid pixels, 1 = all source pixels, -1 = OpenCV's
 //           default), out (rig file, .yml / .yaml / .xml), report (JSON: RMS, per-view
 //           errors, row alignment; "" = none)

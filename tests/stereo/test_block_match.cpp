@@ -62,7 +62,7 @@ BlockMatchParams plain(int ndisp, int mind, int block) {
   p.prefilter = Prefilter::None;
   p.texture_threshold = 0;
   p.uniqueness_ratio = 0;
-  p.subpixel = false;
+  p.subpixel = mxr::stereo::Subpixel::None;
   return p;
 }
 
@@ -130,16 +130,24 @@ TEST_CASE("block_match: subpixel error on a slanted plane below 0.25 px") {
   BlockMatchParams p;
   p.num_disparities = 48;
   p.block_size = 9;
-  cv::Mat disp;
-  BlockMatcher(p).compute(scene.left, scene.right, disp);
-  const auto a = mxr::test::agreement(disp, scene.disparity, interior(disp.size(), p, 4), 1.0);
-  CHECK(a.within >= 0.99);
-  CHECK(a.mean_abs_error < 0.25);
-  // Without the parabola fit the error is that of integer disparities (about 0.25).
-  p.subpixel = false;
-  BlockMatcher(p).compute(scene.left, scene.right, disp);
-  const auto whole = mxr::test::agreement(disp, scene.disparity, interior(disp.size(), p, 4), 1.0);
-  CHECK(whole.mean_abs_error > a.mean_abs_error);
+  auto error = [&](mxr::stereo::Subpixel fit) {
+    p.subpixel = fit;
+    cv::Mat disp;
+    BlockMatcher(p).compute(scene.left, scene.right, disp);
+    const auto a = mxr::test::agreement(disp, scene.disparity, interior(disp.size(), p, 4), 1.0);
+    CHECK(a.within >= 0.99);
+    return a.mean_abs_error;
+  };
+  const double whole = error(mxr::stereo::Subpixel::None);
+  const double equiangular = error(mxr::stereo::Subpixel::Equiangular);
+  const double parabola = error(mxr::stereo::Subpixel::Parabola);
+  MESSAGE("mean |error| px: integer " << whole << ", equiangular " << equiangular << ", parabola " << parabola);
+  CHECK(equiangular < 0.25);
+  CHECK(parabola < 0.25);
+  // Integer disparities are off by 0.25 px on average on a plane like this.
+  CHECK(whole > 0.2);
+  CHECK(equiangular < whole);
+  CHECK(parabola < whole);
 }
 
 TEST_CASE("block_match: texture and uniqueness thresholds reject flat regions") {
@@ -212,7 +220,7 @@ TEST_CASE("block_match: speckle filter removes small blobs of wrong disparity") 
   p.num_disparities = 32;
   p.block_size = 5;
   p.uniqueness_ratio = 0;
-  p.subpixel = false;
+  p.subpixel = mxr::stereo::Subpixel::None;
   cv::Mat before, after;
   BlockMatcher(p).compute(scene.left, scene.right, before);
   const cv::Rect core(blob.x + 4, blob.y + 4, 6, 6);
