@@ -105,6 +105,7 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
                                         options.mode == StereoMode::QuadBuffer)
                     : GlContext::headless();
   renderer_ = std::make_unique<Renderer>(options, std::move(scene));
+  gl_thread_ = std::this_thread::get_id();
 }
 
 std::array<EyeCamera, 2> RenderScene::eyes_for(const Rig* rig) const {
@@ -126,6 +127,9 @@ std::array<EyeCamera, 2> RenderScene::eyes_for(const Rig* rig) const {
 }
 
 void RenderScene::process(Context& ctx) {
+  if (std::this_thread::get_id() != gl_thread_)
+    throw Error("render.scene must run in a partition with \"main_thread\": true (its OpenGL "
+                "context is current on the thread that opened it, not on this pool thread)");
   if (closed_window_) return;
   if (context_->close_requested()) {
     // Window closed or Esc: end the stream. (The scheduler honours end_of_stream() from
@@ -161,7 +165,10 @@ void RenderScene::process(Context& ctx) {
     frame.highlighted = &highlighted_;
   }
   renderer_->draw(frame);
-  if (context_->has_window()) renderer_->present(*context_);
+  if (context_->has_window()) {
+    renderer_->blit_to_window(context_->framebuffer_size());
+    context_->swap_and_poll();
+  }
   if (read_back_) {
     cv::Mat out = pool_.acquire(renderer_->output_size(), CV_8UC3);
     renderer_->read_back(out);

@@ -30,6 +30,7 @@
 
 #include <memory>
 #include <opencv2/core.hpp>
+#include <thread>
 #include <vector>
 
 #include "nodes/mat_pool.hpp"
@@ -71,6 +72,7 @@ class RenderScene : public Node {
   double interaxial_ = 0, screen_depth_ = 1;
   bool read_back_ = true;
   bool closed_window_ = false;
+  std::thread::id gl_thread_;  // where open() made the context current
   std::vector<bool> highlighted_;
   MatPool pool_;  // read-back frames, reused once downstream lets go of them
 };

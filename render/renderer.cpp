@@ -6,7 +6,6 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include "render/gl.hpp"
-#include "render/gl_context.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::render {
@@ -419,9 +418,7 @@ void Renderer::read_back(cv::Mat& bgr) {
   check_gl("while reading the frame back");
 }
 
-void Renderer::present(GlContext& context) {
-  if (!context.has_window()) return;
-  const cv::Size win = context.framebuffer_size();
+void Renderer::blit_to_window(cv::Size win) {
   glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   const bool quad = options_.mode == StereoMode::QuadBuffer;
@@ -441,7 +438,6 @@ void Renderer::present(GlContext& context) {
                       GL_LINEAR);
   }
   check_gl("while showing the frame");
-  context.swap_and_poll();
 }
 
 void Renderer::finish() { glFinish(); }

@@ -19,8 +19,6 @@
 
 namespace mxr::render {
 
-class GlContext;
-
 enum class StereoMode { Mono, SideBySide, TopBottom, Anaglyph, QuadBuffer };
 
 const std::vector<std::string>& stereo_mode_names();  // in StereoMode order
@@ -68,9 +66,9 @@ class Renderer {
   void draw(const FrameState& frame);
   // The framebuffer into `bgr`, (re)allocated to output_size() CV_8UC3 only if it is not.
   void read_back(cv::Mat& bgr);
-  // Shows the framebuffer in the context's window, letterboxed, each eye on its own
-  // back buffer in quad_buffer mode; then swaps.
-  void present(GlContext& context);
+  // Draws the framebuffer into the current window's back buffer (`window` pixels),
+  // letterboxed, each eye on its own back buffer in quad_buffer mode. The caller swaps.
+  void blit_to_window(cv::Size window);
   void finish();  // waits for the GPU (benchmarks time stages with it)
 
  private:
