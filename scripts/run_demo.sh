@@ -4,6 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh build
-graph=${MXR_DEMO_GRAPH:-graphs/test_pattern.json}
+graph=${MXR_DEMO_GRAPH:-graphs/hand_ar.json}
 build/bin/graphrun run "$graph" --stats "$@"
 echo "demo: wrote $(ls out/* | tr '\n' ' ')"
