@@ -1,0 +1,132 @@
+// Marker detection at 640x480 with 1 and with 10 tags: marker.apriltag's detector (with
+// pose) beside a bare libapriltag call, and marker.aruco's beside a bare
+// cv::aruco::detectMarkers, over decimate 1 / 2 (AprilTag) and 1 / 2 threads.
+// Counters: `found` (tags detected, so a fast run that finds nothing shows), `goal_ms`
+// (issue 5: AprilTag <= 8 ms at decimate 2 on 2 threads, ArUco <= 5 ms) and `anchor_ms`
+// (AprilTag 3's own demo: ~12.7 ms per VGA frame on one thread; thesis appendix A:
+// ARToolKit 3..22 ms).
+//
+//   build-marker/bin/bench_marker --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+
+#include <opencv2/aruco.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "nodes/marker/apriltag_detector.hpp"
+#include "nodes/marker/aruco_detector.hpp"
+#include "nodes/marker/pose_params.hpp"
+#include "tests/marker/synth.hpp"
+
+namespace {
+
+using namespace mxr::marker;
+
+const CameraIntrinsics kCamera = make_intrinsics(800, 800, 319.5, 239.5);
+
+// 1 tag of 16 cm at 1 m (128 px), or 10 tags of 9 cm at 1.2 m (~60 px) in a 5 x 2 grid, on
+// white paper (ArUco needs the quiet zone), blurred and noisy like a webcam frame.
+cv::Mat scene(int tags, bool aruco) {
+  cv::Mat image(480, 640, CV_8UC1, cv::Scalar(245));
+  for (int i = 0; i < tags; ++i) {
+    cv::Matx33d r = synth::rotation_deg(10.0 * (i % 3) - 10, 8.0 * (i % 2), 15.0 * i);
+    double size = tags == 1 ? 0.16 : 0.09;
+    cv::Vec3d t = tags == 1 ? cv::Vec3d(0, 0, 1) : cv::Vec3d(-0.32 + 0.16 * (i % 5), -0.09 + 0.18 * (i / 5), 1.2);
+    int id = 3 + 17 * i;
+    synth::draw(image, aruco ? synth::aruco(id, size, r, t, cv::aruco::DICT_6X6_250) : synth::apriltag(id, size, r, t),
+                kCamera);
+  }
+  synth::degrade(image, 0.8, 2.0, 1);
+  return image;
+}
+
+void counters(benchmark::State& state, std::size_t found, double goal_ms) {
+  state.counters["found"] = static_cast<double>(found);
+  if (goal_ms > 0) state.counters["goal_ms"] = goal_ms;
+}
+
+// args: tags, decimate, threads
+void BM_AprilTag_mxr(benchmark::State& state) {
+  int tags = static_cast<int>(state.range(0));
+  cv::Mat image = scene(tags, false);
+  AprilTagConfig c;
+  c.decimate = static_cast<double>(state.range(1));
+  c.refine_edges = c.decimate > 1;  // decimation needs it to keep its corners
+  c.threads = static_cast<int>(state.range(2));
+  AprilTagDetector detector(c);
+  TagSizes sizes(tags == 1 ? 0.16 : 0.09);
+  mxr::Markers markers;
+  for (auto _ : state) {
+    detector.detect(image, markers);
+    set_marker_poses(markers, sizes, kCamera);
+    benchmark::DoNotOptimize(markers.data());
+  }
+  counters(state, markers.size(), c.decimate == 2 && c.threads == 2 ? 8.0 : 0.0);
+  if (c.decimate == 1 && c.threads == 1) state.counters["anchor_ms"] = 12.7;
+}
+
+// The library alone, same settings: what the wrapper and the pose cost on top.
+void BM_AprilTag_library(benchmark::State& state) {
+  cv::Mat image = scene(static_cast<int>(state.range(0)), false);
+  apriltag_family_t* tf = tag36h11_create();
+  apriltag_detector_t* td = apriltag_detector_create();
+  apriltag_detector_add_family(td, tf);
+  td->quad_decimate = static_cast<float>(state.range(1));
+  td->refine_edges = td->quad_decimate > 1;
+  td->nthreads = static_cast<int>(state.range(2));
+  image_u8_t im{image.cols, image.rows, static_cast<int32_t>(image.step[0]), image.data};
+  std::size_t found = 0;
+  for (auto _ : state) {
+    zarray_t* detections = apriltag_detector_detect(td, &im);
+    found = static_cast<std::size_t>(zarray_size(detections));
+    apriltag_detections_destroy(detections);
+  }
+  counters(state, found, 0);
+  apriltag_detector_destroy(td);
+  tag36h11_destroy(tf);
+}
+
+// args: tags, threads (cv::setNumThreads: ArUco's candidate search runs in parallel_for)
+void BM_Aruco_mxr(benchmark::State& state) {
+  int tags = static_cast<int>(state.range(0));
+  cv::Mat image = scene(tags, true);
+  cv::setNumThreads(static_cast<int>(state.range(1)));
+  ArucoConfig c;
+  c.corner_refinement = "subpix";
+  ArucoDetector detector(c);
+  TagSizes sizes(tags == 1 ? 0.16 : 0.09);
+  mxr::Markers markers;
+  for (auto _ : state) {
+    detector.detect(image, markers);
+    set_marker_poses(markers, sizes, kCamera);
+    benchmark::DoNotOptimize(markers.data());
+  }
+  counters(state, markers.size(), state.range(1) == 2 ? 5.0 : 0.0);
+}
+
+void BM_Aruco_opencv(benchmark::State& state) {
+  cv::Mat image = scene(static_cast<int>(state.range(0)), true);
+  cv::setNumThreads(static_cast<int>(state.range(1)));
+  cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_6X6_250);
+  cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
+  std::vector<std::vector<cv::Point2f>> corners;
+  std::vector<int> ids;
+  for (auto _ : state) cv::aruco::detectMarkers(image, dict, corners, ids, params);
+  counters(state, ids.size(), 0);
+}
+
+}  // namespace
+
+BENCHMARK(BM_AprilTag_mxr)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Aruco_mxr)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Aruco_opencv)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+BENCHMARK_MAIN();
