@@ -1,10 +1,12 @@
 #include "nodes/extract/foreground.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 namespace mxr {
 
@@ -117,6 +119,28 @@ void foreground_euclidean(const cv::Mat& image, const cv::Mat& background, doubl
   for_rows(image, background, mask, euclidean_row, t2);
 }
 
+void median_background(const std::vector<cv::Mat>& frames, cv::Mat& background) {
+  if (frames.empty()) throw Error("median background of no frames");
+  const cv::Mat& first = frames.front();
+  for (const cv::Mat& f : frames)
+    if (f.size() != first.size() || f.type() != first.type() || f.depth() != CV_8U)
+      throw Error("median background needs 8-bit frames of one size: got " + size_text(f) +
+                  " after " + size_text(first));
+  background.create(first.size(), first.type());
+  // nth_element over each value's samples: O(frames) per value, and it runs once.
+  const int n = static_cast<int>(frames.size()), rank = n / 2;
+  const int row_values = first.cols * first.channels();
+  std::vector<std::uint8_t> column(static_cast<std::size_t>(n));
+  for (int y = 0; y < first.rows; ++y) {
+    std::uint8_t* out = background.ptr<std::uint8_t>(y);
+    for (int x = 0; x < row_values; ++x) {
+      for (int k = 0; k < n; ++k) column[k] = frames[k].ptr<std::uint8_t>(y)[x];
+      std::nth_element(column.begin(), column.begin() + rank, column.end());
+      out[x] = column[rank];
+    }
+  }
+}
+
 NodeSpec ForegroundExtractor::spec() {
   return NodeSpec("extract.foreground",
                   "ForegroundExtractor: mask of pixels that differ from a background (thesis 4.2.1)")
@@ -137,8 +161,11 @@ NodeSpec ForegroundExtractor::spec() {
       .range(0, 442)
       .param("background", ParamKind::String, "", "background image file (\"\" = none)")
       .param("learn_frames", ParamKind::Int, 0,
-             "average the first N frames into the background (their masks are empty)")
+             "learn the background from the first N frames (their masks are empty)")
       .range(0, 100000)
+      .param("learn", ParamKind::Enum, "mean",
+             "background of the learned frames: mean, or median (keeps them in memory)")
+      .choices({"mean", "median"})
       .param("learn_rate", ParamKind::Float, 0.0,
              "running-average update of the background at background pixels (mog2: its learning rate, 0 = automatic)")
       .range(0, 1)
@@ -161,7 +188,9 @@ void ForegroundExtractor::open(const Params& params, OpenContext&) {
   threshold_ = params.number("threshold");
   learn_frames_ = static_cast<int>(params.integer("learn_frames"));
   learn_rate_ = params.number("learn_rate");
+  learn_median_ = params.str("learn") == "median";
   learned_ = 0;
+  learning_.clear();
   if (method_ == Method::Mog2) {
     mog2_ = cv::createBackgroundSubtractorMOG2(static_cast<int>(params.integer("history")),
                                                params.number("var_threshold"),
@@ -188,11 +217,23 @@ void ForegroundExtractor::set_background(const cv::Mat& background) {
 }
 
 void ForegroundExtractor::learn(const cv::Mat& image) {
+  if (learned_ > 0 && image.size() != accumulator_.size())
+    throw Error("frame size changed while learning the background: " + size_text(image));
   if (learned_ == 0) accumulator_ = cv::Mat::zeros(image.size(), CV_32FC3);
-  cv::accumulate(image, accumulator_);
+  if (learn_median_)
+    learning_.push_back(image);  // packets are immutable: holding the reference is enough
+  else
+    cv::accumulate(image, accumulator_);
   if (++learned_ < learn_frames_) return;
-  accumulator_ *= 1.0 / learned_;
-  accumulator_.convertTo(background_, CV_8U);  // rounds to nearest
+  if (learn_median_) {
+    median_background(learning_, background_);
+    learning_.clear();
+    learning_.shrink_to_fit();
+    background_.convertTo(accumulator_, CV_32F);
+  } else {
+    accumulator_ *= 1.0 / learned_;
+    accumulator_.convertTo(background_, CV_8U);  // rounds to nearest
+  }
   if (gray_) cv::cvtColor(background_, background_gray_, cv::COLOR_BGR2GRAY);
 }
 

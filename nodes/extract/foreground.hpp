@@ -13,19 +13,22 @@
 //                        mog2 (cv::BackgroundSubtractorMOG2: history, var_threshold,
 //                        detect_shadows; shadow pixels count as background)
 //            background  file to read the background from ("" = none)
-//            learn_frames  frames averaged into the background before extracting (their
-//                        masks are empty)
+//            learn_frames  frames learned into the background before extracting (their
+//                        masks are empty; mog2 learns all along instead)
+//            learn       mean or median of those frames: the median ignores objects that
+//                        pass through (busy scenes), at the cost of keeping the frames
 //            learn_rate  running-average update B <- (1 - a) B + a I at background pixels
 //
 //   {"id": "fg", "type": "extract.foreground",
 //    "params": {"method": "per_channel", "space": "bgr", "combine": "all", "threshold": 30,
-//               "learn_frames": 50}}
+//               "learn_frames": 120, "learn": "median"}}
 //
 // The background comes from the port when a packet is there, else the file, else learning.
 #pragma once
 
 #include <opencv2/core.hpp>
 #include <opencv2/video/background_segm.hpp>
+#include <vector>
 
 #include "nodes/mat_pool.hpp"
 #include "runtime/node.hpp"
@@ -43,6 +46,10 @@ void foreground_bgr(const cv::Mat& image, const cv::Mat& background, int thresho
 // ForegroundExtractor2: 255 where the BGR distance exceeds threshold. CV_8UC3 inputs.
 void foreground_euclidean(const cv::Mat& image, const cv::Mat& background, double threshold,
                           cv::Mat& mask);
+
+// Per pixel and channel median of 8-bit frames of one size and type (the upper median for
+// an even count).
+void median_background(const std::vector<cv::Mat>& frames, cv::Mat& background);
 
 class ForegroundExtractor : public Node {
  public:
@@ -66,6 +73,8 @@ class ForegroundExtractor : public Node {
   ChannelCombine combine_ = ChannelCombine::All;
   double threshold_ = 30;
   int learn_frames_ = 0, learned_ = 0;
+  bool learn_median_ = false;
+  std::vector<cv::Mat> learning_;  // median: the frames seen so far
   double learn_rate_ = 0;
   bool file_background_ = false;
 

@@ -142,6 +142,43 @@ TEST_CASE("extract.foreground node: learned background, then a selective running
   CHECK(same(r.output<cv::Mat>("background", 0), cv::Mat(a.size(), CV_8UC3, cv::Scalar(106, 106, 106))));
 }
 
+TEST_CASE("median_background: objects passing through do not stay in it") {
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < 5; ++i) {
+    cv::Mat f(6, 8, CV_8UC3, kBackground);
+    f(cv::Rect(i, 0, 2, 6)).setTo(cv::Scalar(0, 0, 255));  // a car moving right
+    frames.push_back(f);
+  }
+  cv::Mat bg;
+  mxr::median_background(frames, bg);
+  CHECK(same(bg, cv::Mat(6, 8, CV_8UC3, kBackground)));
+  const std::vector<cv::Mat> values = {cv::Mat(1, 1, CV_8UC1, cv::Scalar(9)), cv::Mat(1, 1, CV_8UC1, cv::Scalar(1)),
+                                       cv::Mat(1, 1, CV_8UC1, cv::Scalar(4)), cv::Mat(1, 1, CV_8UC1, cv::Scalar(7))};
+  mxr::median_background(values, bg);
+  CHECK(bg.at<std::uint8_t>(0, 0) == 7);  // upper median of {1, 4, 7, 9}
+  CHECK_THROWS_AS(mxr::median_background({}, bg), mxr::Error);
+  CHECK_THROWS_AS(mxr::median_background({frames[0], values[0]}, bg), mxr::Error);
+}
+
+TEST_CASE("extract.foreground node: median-learned background") {
+  const mxr::Registry reg = extract_registry();
+  mxr::NodeRunner r(reg, "extract.foreground", {{"learn_frames", 3}, {"learn", "median"}});
+  cv::Mat bg(10, 12, CV_8UC3, kBackground);
+  for (int i = 0; i < 3; ++i) {
+    cv::Mat f = bg.clone();
+    f(cv::Rect(3 * i, 2, 3, 3)).setTo(cv::Scalar(255, 255, 255));
+    r.push("image", f, i);
+  }
+  cv::Mat img = bg.clone();
+  img(cv::Rect(8, 6, 2, 2)).setTo(cv::Scalar(0, 0, 0));
+  r.push("image", img, 3);
+  r.run();
+  CHECK(same(r.output<cv::Mat>("background", 0), bg));
+  cv::Mat expected = cv::Mat::zeros(bg.size(), CV_8UC1);
+  expected(cv::Rect(8, 6, 2, 2)).setTo(255);
+  CHECK(same(r.output<cv::Mat>("mask", 3), expected));
+}
+
 TEST_CASE("extract.foreground node: mog2 finds an object on a static background") {
   const mxr::Registry reg = extract_registry();
   cv::Mat bg(60, 80, CV_8UC3);
