@@ -19,14 +19,14 @@ struct Avx2Ops {
   }
 
   static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* ra,
-                     const std::uint8_t* rs, T* cx, const T* old, T* sad, int n) {
+                     const std::uint8_t* rs, T* cx, const T* old, const T* prev, T* sad, int n) {
     const __m128i vla = _mm_set1_epi8(static_cast<char>(la));
     const __m128i vls = _mm_set1_epi8(static_cast<char>(ls));
     for (int d = 0; d < n; d += 16) {
       const __m256i c = _mm256_add_epi16(
           load(cx + d), _mm256_sub_epi16(absdiff16(vla, ra + d), absdiff16(vls, rs + d)));
       store(cx + d, c);
-      __m256i s = _mm256_add_epi16(load(sad + d), c);
+      __m256i s = _mm256_add_epi16(load(prev + d), c);
       if (old) s = _mm256_sub_epi16(s, load(old + d));
       store(sad + d, s);
     }

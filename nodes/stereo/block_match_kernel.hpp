@@ -16,6 +16,9 @@
 namespace mxr::stereo::kernel {
 
 inline constexpr std::int16_t kInvalid = std::numeric_limits<std::int16_t>::min();
+// Window sums are made for a run of pixels before any is judged, so the judging (a chain
+// of dependent reductions per pixel) of one pixel overlaps the next in the CPU.
+inline constexpr int kRun = 16;
 
 // What one band of rows needs: the prefiltered images, the texture map and the output.
 struct Frame {
@@ -40,7 +43,7 @@ struct Band {
 
   void resize(int width, int pad, int ndisp) {
     col.assign(static_cast<std::size_t>(width) * ndisp, 0);
-    sad.assign(ndisp, 0);
+    sad.assign(std::size_t(kRun + 1) * ndisp, 0);
     right_cost.assign(width + 2 * pad, 0);
     right_disp.assign(width + 2 * pad, 0);
     best.assign(width, -1);
@@ -62,23 +65,15 @@ inline std::uint8_t absdiff(std::uint8_t a, std::uint8_t b) {
 // Plain loops over d; the compiler vectorises them for whatever target it compiles for.
 template <class T>
 struct LoopOps {
-  // Column sums gain |la - ra[d]|, lose |ls - rs[d]|; the window sum gains the new column
-  // and loses `old` (when not null).
+  // Column sums gain |la - ra[d]|, lose |ls - rs[d]|; the window sum is the previous
+  // pixel's plus the new column, minus `old` (when not null).
   static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* __restrict ra,
                      const std::uint8_t* __restrict rs, T* __restrict cx,
-                     const T* __restrict old, T* __restrict sad, int n) {
-    if (old) {
-      for (int d = 0; d < n; ++d) {
-        const T c = T(cx[d] + absdiff(la, ra[d]) - absdiff(ls, rs[d]));
-        cx[d] = c;
-        sad[d] = T(sad[d] + c - old[d]);
-      }
-    } else {
-      for (int d = 0; d < n; ++d) {
-        const T c = T(cx[d] + absdiff(la, ra[d]) - absdiff(ls, rs[d]));
-        cx[d] = c;
-        sad[d] = T(sad[d] + c);
-      }
+                     const T* __restrict old, const T* __restrict prev, T* __restrict sad, int n) {
+    for (int d = 0; d < n; ++d) {
+      const T c = T(cx[d] + absdiff(la, ra[d]) - absdiff(ls, rs[d]));
+      cx[d] = c;
+      sad[d] = T(prev[d] + c - (old ? old[d] : T(0)));
     }
   }
   // The lowest cost and the lowest disparity that has it.
@@ -107,6 +102,45 @@ struct LoopOps {
   }
 };
 
+// Winner, uniqueness, texture, sub-pixel and the right view's bookkeeping for pixel x.
+template <class T, class Ops>
+[[gnu::always_inline]] inline void judge(const BlockMatchParams& p, Band<T>& b,
+                                         const T* sad, int x, int base0, const std::int32_t* tex,
+                                         int tex_threshold, std::int16_t* out) {
+  const int ndisp = p.num_disparities;
+  T best_cost;
+  const int bd = Ops::winner(sad, ndisp, best_cost);
+  if (p.lr_check >= 0)
+    Ops::right_update(sad, b.right_cost.data() + base0 - x, b.right_disp.data() + base0 - x,
+                      ndisp);
+
+  bool ok = tex == nullptr || tex[x] >= tex_threshold;
+  if (ok && p.uniqueness_ratio > 0) {
+    // No disparity other than the best and its neighbours within the ratio.
+    // uniqueness_ratio <= 100 and costs below 2^25 keep this within 32 bits.
+    const std::uint32_t thresh = best_cost + std::uint32_t(best_cost) * p.uniqueness_ratio / 100;
+    const T t = static_cast<T>(std::min<std::uint32_t>(thresh, std::numeric_limits<T>::max()));
+    ok = Ops::unique(sad, ndisp, t, bd);
+  }
+  if (!ok) {
+    out[x] = kInvalid;
+    b.best[x] = -1;
+    return;
+  }
+  int d16 = (p.min_disparity + bd) * 16;
+  if (p.subpixel != Subpixel::None && bd > 0 && bd < ndisp - 1) {
+    const float cm = sad[bd - 1], c = sad[bd], cp = sad[bd + 1];
+    const float denom = p.subpixel == Subpixel::Parabola ? 2 * (cm - 2 * c + cp)
+                                                         : 2 * (std::max(cm, cp) - c);
+    if (denom > 0) {
+      const float shift = 16 * (cm - cp) / denom;  // in 1/16 px, within +-8
+      d16 += static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f));
+    }
+  }
+  out[x] = static_cast<std::int16_t>(d16);
+  b.best[x] = static_cast<std::int16_t>(bd);
+}
+
 // Rows [y0, y1) of the output.
 template <class T, class Ops>
 void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, int y1) {
@@ -131,7 +165,7 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
     const std::uint8_t* rrow = f.right->ptr<std::uint8_t>(y);
     for (int x = c0; x <= c1; ++x)
       Ops::update(lrow[x], 0, rrow + base0 - x, f.zero_right, col + std::size_t(x) * ndisp,
-                  nullptr, sad, ndisp);
+                  nullptr, sad, sad + ndisp, ndisp);
   }
 
   for (int y = y0; y < y1; ++y) {
@@ -141,51 +175,25 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
     const std::uint8_t* rsub = y > y0 ? f.right->ptr<std::uint8_t>(y - r - 1) : f.zero_right;
     const std::int32_t* tex = tex_threshold > 0 ? f.texture->ptr<std::int32_t>(y) : nullptr;
     std::int16_t* out = f.out->ptr<std::int16_t>(y);
-    std::fill(b.sad.begin(), b.sad.end(), T(0));
+    std::fill(sad, sad + ndisp, T(0));
     if (lr) {
       std::fill(b.right_cost.begin(), b.right_cost.end(), std::numeric_limits<T>::max());
       std::fill(b.right_disp.begin(), b.right_disp.end(), T(0));
     }
 
-    for (int xc = c0; xc <= c1; ++xc) {
-      // Column xc enters the window of pixel x = xc - r; column xc - w leaves it.
-      Ops::update(ladd[xc], lsub[xc], radd + base0 - xc, rsub + base0 - xc,
-                  col + std::size_t(xc) * ndisp,
-                  xc - w >= c0 ? col + std::size_t(xc - w) * ndisp : nullptr, sad, ndisp);
-      const int x = xc - r;
-      if (x < f.x_min) continue;
-
-      T best_cost;
-      const int bd = Ops::winner(sad, ndisp, best_cost);
-      if (lr)
-        Ops::right_update(sad, b.right_cost.data() + base0 - x, b.right_disp.data() + base0 - x,
-                          ndisp);
-
-      bool ok = tex == nullptr || tex[x] >= tex_threshold;
-      if (ok && p.uniqueness_ratio > 0) {
-        // No disparity other than the best and its neighbours within the ratio.
-        // uniqueness_ratio <= 100 and costs below 2^25 keep this within 32 bits.
-        const std::uint32_t thresh = best_cost + std::uint32_t(best_cost) * p.uniqueness_ratio / 100;
-        const T t = static_cast<T>(std::min<std::uint32_t>(thresh, std::numeric_limits<T>::max()));
-        ok = Ops::unique(sad, ndisp, t, bd);
+    for (int run = c0; run <= c1; run += kRun) {
+      const int end = std::min(run + kRun, c1 + 1);
+      // Column xc enters the window of pixel xc - r; column xc - w leaves it. Slot 0
+      // holds the window before the run.
+      for (int xc = run; xc < end; ++xc) {
+        T* s = sad + std::size_t(xc - run + 1) * ndisp;
+        Ops::update(ladd[xc], lsub[xc], radd + base0 - xc, rsub + base0 - xc,
+                    col + std::size_t(xc) * ndisp,
+                    xc - w >= c0 ? col + std::size_t(xc - w) * ndisp : nullptr, s - ndisp, s, ndisp);
       }
-      if (!ok) {
-        out[x] = kInvalid;
-        b.best[x] = -1;
-        continue;
-      }
-      int d16 = (p.min_disparity + bd) * 16;
-      if (p.subpixel != Subpixel::None && bd > 0 && bd < ndisp - 1) {
-        const float cm = sad[bd - 1], c = sad[bd], cp = sad[bd + 1];
-        const float denom = p.subpixel == Subpixel::Parabola ? 2 * (cm - 2 * c + cp)
-                                                             : 2 * (std::max(cm, cp) - c);
-        if (denom > 0) {
-          const float shift = 16 * (cm - cp) / denom;  // in 1/16 px, within +-8
-          d16 += static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f));
-        }
-      }
-      out[x] = static_cast<std::int16_t>(d16);
-      b.best[x] = static_cast<std::int16_t>(bd);
+      for (int xc = std::max(run, f.x_min + r); xc < end; ++xc)
+        judge<T, Ops>(p, b, sad + std::size_t(xc - run + 1) * ndisp, xc - r, base0, tex, tex_threshold, out);
+      std::copy(sad + std::size_t(end - run) * ndisp, sad + std::size_t(end - run + 1) * ndisp, sad);
     }
 
     if (lr) {
