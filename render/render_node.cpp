@@ -85,10 +85,8 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
   options.hand_colour = rgb(params, "hand_colour");
   options.hand_alpha = static_cast<float>(params.number("hand_alpha"));
   options.blob_colour = rgb(params, "blob_colour");
-  intrinsics_ = {params.number("fx"), params.number("fy"), params.number("cx"),
-                 params.number("cy"), options.eye_size.width, options.eye_size.height};
-  interaxial_ = params.number("interaxial");
-  screen_depth_ = params.number("screen_depth");
+  const Intrinsics camera{params.number("fx"), params.number("fy"), params.number("cx"),
+                          params.number("cy"), options.eye_size.width, options.eye_size.height};
   read_back_ = params.flag("read_back");
   const bool window = params.flag("window");
   if (!window && !read_back_)
@@ -106,24 +104,31 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
                     : GlContext::headless();
   renderer_ = std::make_unique<Renderer>(options, std::move(scene));
   gl_thread_ = std::this_thread::get_id();
+  // Without a rig: the params' camera, or off-axis eyes around it (2.6.2).
+  const EyeCamera centre{camera, glm::dmat4(1.0)};
+  eyes_ = eye_count(options.mode) == 2
+              ? off_axis_eyes(camera, params.number("interaxial"), params.number("screen_depth"))
+              : std::array<EyeCamera, 2>{centre, centre};
 }
 
-std::array<EyeCamera, 2> RenderScene::eyes_for(const Rig* rig) const {
+const std::array<EyeCamera, 2>& RenderScene::eyes_for(const Packet* rig_packet) {
+  // The eyes change only with a new rig packet: worked out once per packet.
+  if (rig_packet == nullptr || rig_packet->raw() == rig_.raw()) return eyes_;
+  rig_ = *rig_packet;
+  const Rig& rig = rig_.get<Rig>();
   const cv::Size eye = renderer_->options().eye_size;
-  const bool stereo = eye_count(renderer_->options().mode) == 2;
-  if (rig != nullptr) {
-    if (rig->image_size != eye)
-      throw Error("rig is calibrated for " + std::to_string(rig->image_size.width) + "x" +
-                  std::to_string(rig->image_size.height) + " but the render's eye is " +
-                  std::to_string(eye.width) + "x" + std::to_string(eye.height) +
-                  " (params width, height)");
-    if (stereo) return rig_eyes(rig->K1, rig->K2, rig->R, rig->T, eye);
-    const EyeCamera left{intrinsics_from(rig->K1, eye), glm::dmat4(1.0)};
-    return {left, left};
+  if (rig.image_size != eye)
+    throw Error("rig is calibrated for " + std::to_string(rig.image_size.width) + "x" +
+                std::to_string(rig.image_size.height) + " but the render's eye is " +
+                std::to_string(eye.width) + "x" + std::to_string(eye.height) +
+                " (params width, height)");
+  if (eye_count(renderer_->options().mode) == 2) {
+    eyes_ = rig_eyes(rig.K1, rig.K2, rig.R, rig.T, eye);
+  } else {
+    const EyeCamera left{intrinsics_from(rig.K1, eye), glm::dmat4(1.0)};
+    eyes_ = {left, left};
   }
-  if (stereo) return off_axis_eyes(intrinsics_, interaxial_, screen_depth_);
-  const EyeCamera centre{intrinsics_, glm::dmat4(1.0)};
-  return {centre, centre};
+  return eyes_;
 }
 
 void RenderScene::process(Context& ctx) {
@@ -133,14 +138,14 @@ void RenderScene::process(Context& ctx) {
   if (closed_window_) return;
   if (context_->close_requested()) {
     // Window closed or Esc: end the stream. (The scheduler honours end_of_stream() from
-    // sources only so far; until it does for sinks, this node just stops drawing.)
+    // sources only so far; until it does for other nodes, this node just stops drawing.)
     closed_window_ = true;
     ctx.end_of_stream();
     return;
   }
 
   FrameState frame;
-  frame.eyes = eyes_for(ctx.get(kRig));
+  frame.eyes = eyes_for(ctx.packet(kRig.index));
   const cv::Mat* left = ctx.get(kVideo);
   const cv::Mat* right = ctx.get(kVideoRight);
   if (left != nullptr) {

@@ -63,16 +63,16 @@ class RenderScene : public Node {
   void close(Context& ctx) override;
 
  private:
-  std::array<EyeCamera, 2> eyes_for(const Rig* rig) const;
+  const std::array<EyeCamera, 2>& eyes_for(const Packet* rig);
 
   // The context is declared first so it outlives the renderer's GL objects.
   std::unique_ptr<GlContext> context_;
   std::unique_ptr<Renderer> renderer_;
-  Intrinsics intrinsics_;
-  double interaxial_ = 0, screen_depth_ = 1;
   bool read_back_ = true;
   bool closed_window_ = false;
   std::thread::id gl_thread_;  // where open() made the context current
+  std::array<EyeCamera, 2> eyes_;
+  Packet rig_;  // the rig packet eyes_ came from (held, so a new one is a new address)
   std::vector<bool> highlighted_;
   MatPool pool_;  // read-back frames, reused once downstream lets go of them
 };

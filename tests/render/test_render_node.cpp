@@ -171,12 +171,15 @@ TEST_CASE("mono AR: a cube on a marker covers the pixels cv::projectPoints gives
 }
 
 TEST_CASE("side_by_side AR with a rig: each eye over its own video, with its own camera") {
-  mxr::Rig rig;
-  rig.image_size = {kW, kH};
-  rig.K1 = cv::Mat(camera_matrix(520, 522, 322.5, 236.0));
-  rig.K2 = cv::Mat(camera_matrix(540, 538, 312.0, 244.5));
-  cv::Rodrigues(cv::Vec3d(0.02, -0.05, 0.01), rig.R);
-  rig.T = (cv::Mat_<double>(3, 1) << -0.07, 0.002, 0.004);
+  // Two rig packets: the second (a recalibration) must replace the first.
+  std::array<mxr::Rig, 2> rigs;
+  for (int i = 0; i < 2; ++i) {
+    rigs[i].image_size = {kW, kH};
+    rigs[i].K1 = cv::Mat(camera_matrix(520, 522, 322.5, 236.0));
+    rigs[i].K2 = cv::Mat(camera_matrix(540 + 20 * i, 538, 312.0, 244.5));
+    cv::Rodrigues(cv::Vec3d(0.02, -0.05 + 0.1 * i, 0.01), rigs[i].R);
+    rigs[i].T = (cv::Mat_<double>(3, 1) << -0.07 - 0.05 * i, 0.002, 0.004);
+  }
   const cv::Vec3d rvec(0.3, 0.4, -0.2), tvec(0.01, 0.02, 0.45);
 
   json params = camera_params();
@@ -184,24 +187,30 @@ TEST_CASE("side_by_side AR with a rig: each eye over its own video, with its own
   params["objects"] = json::parse(kCubeOnMarker);
   mxr::NodeRunner r(registry(), "render.scene", params);
   const cv::Mat left = noise_video(3), right = noise_video(4);
-  r.push<mxr::Rig>("rig", rig, 1);
-  r.push<cv::Mat>("video", left, 1);
-  r.push<cv::Mat>("video_right", right, 1);
-  r.push<mxr::Markers>("markers", {marker_at(7, rvec, tvec)}, 1);
+  for (int i = 0; i < 2; ++i) {
+    r.push<mxr::Rig>("rig", rigs[i], i + 1);
+    r.push<cv::Mat>("video", left, i + 1);
+    r.push<cv::Mat>("video_right", right, i + 1);
+    r.push<mxr::Markers>("markers", {marker_at(7, rvec, tvec)}, i + 1);
+  }
   r.run();
-  const cv::Mat& out = r.output<cv::Mat>("image", 0);
-  REQUIRE(out.size() == cv::Size(2 * kW, kH));
-
-  require_silhouette(check_silhouette(differs(out(cv::Rect(0, 0, kW, kH)), left),
-                                      cube_pixels(cv::Matx33d(rig.K1), rvec, tvec, {0, 0, -0.025}, 0.05)));
-  // The right camera sees the marker at R * pose + T.
-  cv::Mat Rm, r2;
-  cv::Rodrigues(rvec, Rm);
-  cv::Rodrigues(rig.R * Rm, r2);
-  const cv::Mat t2 = rig.R * cv::Mat(tvec) + rig.T;
-  require_silhouette(check_silhouette(
-      differs(out(cv::Rect(kW, 0, kW, kH)), right),
-      cube_pixels(cv::Matx33d(rig.K2), cv::Vec3d(r2), cv::Vec3d(t2), {0, 0, -0.025}, 0.05)));
+  REQUIRE(r.outputs("image").size() == 2);
+  for (int i = 0; i < 2; ++i) {
+    CAPTURE(i);
+    const mxr::Rig& rig = rigs[i];
+    const cv::Mat& out = r.output<cv::Mat>("image", i);
+    REQUIRE(out.size() == cv::Size(2 * kW, kH));
+    require_silhouette(check_silhouette(differs(out(cv::Rect(0, 0, kW, kH)), left),
+                                        cube_pixels(cv::Matx33d(rig.K1), rvec, tvec, {0, 0, -0.025}, 0.05)));
+    // The right camera sees the marker at R * pose + T.
+    cv::Mat Rm, r2;
+    cv::Rodrigues(rvec, Rm);
+    cv::Rodrigues(rig.R * Rm, r2);
+    const cv::Mat t2 = rig.R * cv::Mat(tvec) + rig.T;
+    require_silhouette(check_silhouette(
+        differs(out(cv::Rect(kW, 0, kW, kH)), right),
+        cube_pixels(cv::Matx33d(rig.K2), cv::Vec3d(r2), cv::Vec3d(t2), {0, 0, -0.025}, 0.05)));
+  }
 }
 
 TEST_CASE("top_bottom puts the left eye on top, the right eye below") {
