@@ -112,7 +112,7 @@ void BM_BoundingSphere_mxr(benchmark::State& state) {
   const mxr::Pinhole cam{size.width * 0.8, size.width * 0.8, size.width / 2.0, size.height / 2.0, 0.1};
   std::vector<float> scratch;
   mxr::Spheres3d spheres;
-  bounding_spheres(blobs, disparity, cam, {}, scratch, spheres);  // warm the scratch
+  mxr::bounding_spheres(blobs, disparity, cam, {}, scratch, spheres);  // warm the scratch
   for (auto _ : state) {
     mxr::bounding_spheres(blobs, disparity, cam, {}, scratch, spheres);
     benchmark::DoNotOptimize(spheres.data());

@@ -283,6 +283,17 @@ void BM_Open_3x3(benchmark::State& state) {
 }
 BENCHMARK(BM_Open_3x3) SIZES;
 
+void BM_Close_3x3(benchmark::State& state) {
+  Frames f(size_of(state));
+  const cv::Mat k = mxr::structuring_element("rect", 3);
+  cv::Mat out;
+  for (auto _ : state) {
+    mxr::morph(f.mask, mxr::MorphOp::Close, k, 1, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_Close_3x3) SIZES;
+
 void BM_Dilate_7x7_ellipse(benchmark::State& state) {
   Frames f(size_of(state));
   const cv::Mat k = mxr::structuring_element("ellipse", 7);
@@ -305,6 +316,27 @@ void BM_MaskAnd(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_MaskAnd) SIZES;
+
+void BM_MaskOr(benchmark::State& state) {
+  Frames f(size_of(state));
+  cv::Mat out;
+  const cv::Mat other = ~f.mask;
+  for (auto _ : state) {
+    cv::bitwise_or(f.mask, other, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_MaskOr) SIZES;
+
+void BM_MaskNot(benchmark::State& state) {
+  Frames f(size_of(state));
+  cv::Mat out;
+  for (auto _ : state) {
+    cv::bitwise_not(f.mask, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_MaskNot) SIZES;
 
 void BM_MaskInRange_mxr(benchmark::State& state) {
   Frames f(size_of(state));

@@ -5,5 +5,6 @@ mxr_add_test(test_extract
   test_morph.cpp
   test_mask_ops.cpp
   test_mask_metrics.cpp
+  test_bgsub_data.cpp
   LIBS mxr_extract mxr_eval
 )
