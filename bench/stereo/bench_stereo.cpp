@@ -42,10 +42,13 @@ void BM_mxr_block_match(benchmark::State& state) {
   p.block_size = static_cast<int>(state.range(0));
   p.threads = static_cast<int>(state.range(1));
   p.prefilter = prefilter(state.range(2));
+  // The prefilters use OpenCV's own functions: give them the same thread count.
+  cv::setNumThreads(p.threads);
   mxr::stereo::BlockMatcher matcher(p);
+  const auto& pair = vga_pair();  // rendered once, outside the timing
   cv::Mat disparity;
   for (auto _ : state) {
-    matcher.compute(vga_pair().left, vga_pair().right, disparity);
+    matcher.compute(pair.left, pair.right, disparity);
     benchmark::DoNotOptimize(disparity.data);
   }
   label(state);
@@ -58,9 +61,10 @@ void BM_cv_StereoBM(benchmark::State& state) {
                                            : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
   bm->setTextureThreshold(10);
   bm->setUniquenessRatio(15);
+  const auto& pair = vga_pair();
   cv::Mat disparity;
   for (auto _ : state) {
-    bm->compute(vga_pair().left, vga_pair().right, disparity);
+    bm->compute(pair.left, pair.right, disparity);
     benchmark::DoNotOptimize(disparity.data);
   }
   label(state);
@@ -71,9 +75,10 @@ void BM_cv_StereoSGBM(benchmark::State& state) {
   cv::setNumThreads(static_cast<int>(state.range(1)));
   const int b = static_cast<int>(state.range(0));
   auto sgbm = cv::StereoSGBM::create(0, 64, b, 8 * b * b, 32 * b * b, -1, 31, 10);
+  const auto& pair = vga_pair();
   cv::Mat disparity;
   for (auto _ : state) {
-    sgbm->compute(vga_pair().left, vga_pair().right, disparity);
+    sgbm->compute(pair.left, pair.right, disparity);
     benchmark::DoNotOptimize(disparity.data);
   }
   state.SetLabel(std::to_string(b) + "x" + std::to_string(b) + " threads " + std::to_string(state.range(1)));

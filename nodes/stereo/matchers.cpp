@@ -93,7 +93,8 @@ NodeSpec BlockMatchNode::spec() {
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
   common_params(s, 5, 9)
       .param("prefilter", ParamKind::Enum, "normalized_response",
-             "normalized_response: pixel minus local mean; xsobel: horizontal Sobel; none")
+             "normalized_response: the pixel, lightly smoothed, minus its local mean; xsobel: "
+             "horizontal Sobel; none: raw grey")
       .choices({"normalized_response", "xsobel", "none"})
       .param("prefilter_size", ParamKind::Int, 9, "normalized_response window (odd)")
       .range(5, 255)
