@@ -417,7 +417,7 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
   NodeState& s = nodes[n];
   s.running = false;
   --running_count;
-  if (options.trace) trace.push_back({n, current_thread, s.seq, start, duration});
+  if (options.trace) trace.push_back({n, current_thread, s.seq, start, duration, s.closing});
   if (done) return;
   bool emitted = false;
   for (std::size_t port = 0; port < s.outputs.size(); ++port) {

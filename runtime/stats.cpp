@@ -101,7 +101,7 @@ json trace_json(const std::vector<TraceEvent>& events, const std::vector<NodeSta
                 Nanos origin) {
   json list = json::array();
   for (const TraceEvent& e : events)
-    list.push_back({{"name", nodes[e.node].id},
+    list.push_back({{"name", e.close ? nodes[e.node].id + " (close)" : nodes[e.node].id},
                     {"cat", nodes[e.node].type},
                     {"ph", "X"},
                     {"pid", 1},

@@ -60,6 +60,7 @@ struct TraceEvent {
   int thread = 0;
   std::int64_t seq = 0;
   Nanos start = 0, duration = 0;
+  bool close = false;  // the node's close(), at end of stream
 };
 
 json trace_json(const std::vector<TraceEvent>& events, const std::vector<NodeStats>& nodes,

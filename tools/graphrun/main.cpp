@@ -7,6 +7,7 @@
 // Exit codes: 0 success, 1 runtime failure, 2 invalid graph or usage.
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
@@ -29,8 +30,26 @@ void write_json_file(const std::string& path, const mxr::json& j) {
   if (!out) throw mxr::Error("cannot write '" + path + "'");
 }
 
-// SIGINT stops the sources and lets the graph drain; a second one ends the process.
-// Signals are taken by this thread with sigtimedwait, so no handler touches the run.
+// SIGINT stops the sources and lets the graph drain; a second one ends the process. The
+// handler only counts (any thread may take the signal); the monitor thread acts on it.
+std::atomic<int> g_interrupts{0};
+
+extern "C" void on_interrupt(int) {
+  if (g_interrupts.fetch_add(1) >= 1) std::_Exit(130);
+}
+
+void install_interrupt_handler() {
+  for (int sig : {SIGINT, SIGTERM}) {
+    struct sigaction old {};
+    sigaction(sig, nullptr, &old);
+    if (old.sa_handler == SIG_IGN) continue;  // started with it ignored (nohup, &): keep it so
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    sigaction(sig, &sa, nullptr);
+  }
+}
+
 class Monitor {
  public:
   Monitor(mxr::Scheduler& s, bool progress) : scheduler_(s), progress_(progress) {
@@ -44,19 +63,15 @@ class Monitor {
 
  private:
   void loop() {
-    sigset_t set;
-    sigemptyset(&set);
-    sigaddset(&set, SIGINT);
-    sigaddset(&set, SIGTERM);
-    timespec tick{0, 100'000'000};
-    int interrupts = 0;
+    int handled = 0;
     while (!done_) {
-      if (sigtimedwait(&set, nullptr, &tick) > 0) {
-        if (++interrupts > 1) std::_Exit(130);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (g_interrupts.load() > handled) {
+        handled = g_interrupts.load();
         std::fputs("\ngraphrun: stopping sources, draining (Ctrl-C again to quit now)\n", stderr);
         scheduler_.request_stop();
       }
-      if (progress_) draw();
+      if (progress_ && ++ticks_ % 4 == 0) draw();
     }
   }
   void draw() {
@@ -73,6 +88,7 @@ class Monitor {
   bool progress_;
   std::atomic<bool> done_{false};
   bool drawn_ = false;
+  int ticks_ = 0;
   std::thread thread_;
 };
 
@@ -214,12 +230,7 @@ int dot(const std::string& file) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Taken by the monitor thread with sigtimedwait; blocked before any thread starts.
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  install_interrupt_handler();
 
   CLI::App app{"graphrun: run and inspect mxr dataflow graphs"};
   app.require_subcommand(1);

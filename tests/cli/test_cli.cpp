@@ -1,0 +1,192 @@
+// graphrun as a user meets it: exit codes 0 / 1 / 2, messages on stderr, JSON outputs,
+// and SIGINT draining a running graph.
+#include <doctest/doctest.h>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "runtime/port_types.hpp"
+
+extern char** environ;
+namespace fs = std::filesystem;
+using mxr::json;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+fs::path scratch() {
+  fs::path p = fs::temp_directory_path() / "mxr_test_cli";
+  fs::create_directories(p);
+  return p;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Runs graphrun with `args`, stdout and stderr to files.
+Result graphrun(const std::vector<std::string>& args) {
+  fs::path out = scratch() / "stdout", err = scratch() / "stderr";
+  std::string cmd = GRAPHRUN;
+  for (const auto& a : args) cmd += " '" + a + "'";
+  cmd += " >" + out.string() + " 2>" + err.string();
+  int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+}
+
+fs::path write(const std::string& name, const std::string& text) {
+  fs::path p = scratch() / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+int count_lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+}  // namespace
+
+TEST_CASE("validate: a file with five mistakes gets all five, with file:line:col and pointers, exit 2" * doctest::timeout(60)) {
+  fs::path f = write("five.json", R"({"format": "mxr.graph", "version": 1,
+"nodes": [
+  {"id": "cam", "type": "source.test_pattern", "params": {"widht": 320, "fps": -3}},
+  {"id": "cam", "type": "sink.null"},
+  {"id": "bm", "type": "stereo.block_match", "params": {"num_disparities": 60}},
+  {"id": "out", "type": "sink.nul"}
+],
+"edges": [{"from": "cam.image", "to": "bm.left"}, {"from": "cam.image", "to": "bm.right"}]})");
+  Result r = graphrun({"validate", f.string()});
+  CHECK(r.code == 2);
+  INFO(r.err);
+  CHECK(count_lines(r.err) == 5);
+  std::string p = f.string();
+  CHECK(r.err.find(p + ":3:59: /nodes/0/params/widht: node 'cam' (source.test_pattern): unknown param 'widht'") != std::string::npos);
+  CHECK(r.err.find(p + ":3:80: /nodes/0/params/fps: node 'cam' (source.test_pattern): must be in [0, 1000] (got -3)") != std::string::npos);
+  CHECK(r.err.find(p + ":4:10: /nodes/1/id: node 'cam' (sink.null): duplicate node id (first at " + p + ":3:10)") != std::string::npos);
+  CHECK(r.err.find(p + ":5:76: /nodes/2/params/num_disparities: node 'bm' (stereo.block_match): must be a multiple of 16 (got 60)") != std::string::npos);
+  CHECK(r.err.find(p + ":6:25: /nodes/3/type: node 'out': unknown node type 'sink.nul' (did you mean 'sink.null'?)") != std::string::npos);
+}
+
+TEST_CASE("validate: shipped graphs are fine, exit 0" * doctest::timeout(60)) {
+  Result r = graphrun({"validate", "graphs/hand_ar.json", "graphs/test_pattern.json"});
+  CHECK(r.code == 0);
+  CHECK(r.out == "graphs/hand_ar.json: ok\ngraphs/test_pattern.json: ok\n");
+}
+
+TEST_CASE("run: --set, --frames, --stats-json and --trace" * doctest::timeout(60)) {
+  fs::path stats = scratch() / "stats.json", trace = scratch() / "trace.json";
+  fs::path video = scratch() / "tp.avi";
+  Result r = graphrun({"run", "graphs/test_pattern.json", "--set", "video.path=" + video.string(), "--set", "src.width=64",
+                       "--set", "src.height=48", "--frames", "7", "--stats-json", stats.string(), "--trace", trace.string(),
+                       "--quiet"});
+  REQUIRE(r.code == 0);
+  CHECK(r.err.empty());
+  json s = json::parse(slurp(stats));
+  CHECK(s["frames"] == 7);
+  CHECK(s["nodes"]["src"]["type"] == "source.test_pattern");
+  CHECK(s["nodes"]["video"]["fired"] == 7);
+  for (const char* key : {"dropped", "mean_ms", "p50_ms", "p99_ms"}) CHECK(s["nodes"]["video"].contains(key));
+  CHECK(s["latency_ms"]["p50"].get<double>() > 0);
+  json t = json::parse(slurp(trace));
+  // 7 firings of each node, and each node's close() at end of stream.
+  REQUIRE(t["traceEvents"].size() == 16);
+  CHECK(t["traceEvents"][0]["ph"] == "X");
+  int closes = 0;
+  for (const auto& e : t["traceEvents"]) closes += e["name"] == "video (close)" || e["name"] == "src (close)";
+  CHECK(closes == 2);
+  CHECK(fs::file_size(video) > 0);
+}
+
+TEST_CASE("run: an invalid --set is exit 2; a node failing to open is exit 1 naming it" * doctest::timeout(60)) {
+  Result bad = graphrun({"run", "graphs/test_pattern.json", "--set", "src.width=huge"});
+  CHECK(bad.code == 2);
+  CHECK(bad.err == "--set src.width=huge: /nodes/0/params/width: node 'src' (source.test_pattern): expected an integer, got string \"huge\"\n");
+  fs::path f = write("missing.json", R"({"format": "mxr.graph", "version": 1,
+"nodes": [{"id": "frames", "type": "source.images", "params": {"pattern": "no/such/*.png"}},
+          {"id": "out", "type": "sink.null"}],
+"edges": [{"from": "frames.image", "to": "out.in"}]})");
+  Result missing = graphrun({"run", f.string()});
+  CHECK(missing.code == 1);
+  CHECK(missing.err == f.string() + ": node 'frames' (source.images): no files match 'no/such/*.png'\n");
+  Result usage = graphrun({"run"});
+  CHECK(usage.code == 2);
+  Result none = graphrun({"run", "no/such.json"});
+  CHECK(none.code == 2);
+  CHECK(none.err == "no/such.json: cannot open graph file\n");
+}
+
+TEST_CASE("nodes, describe, dot and schema" * doctest::timeout(60)) {
+  Result nodes = graphrun({"nodes", "--json"});
+  REQUIRE(nodes.code == 0);
+  json all = json::parse(nodes.out);
+  CHECK(all.size() >= 30);
+  Result d = graphrun({"describe", "source.test_pattern", "--json"});
+  REQUIRE(d.code == 0);
+  json j = json::parse(d.out);
+  CHECK(j["type"] == "source.test_pattern");
+  CHECK(j["outputs"][0] == json({{"name", "image"}, {"type", "image.bgr8"}, {"doc", "the frame"}, {"type_param", nullptr}}));
+  bool found = false;
+  for (const auto& p : j["params"])
+    if (p["name"] == "pattern") {
+      found = true;
+      CHECK(p["type"] == "enum");
+      CHECK(p["enum"] == json({"bars", "checkerboard", "ball", "noise"}));
+      CHECK(p["default"] == "ball");
+    }
+  CHECK(found);
+  for (const char* key : {"name", "type", "default", "min", "max", "enum", "unit", "doc"}) CHECK(j["params"][0].contains(key));
+  CHECK(graphrun({"describe", "no.such"}).code == 2);
+  Result dot = graphrun({"dot", "graphs/hand_ar.json"});
+  CHECK(dot.code == 0);
+  CHECK(dot.out.rfind("digraph \"hand_ar\" {", 0) == 0);
+  CHECK(dot.out.find("\"cam\" -> \"disparity\"") != std::string::npos);
+  Result schema = graphrun({"schema"});
+  REQUIRE(schema.code == 0);
+  json s = json::parse(schema.out);
+  CHECK(s["$defs"].contains("params.stereo.block_match"));
+  CHECK(s["$defs"]["params.source.counter"]["properties"]["count"]["minimum"] == -1);
+}
+
+TEST_CASE("SIGINT stops the sources, drains, prints stats, exits 0" * doctest::timeout(60)) {
+  fs::path lines = scratch() / "endless.jsonl";
+  fs::remove(lines);
+  fs::path f = write("endless.json", R"({"format": "mxr.graph", "version": 1,
+"nodes": [{"id": "src", "type": "source.counter", "params": {"count": -1, "fps": 200}},
+          {"id": "out", "type": "sink.jsonl", "params": {"path": ")" + lines.string() + R"("}}],
+"edges": [{"from": "src.value", "to": "out.in"}]})");
+  fs::path out = scratch() / "sigint.out";
+  std::string path = f.string();
+  std::vector<std::string> args = {GRAPHRUN, "run", path, "--stats", "--quiet"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  REQUIRE(posix_spawn(&pid, GRAPHRUN, &actions, nullptr, argv.data(), environ) == 0);
+  // Interrupt once the graph is running (a line written), not while the process starts.
+  while (!fs::exists(lines) || fs::file_size(lines) == 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  posix_spawn_file_actions_destroy(&actions);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  std::string text = slurp(out);
+  CHECK(text.find("source.counter") != std::string::npos);
+  CHECK(text.find("frames in") != std::string::npos);
+}

@@ -1,0 +1,69 @@
+// Every graph in graphs/ validates and runs headless on its shipped default input.
+// Graphs that read ../shared/data are skipped, saying so, where the data is absent.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "nodes/register_all.hpp"
+#include "runtime/graph.hpp"
+#include "runtime/scheduler.hpp"
+#include "runtime/schema.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<fs::path> shipped_graphs() {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::recursive_directory_iterator("graphs"))
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+// Graphs run 3 frames, except those that need their whole (small) input to mean anything.
+std::int64_t frames_for(const fs::path& f) {
+  if (f == "graphs/calibrate.json") return -1;  // needs min_views board views
+  return 3;
+}
+
+TEST_CASE("graphs/: every file validates, carries $schema, and runs (3 frames, or all)" * doctest::timeout(600)) {
+  auto files = shipped_graphs();
+  REQUIRE(files.size() >= 2);
+  for (const fs::path& f : files) {
+    CAPTURE(f.string());
+    std::string text = read(f);
+    mxr::Graph g;
+    REQUIRE_NOTHROW(g = mxr::load_graph_text(text, f.string(), mxr::builtin_registry()));
+    fs::path schema = f.parent_path() / g.document.value("$schema", "");
+    CHECK(fs::weakly_canonical(schema) == fs::weakly_canonical("schemas/graph.schema.json"));
+    if (text.find("../shared/data") != std::string::npos && !fs::exists("../shared/data")) {
+      MESSAGE("skipping the run of " << f.string() << ": ../shared/data is absent");
+      continue;
+    }
+    std::int64_t cap = frames_for(f);
+    mxr::Scheduler s(g, {cap, false});
+    REQUIRE_NOTHROW(s.open());
+    REQUIRE_NOTHROW(s.run());
+    mxr::RunStats stats = s.stats();
+    CHECK(stats.frames > 0);
+    if (cap >= 0) CHECK(stats.frames <= cap);
+    for (const auto& n : stats.nodes) CHECK_MESSAGE(n.errors == 0, n.id);
+  }
+}
+
+TEST_CASE("schemas/graph.schema.json is the file format graphrun knows") {
+  mxr::json file = mxr::json::parse(read("schemas/graph.schema.json"));
+  CHECK(file == mxr::graph_schema());
+}
