@@ -5,7 +5,8 @@
 //
 // Runs in a main_thread partition: open() makes the OpenGL context (headless EGL, or a
 // GLFW window with window=true) and the runtime calls open(), process() and close() on
-// the thread that called run(), so every GL call happens on that one thread.
+// the thread that called run(), so every GL call happens on that one thread (process()
+// refuses any other). With a window, closing it or pressing Esc asks to end the stream.
 //
 // Inputs (all optional; the Seq ones fire the node together, rig is the newest seen):
 //   video        image.bgr8  the (left) camera frame, background of eye 1
