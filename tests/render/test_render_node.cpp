@@ -405,3 +405,23 @@ TEST_CASE("an OBJ mesh renders where its vertices project") {
   require_silhouette(check_silhouette(differs(r.output<cv::Mat>("image", 0), video),
                                       {px.begin(), px.end()}));
 }
+
+TEST_CASE("the nearer object hides the farther one, whatever the scene order; far clips") {
+  json params = camera_params();
+  params["far"] = 5.0;
+  params["objects"] = json::array(
+      {{{"name", "near"}, {"shape", "cube"}, {"offset", {0, 0, 0.5}}, {"scale", 0.05}, {"colour", {1, 0, 0}}, {"lit", false}},
+       {{"name", "far"}, {"shape", "cube"}, {"offset", {0, 0, 1.0}}, {"scale", 0.3}, {"colour", {0, 1, 0}}, {"lit", false}},
+       {{"name", "beyond"}, {"shape", "cube"}, {"offset", {1.5, 0, 6.0}}, {"scale", 1.0}, {"colour", {0, 0, 1}}, {"lit", false}}});
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  const cv::Mat black(kH, kW, CV_8UC3, cv::Scalar::all(0));
+  r.push<cv::Mat>("video", black, 1);
+  r.run();
+  const cv::Mat& out = r.output<cv::Mat>("image", 0);
+  CHECK(out.at<cv::Vec3b>(242, 318) == cv::Vec3b(0, 0, 255));  // near cube in front
+  CHECK(out.at<cv::Vec3b>(242, 318 + 60) == cv::Vec3b(0, 255, 0));  // far cube around it
+  // Beyond `far`: the blue cube (131 px right of cx, clear of the others) is not drawn.
+  cv::Mat blue;
+  cv::inRange(out, cv::Scalar(255, 0, 0), cv::Scalar(255, 0, 0), blue);
+  CHECK(cv::countNonZero(blue) == 0);
+}
