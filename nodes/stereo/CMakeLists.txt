@@ -1,6 +1,7 @@
 add_library(mxr_stereo STATIC
   block_match.cpp
   block_match_avx2.cpp
+  block_match_avx512.cpp
   calibrate.cpp
   depth.cpp
   matchers.cpp
@@ -8,6 +9,8 @@ add_library(mxr_stereo STATIC
   register.cpp
   rig_io.cpp
 )
-# The AVX2 row loop; block_match.cpp calls it only when the CPU has AVX2.
+# The AVX2 and AVX-512 row loops; block_match.cpp calls each only when the CPU has it.
 set_source_files_properties(block_match_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mpopcnt")
+set_source_files_properties(block_match_avx512.cpp PROPERTIES COMPILE_OPTIONS
+                            "-mavx2;-mpopcnt;-mavx512f;-mavx512bw;-mavx512vl")
 target_link_libraries(mxr_stereo PUBLIC mxr_types)

@@ -10,6 +10,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "nodes/stereo/block_match_kernel.hpp"
@@ -43,6 +44,7 @@ const char* to_string(Simd simd) {
     case Simd::Auto: return "auto";
     case Simd::Baseline: return "baseline";
     case Simd::Avx2: return "avx2";
+    case Simd::Avx512: return "avx512";
   }
   return "?";
 }
@@ -112,6 +114,9 @@ class BandPool {
 bool cpu_has(Simd simd) {
   switch (simd) {
     case Simd::Avx2: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
+    case Simd::Avx512:
+      return cpu_has(Simd::Avx2) && __builtin_cpu_supports("avx512bw") &&
+             __builtin_cpu_supports("avx512vl");
     default: return true;
   }
 }
@@ -145,7 +150,7 @@ struct BlockMatcher::Impl {
     const int maxv = p.prefilter == Prefilter::None ? 255 : 2 * p.prefilter_cap;
     wide = static_cast<long>(p.block_size) * p.block_size * maxv > 65535;
     if (s == Simd::Auto)
-      s = cpu_has(Simd::Avx2) ? Simd::Avx2 : Simd::Baseline;
+      s = cpu_has(Simd::Avx512) ? Simd::Avx512 : cpu_has(Simd::Avx2) ? Simd::Avx2 : Simd::Baseline;
     if (!cpu_has(s)) throw Error(std::string("this CPU has no ") + to_string(s));
     simd = s;
   }
@@ -214,8 +219,10 @@ struct BlockMatcher::Impl {
       if (b.best.size() != static_cast<std::size_t>(f.left->cols))
         b.resize(f.left->cols, f.pad, p.num_disparities);
     using Rows = void (*)(const BlockMatchParams&, const kernel::Frame&, Band<T>&, int, int);
-    const Rows match = simd == Simd::Avx2 ? Rows(&kernel::match_rows_avx2)
-                                          : Rows(&kernel::match_rows<T, kernel::LoopOps<T>>);
+    Rows match = &kernel::match_rows<T, kernel::LoopOps<T>>;
+    if (simd != Simd::Baseline) match = &kernel::match_rows_avx2;
+    if constexpr (std::is_same_v<T, std::uint16_t>)
+      if (simd == Simd::Avx512 && p.num_disparities % 32 == 0) match = &kernel::match_rows_avx512;
     const int r = p.block_size / 2, rows = height - 2 * r;
     pool.run([&](int i) {
       const int y0 = r + static_cast<int>(static_cast<long>(rows) * i / n);

@@ -18,7 +18,8 @@
 // window's rows, updated by one row in and one row out; window sums along x updated by one
 // column in and one out), so the cost is O(1) per pixel and disparity whatever the window.
 // Costs are 16-bit where the window's largest SAD fits (32-bit otherwise); the inner loops
-// run over disparities, in AVX2 where the CPU has it (a run-time choice), else SSE2.
+// run over disparities, in AVX-512 or AVX2 where the CPU has it (a run-time choice), else
+// SSE2.
 // Rows are split into bands, one per thread.
 #pragma once
 
@@ -59,7 +60,9 @@ struct BlockMatchParams {
 std::string check(const BlockMatchParams& p);
 
 // Instruction sets the matcher's inner loops are compiled for.
-enum class Simd { Auto, Baseline, Avx2 };
+// Avx512 (BW + VL) needs 16-bit costs and num_disparities a multiple of 32; otherwise
+// the matcher runs the AVX2 loops.
+enum class Simd { Auto, Baseline, Avx2, Avx512 };
 const char* to_string(Simd simd);
 
 class BlockMatcher {
@@ -75,7 +78,7 @@ class BlockMatcher {
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity);
 
   const BlockMatchParams& params() const;
-  Simd simd() const;  // the instruction set in use
+  Simd simd() const;  // the instruction set asked for (Auto resolved)
 
  private:
   struct Impl;

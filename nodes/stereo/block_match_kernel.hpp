@@ -1,6 +1,6 @@
 // The block matcher's row loop, written once over an `Ops` policy that does the work on a
 // run of disparities (a plain loop, or SIMD). Included by block_match.cpp (baseline
-// instruction set) and block_match_avx2.cpp (compiled with -mavx2); everything here has
+// instruction set), block_match_avx2.cpp and block_match_avx512.cpp; everything here has
 // internal linkage so the two compilations never merge.
 #pragma once
 
@@ -50,6 +50,9 @@ struct Band {
   }
 };
 
+// block_match_avx512.cpp: 16-bit costs, num_disparities a multiple of 32.
+void match_rows_avx512(const BlockMatchParams& p, const Frame& f, Band<std::uint16_t>& b, int y0,
+                       int y1);
 // block_match_avx2.cpp: the row loop compiled for AVX2.
 void match_rows_avx2(const BlockMatchParams& p, const Frame& f, Band<std::uint16_t>& b, int y0,
                      int y1);

@@ -69,6 +69,7 @@ BlockMatchParams plain(int ndisp, int mind, int block) {
 std::vector<Simd> simds() {
   std::vector<Simd> s{Simd::Baseline};
   if (__builtin_cpu_supports("avx2")) s.push_back(Simd::Avx2);
+  if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl")) s.push_back(Simd::Avx512);
   return s;
 }
 
@@ -77,23 +78,45 @@ std::vector<Simd> simds() {
 TEST_CASE("block_match: running sums equal brute-force SAD, every instruction set and cost width") {
   const auto scene = mxr::test::planes_with_patch({120, 60}, 5, 13, {60, 15, 30, 25});
   // 9x9 uses 16-bit costs, 17x17 with no prefilter needs 32-bit ones.
-  for (int block : {5, 9, 17})
-    for (int mind : {0, -3, 4}) {
-      const cv::Mat expected = brute_force(scene.left, scene.right, 16, mind, block);
-      for (Simd simd : simds())
-        for (int threads : {1, 3}) {
-          CAPTURE(block);
-          CAPTURE(mind);
-          CAPTURE(mxr::stereo::to_string(simd));
-          CAPTURE(threads);
-          BlockMatchParams p = plain(16, mind, block);
-          p.threads = threads;
-          BlockMatcher m(p, simd);
-          cv::Mat disp;
-          m.compute(scene.left, scene.right, disp);
-          CHECK(identical(disp, expected));
-        }
+  for (int ndisp : {16, 32})  // 32: the AVX-512 loops (multiples of 32 only)
+    for (int block : {5, 9, 17})
+      for (int mind : {0, -3, 4}) {
+        const cv::Mat expected = brute_force(scene.left, scene.right, ndisp, mind, block);
+        for (Simd simd : simds())
+          for (int threads : {1, 3}) {
+            CAPTURE(ndisp);
+            CAPTURE(block);
+            CAPTURE(mind);
+            CAPTURE(mxr::stereo::to_string(simd));
+            CAPTURE(threads);
+            BlockMatchParams p = plain(ndisp, mind, block);
+            p.threads = threads;
+            BlockMatcher m(p, simd);
+            cv::Mat disp;
+            m.compute(scene.left, scene.right, disp);
+            CHECK(identical(disp, expected));
+          }
+      }
+}
+
+TEST_CASE("block_match: every instruction set gives the same map with all postfilters on") {
+  const auto scene = mxr::test::planes_with_patch({320, 240}, 9, 33, {150, 60, 90, 100});
+  for (int ndisp : {48, 64}) {
+    BlockMatchParams p;
+    p.num_disparities = ndisp;
+    p.lr_check = 1;
+    p.speckle_window = 50;
+    p.speckle_range = 1;
+    cv::Mat expected;
+    BlockMatcher(p, Simd::Baseline).compute(scene.left, scene.right, expected);
+    for (Simd simd : simds()) {
+      CAPTURE(ndisp);
+      CAPTURE(mxr::stereo::to_string(simd));
+      cv::Mat disp;
+      BlockMatcher(p, simd).compute(scene.left, scene.right, disp);
+      CHECK(identical(disp, expected));
     }
+  }
 }
 
 TEST_CASE("block_match: fronto-parallel planes with an occluding patch, >= 99% within 1 px") {
