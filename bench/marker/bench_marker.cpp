@@ -1,6 +1,8 @@
 // Marker detection at 640x480 with 1 and with 10 tags: marker.apriltag's detector (with
 // pose) beside a bare libapriltag call, and marker.aruco's beside a bare
 // cv::aruco::detectMarkers, over decimate 1 / 2 (AprilTag) and 1 / 2 threads.
+// Time is wall clock; CPU is the whole process's CPU time per frame (all threads), which
+// a machine shared with other work inflates far less than the wall clock.
 // Counters: `found` (tags detected, so a fast run that finds nothing shows), `goal_ms`
 // (issue 5: AprilTag <= 8 ms at decimate 2 on 2 threads, ArUco <= 5 ms) and `anchor_ms`
 // (AprilTag 3's own demo: ~12.7 ms per VGA frame on one thread; thesis appendix A:
@@ -64,7 +66,7 @@ void BM_AprilTag_mxr(benchmark::State& state) {
     benchmark::DoNotOptimize(markers.data());
   }
   counters(state, markers.size(), c.decimate == 2 && c.threads == 2 ? 8.0 : 0.0);
-  if (c.decimate == 1 && c.threads == 1) state.counters["anchor_ms"] = 12.7;
+  if (c.decimate == 2 && c.threads == 1) state.counters["anchor_ms"] = 12.7;  // the demo's defaults
 }
 
 // The library alone, same settings: what the wrapper and the pose cost on top.
@@ -121,12 +123,12 @@ void BM_Aruco_opencv(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_AprilTag_mxr)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_Aruco_mxr)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_Aruco_opencv)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 BENCHMARK_MAIN();

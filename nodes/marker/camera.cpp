@@ -27,8 +27,9 @@ CameraIntrinsics read_camera_file(const std::string& path) {
   }
   if (!fs.isOpened()) throw Error("camera file '" + path + "' cannot be opened");
 
-  static const std::array<std::pair<const char*, const char*>, 3> keys{
-      {{"K", "D"}, {"camera_matrix", "distortion_coefficients"}, {"K1", "D1"}}};
+  // M1 / D1: what OpenCV's stereo_calib sample writes (intrinsics.yml).
+  static const std::array<std::pair<const char*, const char*>, 4> keys{
+      {{"K", "D"}, {"camera_matrix", "distortion_coefficients"}, {"K1", "D1"}, {"M1", "D1"}}};
   for (const auto& [k_key, d_key] : keys) {
     cv::FileNode k_node = fs[k_key];
     if (k_node.empty()) continue;
@@ -54,7 +55,7 @@ CameraIntrinsics read_camera_file(const std::string& path) {
     return cam;
   }
   throw Error("camera file '" + path +
-              "' holds none of K / D, camera_matrix / distortion_coefficients, K1 / D1");
+              "' holds none of K / D, camera_matrix / distortion_coefficients, K1 / D1, M1 / D1");
 }
 
 }  // namespace mxr::marker

@@ -20,8 +20,9 @@ CameraIntrinsics make_intrinsics(double fx, double fy, double cx, double cy,
                                  const std::vector<double>& dist = {});
 
 // A cv::FileStorage file (YAML / XML) holding one of the key pairs K / D,
-// camera_matrix / distortion_coefficients, or K1 / D1 (a stereo rig file: the left
-// camera). Throws mxr::Error naming the file and the keys it looked for.
+// camera_matrix / distortion_coefficients, K1 / D1 (a stereo rig file: the left camera)
+// or M1 / D1 (OpenCV's stereo_calib sample). Throws mxr::Error naming the file and the
+// keys it looked for.
 CameraIntrinsics read_camera_file(const std::string& path);
 
 }  // namespace mxr::marker

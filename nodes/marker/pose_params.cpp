@@ -35,7 +35,7 @@ std::string check_tag_size(const json& v) {
 
 void add_intrinsics_params(NodeSpec& spec) {
   spec.param("camera", ParamKind::String, "",
-             "intrinsics file (cv::FileStorage): K / D, camera_matrix / distortion_coefficients, or a rig's K1 / D1")
+             "intrinsics file (cv::FileStorage): K / D, camera_matrix / distortion_coefficients, a rig's K1 / D1, or M1 / D1")
       .param("fx", ParamKind::Float, 0.0, "focal length x, when no camera file (0 = not given)")
       .range(0, std::nullopt)
       .unit("px")

@@ -3,8 +3,10 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "nodes/marker/pose.hpp"
+#include "runtime/error.hpp"
 #include "tests/marker/synth.hpp"
 
 using namespace mxr::marker;
@@ -86,4 +88,20 @@ TEST_CASE("degenerate corners give no pose, not an exception") {
                                   cv::Point2f(40, 10)};
   MarkerPose p = estimate_marker_pose(line, 0.1, kCamera);
   CHECK_FALSE(std::isfinite(p.reprojection_error));
+}
+
+TEST_CASE("camera files: OpenCV calibration output, stereo_calib's M1 / D1, and a missing key") {
+  const std::string dir = "../shared/data/stereo_calib_chessboard/";
+  if (!std::filesystem::exists(dir + "left_intrinsics.yml") || !std::filesystem::exists(dir + "intrinsics.yml")) {
+    MESSAGE("skipped: " << dir << " absent");
+    return;
+  }
+  CameraIntrinsics left = read_camera_file(dir + "left_intrinsics.yml");
+  CHECK(left.K(0, 0) == doctest::Approx(535.91573396163199));
+  CHECK(left.K(1, 2) == doctest::Approx(235.57082909788173));
+  CHECK(left.D.cols == 5);
+  CameraIntrinsics m1 = read_camera_file(dir + "intrinsics.yml");
+  CHECK(m1.valid());
+  CHECK(m1.K(2, 2) == 1);
+  CHECK_THROWS_WITH_AS(read_camera_file(dir + "calibration.yml"), doctest::Contains("holds none of"), mxr::Error);
 }
