@@ -25,7 +25,6 @@
 #pragma once
 
 #include <cstdint>
-#include <fstream>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>

@@ -198,9 +198,7 @@ void ForegroundExtractor::open(const Params& params, OpenContext&) {
     mog2_rate_ = learn_rate_ > 0 ? learn_rate_ : -1;
     return;
   }
-  const std::string file = params.str("background");
-  file_background_ = !file.empty();
-  if (file_background_) {
+  if (const std::string file = params.str("background"); !file.empty()) {
     cv::Mat background = cv::imread(file, cv::IMREAD_COLOR);
     if (background.empty())
       throw Error("cannot read background image '" + file + "' (missing or not an image)");

@@ -76,7 +76,6 @@ class ForegroundExtractor : public Node {
   bool learn_median_ = false;
   std::vector<cv::Mat> learning_;  // median: the frames seen so far
   double learn_rate_ = 0;
-  bool file_background_ = false;
 
   cv::Mat port_background_;  // the last background packet seen (held: its data stays ours)
   cv::Mat background_;       // 8-bit BGR model; emitted, so replaced, never written to

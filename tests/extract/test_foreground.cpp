@@ -1,5 +1,7 @@
 #include <doctest/doctest.h>
 
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "nodes/extract/foreground.hpp"
@@ -106,6 +108,19 @@ TEST_CASE("extract.foreground node: background from the port, per method") {
       CHECK(same(r.output<cv::Mat>("background", 0), bg));
     }
   }
+}
+
+TEST_CASE("extract.foreground node: background from a file") {
+  const mxr::Registry reg = extract_registry();
+  cv::Mat bg(12, 16, CV_8UC3, kBackground);
+  const auto file = std::filesystem::temp_directory_path() / "mxr_test_foreground_bg.png";
+  REQUIRE(cv::imwrite(file.string(), bg));
+  mxr::NodeRunner r(reg, "extract.foreground", {{"background", file.string()}, {"method", "euclidean"}});
+  cv::Mat img = bg.clone();
+  img.at<cv::Vec3b>(3, 4) = {0, 0, 0};
+  r.push("image", img, 1);
+  r.run();
+  CHECK(same(r.output<cv::Mat>("mask", 0), mask_at(bg.size(), {{4, 3}})));
 }
 
 TEST_CASE("extract.foreground node: learned background, then a selective running average") {
