@@ -1,6 +1,6 @@
 // Windowed mode (GLFW). Needs an X display: without DISPLAY these cases skip, saying so;
-// ctest runs them under xvfb-run (tests/render/CMakeLists.txt), where the display is
-// Xvfb with Mesa's llvmpipe behind GLX.
+// ctest runs them under a private Xvfb (with_xvfb.sh, tests/render/CMakeLists.txt),
+// where Mesa's llvmpipe renders behind GLX.
 #include <doctest/doctest.h>
 
 #define GLFW_INCLUDE_NONE
@@ -19,7 +19,7 @@ namespace {
 
 bool have_display() {
   if (std::getenv("DISPLAY") != nullptr) return true;
-  MESSAGE("no DISPLAY: windowed rendering not tested here (ctest runs it under xvfb-run)");
+  MESSAGE("no DISPLAY: windowed rendering not tested here (ctest runs it under Xvfb)");
   return false;
 }
 
@@ -44,7 +44,6 @@ TEST_CASE("window: resizing keeps the picture's aspect ratio (letterboxed, not s
   // Top half one colour, bottom half another: the blit to the window must not flip it.
   cv::Mat video(eye, CV_8UC3, cv::Scalar(40, 160, 220));
   video.rowRange(eye.height / 2, eye.height).setTo(cv::Scalar(200, 30, 90));
-  const cv::Vec3b top(40, 160, 220), bottom(200, 30, 90), black(0, 0, 0);
   renderer.upload(0, video);
   FrameState frame;
   frame.eyes[0].K = {300, 300, 159.5, 119.5, eye.width, eye.height};
@@ -53,16 +52,21 @@ TEST_CASE("window: resizing keeps the picture's aspect ratio (letterboxed, not s
   GLFWwindow* window = glfwGetCurrentContext();
   REQUIRE(window != nullptr);
   glfwSetWindowSize(window, 600, 240);  // twice as wide as the picture's ratio allows
-  for (int i = 0; i < 100 && context->framebuffer_size() != cv::Size(600, 240); ++i) {
+  for (int i = 0; i < 250 && context->framebuffer_size() != cv::Size(600, 240); ++i) {
     glfwWaitEventsTimeout(0.02);
   }
   REQUIRE(context->framebuffer_size() == cv::Size(600, 240));
   renderer.draw(frame);
-  // Mesa takes up a resized drawable at the next swap: one frame shown at the old size.
-  renderer.blit_to_window(context->framebuffer_size());
-  context->swap_and_poll();
-  renderer.blit_to_window(context->framebuffer_size());
-  const cv::Mat shown = window_pixels(context->framebuffer_size());
+  // Mesa takes up a resized drawable at a later swap (one or more frames, as the X server
+  // answers): show frames until the window's right-hand part exists.
+  const cv::Vec3b top(40, 160, 220), bottom(200, 30, 90), black(0, 0, 0);
+  cv::Mat shown;
+  for (int i = 0; i < 20; ++i) {
+    renderer.blit_to_window(context->framebuffer_size());
+    shown = window_pixels(context->framebuffer_size());
+    if (shown.at<cv::Vec3b>(180, 458) == bottom) break;
+    context->swap_and_poll();
+  }
   // 320x240 in 600x240: a 320-wide picture centred, black bars of 140 px each side.
   const cv::Rect picture = letterbox(eye, {600, 240});
   CHECK(picture == cv::Rect(140, 0, 320, 240));
