@@ -10,7 +10,7 @@ function(mxr_add_test name)
   cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE mxr_test_main ${T_LIBS})
-  doctest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+  doctest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} ADD_LABELS 1
                          PROPERTIES TIMEOUT 300)
 endfunction()
 

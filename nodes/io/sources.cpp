@@ -1,6 +1,8 @@
 // Sources pace themselves: `fps` (0 = as fast as the graph takes them); `count` caps the
 // stream (-1 = the whole input, or forever for generators and looping inputs); `loop`
 // starts a finite input again. graphrun --frames N caps every source on top.
+#include <algorithm>
+#include <cctype>
 #include <cstdint>
 #include <optional>
 #include <opencv2/videoio.hpp>
@@ -254,6 +256,44 @@ class Video : public Node {
   std::int64_t count_ = -1;
 };
 
+// source.camera: a live camera through OpenCV videoio (V4L2 on Linux).
+class Camera : public Node {
+ public:
+  static constexpr Out<cv::Mat> kImage{0, "image"};
+  static NodeSpec spec() {
+    NodeSpec s("source.camera", "Frames of a live camera (V4L2 through OpenCV)");
+    s.output(kImage, "image.bgr8", "the frame");
+    s.param("device", ParamKind::String, "/dev/video0", "device path, or an index such as \"0\"")
+        .param("width", ParamKind::Int, 640, "requested width; 0 = the camera's").range(0, 8192).unit("px")
+        .param("height", ParamKind::Int, 480, "requested height; 0 = the camera's").range(0, 8192).unit("px")
+        .param("camera_fps", ParamKind::Float, 30.0, "requested capture rate; 0 = the camera's").range(0, 1000).unit("Hz")
+        .param("count", ParamKind::Int, -1, "frames to take; -1 = until stopped").range(-1, std::nullopt);
+    return s;
+  }
+  void open(const Params& p, OpenContext&) override {
+    device_ = p.str("device");
+    bool index = !device_.empty() && std::all_of(device_.begin(), device_.end(), ::isdigit);
+    bool opened = index ? cap_.open(std::stoi(device_), cv::CAP_V4L2) : cap_.open(device_, cv::CAP_V4L2);
+    if (!opened || !cap_.isOpened()) throw Error("cannot open camera '" + device_ + "'");
+    if (p.integer("width") > 0) cap_.set(cv::CAP_PROP_FRAME_WIDTH, static_cast<double>(p.integer("width")));
+    if (p.integer("height") > 0) cap_.set(cv::CAP_PROP_FRAME_HEIGHT, static_cast<double>(p.integer("height")));
+    if (p.number("camera_fps") > 0) cap_.set(cv::CAP_PROP_FPS, p.number("camera_fps"));
+    count_ = p.integer("count");
+  }
+  void process(Context& ctx) override {
+    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
+    cv::Mat frame;
+    // The camera paces the graph: read() waits for the next frame.
+    if (!cap_.read(frame) || frame.empty()) throw Error("camera '" + device_ + "' gave no frame");
+    ctx.emit(kImage, std::move(frame));
+  }
+
+ private:
+  std::string device_;
+  cv::VideoCapture cap_;
+  std::int64_t count_ = -1;
+};
+
 // source.synthetic_stereo: a rectified stereo pair of a textured wall and a coloured ball
 // moving in depth, with the rig and the exact truth: mxr's own default input.
 class SyntheticStereo : public Node {
@@ -335,6 +375,7 @@ void register_io_sources(Registry& registry) {
   registry.add<StereoImages>();
   registry.add<Video>();
   registry.add<SyntheticStereo>();
+  registry.add<Camera>();
 }
 
 }  // namespace mxr

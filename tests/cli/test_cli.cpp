@@ -110,7 +110,7 @@ TEST_CASE("run: --set, --frames, --stats-json and --trace" * doctest::timeout(60
   CHECK(fs::file_size(video) > 0);
 }
 
-TEST_CASE("run: an invalid --set is exit 2; a node failing to open is exit 1 naming it" * doctest::timeout(60)) {
+TEST_CASE("run: an invalid --set is exit 2, a node failing to open is exit 1 naming it" * doctest::timeout(60)) {
   Result bad = graphrun({"run", "graphs/test_pattern.json", "--set", "src.width=huge"});
   CHECK(bad.code == 2);
   CHECK(bad.err == "--set src.width=huge: /nodes/0/params/width: node 'src' (source.test_pattern): expected an integer, got string \"huge\"\n");

@@ -71,7 +71,7 @@ TEST_CASE("source.counter emits count values, then ends") {
   CHECK(r.length() == 3);
 }
 
-TEST_CASE("source.test_pattern: bars have the EBU colours; frames are a function of n") {
+TEST_CASE("source.test_pattern: bars have the EBU colours, frames are a function of n") {
   NodeRunner bars(io_registry(), "source.test_pattern", {{"pattern", "bars"}, {"width", 80}, {"height", 8}, {"count", 2}});
   bars.run(2);
   const cv::Mat& f = bars.output<cv::Mat>("image", 0);
@@ -125,7 +125,7 @@ TEST_CASE("float disparity: 16-bit PNG with scale, and PFM, keep values and inva
   CHECK(pfm.at<float>(0, 0) == 12.25f);
 }
 
-TEST_CASE("missing, empty and corrupt files are errors naming the node and the path") {
+TEST_CASE("missing, empty and corrupt files are errors naming the node and the path" * doctest::timeout(60)) {
   fs::path dir = scratch("bad");
   CHECK(open_error(one_source_graph("source.images", {{"pattern", (dir / "*.png").string()}})) ==
         "node 'src' (source.images): no files match '" + (dir / "*.png").string() + "'");
@@ -147,9 +147,11 @@ TEST_CASE("missing, empty and corrupt files are errors naming the node and the p
   CHECK(run_error("junk.png") == "'" + (dir / "junk.png").string() + "' is not an image OpenCV can read");
   CHECK(open_error(one_source_graph("source.video", {{"path", "no/such.avi"}})) ==
         "node 'src' (source.video): video file 'no/such.avi' does not exist");
+  CHECK(open_error(one_source_graph("source.camera", {{"device", "/dev/no_such_camera"}})) ==
+        "node 'src' (source.camera): cannot open camera '/dev/no_such_camera'");
 }
 
-TEST_CASE("sink.video writes a file that reads back frame for frame") {
+TEST_CASE("sink.video writes a file that reads back frame for frame" * doctest::timeout(60)) {
   fs::path dir = scratch("video");
   std::string path = (dir / "v.avi").string();
   json doc = {{"format", "mxr.graph"},
@@ -172,7 +174,7 @@ TEST_CASE("sink.video writes a file that reads back frame for frame") {
   CHECK(frames == 12);
 }
 
-TEST_CASE("sink.jsonl writes one line per packet with seq, type and value") {
+TEST_CASE("sink.jsonl writes one line per packet with seq, type and value" * doctest::timeout(60)) {
   fs::path dir = scratch("jsonl");
   std::string path = (dir / "out.jsonl").string();
   json doc = {{"format", "mxr.graph"},

@@ -150,7 +150,7 @@ TEST_CASE("cycles need a util.delay") {
   CHECK(problems(delayed).empty());
 }
 
-TEST_CASE("partitions: at most one main thread; queues: policy and capacity") {
+TEST_CASE("partitions: at most one main thread, and queues: policy and capacity") {
   auto p = problems(R"({"format": "mxr.graph", "version": 1,
 "partitions": {"m1": {"main_thread": true}, "m2": {"main_thread": true}, "pool": {"threads": 0}},
 "nodes": [{"id": "a", "type": "source.counter"}, {"id": "b", "type": "sink.null"}],
