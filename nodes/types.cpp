@@ -108,8 +108,9 @@ json to_json(const Events& events) {
 
 void register_vision_types(PortTypeRegistry& types) {
   auto mat = [](const cv::Mat& m) { return to_json(m); };
-  types.add<cv::Mat>("image.gray8", "8-bit single-channel image (CV_8UC1)", mat);
-  types.add<cv::Mat>("image.bgr8", "8-bit BGR image (CV_8UC3)", mat);
+  types.add<cv::Mat>("image", "an 8-bit image, grey or BGR: for nodes that take either", mat);
+  types.add<cv::Mat>("image.gray8", "8-bit single-channel image (CV_8UC1)", mat, "image");
+  types.add<cv::Mat>("image.bgr8", "8-bit BGR image (CV_8UC3)", mat, "image");
   types.add<cv::Mat>("mask", "8-bit mask, 0 or 255 (CV_8UC1)", mat, "image.gray8");
   types.add<cv::Mat>("disparity", "disparity in float pixels, invalid = NaN (CV_32FC1)", mat);
   types.add<cv::Mat>("depth", "depth along z in metres, invalid = NaN (CV_32FC1)", mat);

@@ -2,6 +2,7 @@
 // Conventions (DESIGN.md): OpenCV camera frame (x right, y down, z forward, metres);
 // pixel (0, 0) is the centre of the top-left pixel.
 //
+//   image        cv::Mat CV_8UC1 or CV_8UC3 (what image.bgr8 and image.gray8 stand in for)
 //   image.bgr8   cv::Mat CV_8UC3        image.gray8  cv::Mat CV_8UC1
 //   mask         cv::Mat CV_8UC1, 0/255 (stands in for image.gray8)
 //   disparity    cv::Mat CV_32FC1, pixels, invalid = NaN
@@ -56,7 +57,7 @@ struct Marker {
   std::string family;
   std::array<cv::Point2f, 4> corners;  // OpenCV pixel convention; order documented by the detector
   cv::Point2f centre;
-  int hamming = 0;
+  int hamming = 0;  // -1: the detector does not report it (ArUco)
   float decision_margin = 0;
   bool has_pose = false;
   cv::Matx33d rotation = cv::Matx33d::eye();  // marker frame -> camera frame

@@ -159,7 +159,8 @@ class Context {
   // unconnected, a Latest input that has not received anything yet, or close()).
   virtual const Packet* packet(int index) const = 0;
   virtual void emit_packet(int index, Packet packet) = 0;
-  // Sources: the stream has ended; no further firings.
+  // A source: its stream has ended; no further firings. Any other node (a render window
+  // that was closed): the run should end, so every source ends and the graph drains.
   virtual void end_of_stream() = 0;
 
   template <class T>

@@ -449,6 +449,13 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
     }
   }
   if (s.closing) return finish(n);
+  // A node other than a source ending the stream (a window closed) stops the run: the
+  // sources end and the rest drains.
+  if (!s.source && s.end_requested && !stop_requested) {
+    stop_requested = true;
+    for (std::size_t i = 0; i < nodes.size(); ++i)
+      if (nodes[i].source) evaluate(static_cast<int>(i));
+  }
   for (const auto& port : s.out_queues)
     for (int qi : port) evaluate(queues[qi].consumer);
   evaluate(n);

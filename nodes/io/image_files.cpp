@@ -89,8 +89,10 @@ cv::Mat read_image(const std::string& path, PixelFormat format, double scale) {
     if (pfm) {
       d = read_pfm(path);
       if (d.channels() != 1) throw Error("'" + path + "': expected a 1-channel PFM, got 3 channels");
-      cv::Mat bad = (d != d) | (d == std::numeric_limits<float>::infinity());
-      d.setTo(std::numeric_limits<float>::quiet_NaN(), bad);
+      // Middlebury marks unknown disparity with inf.
+      d.forEach<float>([](float& v, const int*) {
+        if (!std::isfinite(v)) v = std::numeric_limits<float>::quiet_NaN();
+      });
       return d;
     }
     cv::Mat raw = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
@@ -112,13 +114,11 @@ void write_image(const std::string& path, const cv::Mat& image, double scale) {
     cv::Mat f;
     image.convertTo(f, CV_32F);
     if (pfm) return write_pfm(path, f);
-    // NaN compares false, so max(f, 0) maps NaN and negatives to 0 before scaling.
-    cv::Mat valid = f == f;
-    cv::Mat clean = cv::Mat::zeros(f.size(), f.type());
-    f.copyTo(clean, valid);
+    // Invalid (NaN) and negative values are stored as 0, "unknown".
+    cv::patchNaNs(f, 0);
+    cv::max(f, 0, f);
     cv::Mat u16;
-    cv::max(clean, 0, clean);
-    clean.convertTo(u16, CV_16U, scale);
+    f.convertTo(u16, CV_16U, scale);
     ok = cv::imwrite(path, u16);
   } else {
     if (pfm) throw Error("'" + path + "': PFM holds float images, got an 8-bit one");

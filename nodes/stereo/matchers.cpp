@@ -88,8 +88,8 @@ int integer(const Params& p, const char* name) { return static_cast<int>(p.integ
 NodeSpec BlockMatchNode::spec() {
   NodeSpec s("stereo.block_match",
              "mxr's SAD block matcher (thesis 4.3.1): prefilter, running-sum SAD, postfilters");
-  s.input(kLeft, "image.bgr8", "rectified left image (BGR or grey)")
-      .input(kRight, "image.bgr8", "rectified right image, same size")
+  s.input(kLeft, "image", "rectified left image (BGR or grey)")
+      .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
   common_params(s, 5, 9)
       .param("prefilter", ParamKind::Enum, "normalized_response",
@@ -144,8 +144,8 @@ void BlockMatchNode::process(Context& ctx) {
 
 NodeSpec OpenCvBmNode::spec() {
   NodeSpec s("stereo.opencv_bm", "cv::StereoBM block matcher, for comparison");
-  s.input(kLeft, "image.bgr8", "rectified left image (BGR or grey)")
-      .input(kRight, "image.bgr8", "rectified right image, same size")
+  s.input(kLeft, "image", "rectified left image (BGR or grey)")
+      .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
   common_params(s, 5, 9)
       .param("prefilter", ParamKind::Enum, "normalized_response",
@@ -186,8 +186,8 @@ void OpenCvBmNode::process(Context& ctx) {
 
 NodeSpec OpenCvSgbmNode::spec() {
   NodeSpec s("stereo.opencv_sgbm", "cv::StereoSGBM semi-global matcher, for comparison");
-  s.input(kLeft, "image.bgr8", "rectified left image (BGR or grey)")
-      .input(kRight, "image.bgr8", "rectified right image, same size")
+  s.input(kLeft, "image", "rectified left image (BGR or grey)")
+      .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
   common_params(s, 1, 5)
       .param("p1", ParamKind::Int, 0, "penalty for a 1 px disparity step (0 = 8 * channels * block^2)")

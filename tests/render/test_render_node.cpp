@@ -406,7 +406,7 @@ TEST_CASE("an OBJ mesh renders where its vertices project") {
                                       {px.begin(), px.end()}));
 }
 
-TEST_CASE("the nearer object hides the farther one, whatever the scene order; far clips") {
+TEST_CASE("the nearer object hides the farther one, whatever the scene order, and far clips") {
   json params = camera_params();
   params["far"] = 5.0;
   params["objects"] = json::array(

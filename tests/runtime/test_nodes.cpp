@@ -188,6 +188,33 @@ class Throw : public Node {
   Int at_ = 3;
 };
 
+// test.stopper: a sink that asks for the end of the run at seq `at` (as a closed window does).
+class Stopper : public Node {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static NodeSpec spec() {
+    return NodeSpec("test.stopper", "ends the run at one seq")
+        .input(kIn, "int", "in")
+        .param("at", ParamKind::Int, 5, "the seq at which to end the run");
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    at_ = p.integer("at");
+    id_ = ctx.node_id();
+  }
+  void process(Context& ctx) override {
+    Int seq = ctx.seq();
+    Recorder::get().with(id_, [&](Recorded& r) { r.seqs.push_back(seq); });
+    if (seq == at_) ctx.end_of_stream();
+  }
+  void close(Context&) override {
+    Recorder::get().with(id_, [](Recorded& r) { r.closed = true; });
+  }
+
+ private:
+  Int at_ = 5;
+  std::string id_;
+};
+
 }  // namespace
 
 const Registry& test_registry() {
@@ -203,6 +230,7 @@ const Registry& test_registry() {
     r.add<Add>();
     r.add<Filter>();
     r.add<Throw>();
+    r.add<Stopper>();
     return r;
   }();
   return registry;

@@ -221,6 +221,18 @@ TEST_CASE("request_stop ends an endless source and drains the graph" * doctest::
   CHECK(r.closed);
 }
 
+TEST_CASE("a sink that ends the stream (a closed window) stops the sources and the run drains" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", -1}}}},
+                                    {{"id", "stop"}, {"type", "test.stopper"}, {"params", {{"at", 20}}}}}),
+                       json::array({{{"from", "src.value"}, {"to", "stop.in"}, {"queue", {{"capacity", 2}}}}}), 2);
+  run_doc(doc);
+  Recorded r = Recorder::get().at("stop");
+  REQUIRE(r.seqs.size() >= 21);
+  CHECK(r.seqs.size() <= 21 + 3);  // what was already queued or in the source's hands drains
+  CHECK(r.seqs == iota(0, static_cast<std::int64_t>(r.seqs.size())));
+  CHECK(r.closed);
+}
+
 TEST_CASE("a main_thread partition runs on the thread that called run()" * doctest::timeout(30)) {
   json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 50}}}},
                                     {{"id", "rec"}, {"type", "test.record"}, {"partition", "main"}}}),

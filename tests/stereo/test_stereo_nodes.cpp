@@ -107,7 +107,7 @@ TEST_CASE("stereo matchers: different sizes and non-8-bit input are errors, not 
   }
 }
 
-TEST_CASE("stereo matchers: all three recover fronto-parallel planes; mxr's node equals its algorithm") {
+TEST_CASE("stereo matchers: all three recover fronto-parallel planes, and mxr's node equals its algorithm") {
   const auto scene = mxr::test::planes_with_patch({320, 240}, 9, 27, {150, 60, 90, 100});
   cv::Mat where = interior(scene.left.size(), 47, 8);
   cv::Mat edges = cv::Mat::zeros(where.size(), CV_8UC1);
@@ -149,7 +149,7 @@ TEST_CASE("stereo matchers: all three recover fronto-parallel planes; mxr's node
   CHECK(r.output<cv::Mat>("disparity", 0).data != r.output<cv::Mat>("disparity", 1).data);
 }
 
-TEST_CASE("rig files: YAML and XML round trip; missing, corrupt and incomplete files are clear errors") {
+TEST_CASE("rig files: YAML and XML round trip, and missing, corrupt and incomplete files are clear errors") {
   const mxr::Rig rig = simple_rig();
   for (const char* ext : {".yml", ".xml"}) {
     const std::string path = temp_path(std::string("rig") + ext);
