@@ -15,7 +15,9 @@ ctest --test-dir build --output-on-failure -j"$jobs"
 
 echo "== ASan + UBSan: the whole suite"
 scripts/setup.sh build-asan -DMXR_SANITIZE=address,undefined -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+# Leak checking is on (ASan's default) except where a binary opts out in code
+# (tests/render/mesa_leak.cpp: Mesa llvmpipe leaks per GL context).
+ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
 
 echo "== TSan: the scheduler tests"

@@ -26,8 +26,9 @@ struct Result {
   std::string out, err;
 };
 
+// Per process: ctest runs the cases of this file in parallel processes.
 fs::path scratch() {
-  fs::path p = fs::temp_directory_path() / "mxr_test_cli";
+  fs::path p = fs::temp_directory_path() / ("mxr_test_cli_" + std::to_string(getpid()));
   fs::create_directories(p);
   return p;
 }

@@ -1,1 +1,2 @@
-mxr_add_test(test_graphs test_graphs.cpp LIBS mxr_nodes)
+# The shipped graphs render with Mesa, which leaks per GL context (tests/render/mesa_leak.cpp).
+mxr_add_test(test_graphs test_graphs.cpp ../render/mesa_leak.cpp LIBS mxr_nodes)

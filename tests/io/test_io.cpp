@@ -7,6 +7,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <unistd.h>
 
 #include "nodes/io/image_files.hpp"
 #include "nodes/io/synthetic_stereo.hpp"
@@ -34,7 +35,7 @@ const Registry& io_registry() {
 
 // A fresh folder under the build's temp space for one test.
 fs::path scratch(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("mxr_test_io_" + name);
+  fs::path p = fs::temp_directory_path() / ("mxr_test_io_" + std::to_string(getpid()) + "_" + name);
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
