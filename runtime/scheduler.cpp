@@ -22,6 +22,24 @@ Nanos now_ns() {
 
 constexpr Nanos kNever = std::numeric_limits<Nanos>::max();
 
+// Firings are often shorter than a futex sleep and wake-up, so a thread that finds the
+// lock taken, or no work, spins a little before it blocks (bounded: a few microseconds).
+constexpr int kSpins = 2000;
+
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
+void lock_spinning(std::unique_lock<std::mutex>& lock) {
+  for (int i = 0; i < kSpins; ++i) {
+    if (lock.try_lock()) return;
+    cpu_relax();
+  }
+  lock.lock();
+}
+
 }  // namespace
 
 // Everything below is guarded by Impl::mutex, except what a node's own firing touches
@@ -67,6 +85,7 @@ struct Scheduler::Impl {
   struct Partition {
     PartitionSpec spec;
     std::deque<int> ready;
+    std::atomic<int> ready_count{0};  // ready.size(), for threads spinning without the lock
     std::condition_variable wake;
     int idle = 0;
     std::vector<int> sources;
@@ -290,6 +309,7 @@ void Scheduler::Impl::make_ready(int n) {
   s.queued = true;
   Partition& p = *partitions[s.partition];
   p.ready.push_back(n);
+  p.ready_count.store(static_cast<int>(p.ready.size()), std::memory_order_release);
   // The thread publishing in this partition takes the next ready node itself.
   bool self = current_partition == s.partition && p.ready.size() == 1;
   if (p.idle > 0 && !self) p.wake.notify_one();
@@ -385,7 +405,8 @@ void Scheduler::Impl::fire(int n) {
     }
   }
   Nanos duration = now_ns() - start;
-  std::lock_guard<std::mutex> lock(mutex);
+  std::unique_lock<std::mutex> lock(mutex, std::defer_lock);
+  lock_spinning(lock);
   publish(n, start, duration, ok);
 }
 
@@ -511,10 +532,13 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
   current_thread = thread_index;
   Partition& p = *partitions[partition];
   std::unique_lock<std::mutex> lock(mutex);
+  bool spinning_done = false;
   while (!done) {
     if (!p.ready.empty()) {
+      spinning_done = false;
       int n = p.ready.front();
       p.ready.pop_front();
+      p.ready_count.store(static_cast<int>(p.ready.size()), std::memory_order_relaxed);
       NodeState& s = nodes[n];
       s.queued = false;
       s.running = true;
@@ -529,9 +553,18 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
       }
       lock.unlock();
       fire(n);  // publishes under the lock
-      lock.lock();
+      lock_spinning(lock);
       continue;
     }
+    // Nothing ready: spin briefly for work before the checks below and sleep.
+    if (!spinning_done) {
+      lock.unlock();
+      for (int i = 0; i < kSpins && p.ready_count.load(std::memory_order_acquire) == 0; ++i) cpu_relax();
+      lock_spinning(lock);
+      spinning_done = true;
+      continue;
+    }
+    spinning_done = false;
     // Sources waiting for their time.
     for (int n : p.sources) evaluate(n);
     if (!p.ready.empty()) continue;
