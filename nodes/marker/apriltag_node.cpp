@@ -42,14 +42,7 @@ void AprilTagNode::open(const Params& params, OpenContext& ctx) {
   c.sharpening = params.number("sharpening");
   c.min_margin = params.number("min_margin");
   c.max_hamming = static_cast<int>(params.integer("max_hamming"));
-  TagSizes sizes(params.raw("tag_size"));
-  std::optional<CameraIntrinsics> camera = read_intrinsics(params);
-  if (sizes.any() && !camera)
-    throw Error("tag_size asks for a pose but no intrinsics are given: set 'camera' or fx, fy, cx, cy");
-  if (sizes.any()) {
-    sizes_ = sizes;
-    camera_ = *camera;
-  }
+  read_pose_request(params, sizes_, camera_);
   detector_ = std::make_unique<AprilTagDetector>(c);
 }
 

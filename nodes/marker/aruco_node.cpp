@@ -22,14 +22,7 @@ void ArucoNode::open(const Params& params, OpenContext& ctx) {
   ArucoConfig c;
   c.dictionary = params.str("dictionary");
   c.corner_refinement = params.str("corner_refinement");
-  TagSizes sizes(params.raw("tag_size"));
-  std::optional<CameraIntrinsics> camera = read_intrinsics(params);
-  if (sizes.any() && !camera)
-    throw Error("tag_size asks for a pose but no intrinsics are given: set 'camera' or fx, fy, cx, cy");
-  if (sizes.any()) {
-    sizes_ = sizes;
-    camera_ = *camera;
-  }
+  read_pose_request(params, sizes_, camera_);
   detector_ = std::make_unique<ArucoDetector>(c);
 }
 

@@ -99,6 +99,15 @@ double TagSizes::of(int id) const {
   return it != by_id_.end() ? it->second : default_;
 }
 
+void read_pose_request(const Params& params, std::optional<TagSizes>& sizes, CameraIntrinsics& camera) {
+  TagSizes asked(params.raw("tag_size"));
+  std::optional<CameraIntrinsics> given = read_intrinsics(params);  // checked even without a size
+  if (!asked.any()) return;
+  if (!given) throw Error("tag_size asks for a pose but no intrinsics are given: set 'camera' or fx, fy, cx, cy");
+  sizes = asked;
+  camera = *given;
+}
+
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera) {
   for (Marker& m : markers)
     if (double size = sizes.of(m.id); size > 0) set_marker_pose(m, size, camera);

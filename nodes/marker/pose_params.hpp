@@ -39,4 +39,8 @@ class TagSizes {
 // Poses for the markers that have a size, through `camera`.
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera);
 
+// What a detector node's params ask for: tag sizes and the camera when a pose is wanted
+// (sizes stays empty when none is). Throws mxr::Error when a size comes without intrinsics.
+void read_pose_request(const Params& params, std::optional<TagSizes>& sizes, CameraIntrinsics& camera);
+
 }  // namespace mxr::marker
