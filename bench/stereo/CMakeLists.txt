@@ -1,1 +1,1 @@
-mxr_add_bench(bench_stereo bench_stereo.cpp LIBS mxr_stereo)
+mxr_add_bench(bench_stereo bench_stereo.cpp bench_sgm.cpp LIBS mxr_stereo)

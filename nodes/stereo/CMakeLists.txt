@@ -8,6 +8,7 @@ add_library(mxr_stereo STATIC
   rectify.cpp
   register.cpp
   rig_io.cpp
+  sgm.cpp
 )
 # The AVX2 and AVX-512 row loops; block_match.cpp calls each only when the CPU has it.
 set_source_files_properties(block_match_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mpopcnt")

@@ -1,4 +1,5 @@
-// Node wrappers of the three matchers: mxr's block matcher, cv::StereoBM, cv::StereoSGBM.
+// Node wrappers of the matchers: mxr's block matcher and semi-global matcher, cv::StereoBM,
+// cv::StereoSGBM.
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
@@ -20,8 +21,8 @@ std::string odd(const json& v) {
                                         : "must be odd (got " + std::to_string(v.get<std::int64_t>()) + ")";
 }
 
-// The params every matcher has, under the same names.
-NodeSpec& common_params(NodeSpec& s, int min_block, int default_block) {
+// The search range, under the same names in every matcher.
+NodeSpec& range_params(NodeSpec& s) {
   return s
       .param("num_disparities", ParamKind::Int, 64, "disparities searched, from min_disparity up")
       .range(16, 256)
@@ -29,28 +30,42 @@ NodeSpec& common_params(NodeSpec& s, int min_block, int default_block) {
       .check(multiple_of_16)
       .param("min_disparity", ParamKind::Int, 0, "smallest disparity searched")
       .range(-1024, 1024)
-      .unit("px")
-      .param("block_size", ParamKind::Int, default_block, "matching window edge (odd)")
-      .range(min_block, 41)
-      .unit("px")
-      .check(odd)
-      .param("prefilter_cap", ParamKind::Int, 31, "prefiltered values are clamped to +-cap")
-      .range(1, 63)
-      .param("uniqueness_ratio", ParamKind::Int, 15,
+      .unit("px");
+}
+
+// The postfilters every matcher has, with each matcher's defaults.
+struct PostfilterDefaults {
+  int uniqueness_ratio = 15, speckle_window = 0, lr_check = -1;
+};
+NodeSpec& postfilter_params(NodeSpec& s, PostfilterDefaults d) {
+  return s
+      .param("uniqueness_ratio", ParamKind::Int, d.uniqueness_ratio,
              "reject unless every other disparity (but the best +-1) costs this % more")
       .range(0, 100)
       .unit("%")
-      .param("speckle_window", ParamKind::Int, 0,
+      .param("speckle_window", ParamKind::Int, d.speckle_window,
              "blobs of similar disparity up to this size are removed (0 = off)")
       .range(0, std::nullopt)
       .unit("px")
       .param("speckle_range", ParamKind::Int, 2, "largest disparity step inside one blob")
       .range(0, std::nullopt)
       .unit("px")
-      .param("lr_check", ParamKind::Int, -1,
+      .param("lr_check", ParamKind::Int, d.lr_check,
              "left-right consistency: largest |dL - dR| kept (-1 = off)")
       .range(-1, std::nullopt)
       .unit("px");
+}
+
+// The params the three window matchers share.
+NodeSpec& common_params(NodeSpec& s, int min_block, int default_block) {
+  range_params(s)
+      .param("block_size", ParamKind::Int, default_block, "matching window edge (odd)")
+      .range(min_block, 41)
+      .unit("px")
+      .check(odd)
+      .param("prefilter_cap", ParamKind::Int, 31, "prefiltered values are clamped to +-cap")
+      .range(1, 63);
+  return postfilter_params(s, {});
 }
 
 void check_pair(const cv::Mat& left, const cv::Mat& right) {
@@ -135,6 +150,73 @@ void BlockMatchNode::open(const Params& p, OpenContext&) {
 }
 
 void BlockMatchNode::process(Context& ctx) {
+  const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
+  check_pair(left, right);
+  cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);
+  matcher_->compute(grey(left, left_grey_), grey(right, right_grey_), disparity);
+  ctx.emit(kDisparity, std::move(disparity));
+}
+
+NodeSpec SgmNode::spec() {
+  NodeSpec s("stereo.sgm",
+             "mxr's semi-global matcher (Hirschmueller 2008): census cost, 8-path aggregation, "
+             "left-right check, hole filling");
+  s.input(kLeft, "image", "rectified left image (BGR or grey)")
+      .input(kRight, "image", "rectified right image, same size")
+      .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
+  const SgmParams d;
+  range_params(s)
+      .param("p1", ParamKind::Int, d.p1, "penalty for a 1 px disparity step (census bits)")
+      .range(0, 100)
+      .param("p2", ParamKind::Int, d.p2, "penalty for a larger step in flat image regions")
+      .range(1, 1000)
+      .param("p2_gradient", ParamKind::Int, d.p2_gradient,
+             "grey-level step between neighbours that halves p2 (0 = constant p2)")
+      .range(0, 255)
+      .param("paths", ParamKind::Int, d.paths, "aggregation paths: 8, or 4 (no diagonals)")
+      .range(4, 8)
+      .check([](const json& v) {
+        return v == 4 || v == 8 ? "" : "must be 4 or 8 (got " + v.dump() + ")";
+      });
+  postfilter_params(s, {d.uniqueness_ratio, d.speckle_window, d.lr_check})
+      .param("fill", ParamKind::Enum, "hirschmueller",
+             "holes: hirschmueller (occlusions take the background, mismatches the median of 8 "
+             "directions) or none (NaN)")
+      .choices({"hirschmueller", "none"})
+      .param("median", ParamKind::Bool, d.median, "3x3 median after filling")
+      .param("subpixel", ParamKind::Enum, "parabola",
+             "refinement from the best cost's neighbours: parabola, equiangular (V) or none")
+      .choices({"parabola", "equiangular", "none"})
+      .param("threads", ParamKind::Int, d.threads, "1, or 2: the two sweep directions at once")
+      .range(1, 2);
+  return s;
+}
+
+void SgmNode::open(const Params& p, OpenContext&) {
+  SgmParams m;
+  m.num_disparities = integer(p, "num_disparities");
+  m.min_disparity = integer(p, "min_disparity");
+  m.p1 = integer(p, "p1");
+  m.p2 = integer(p, "p2");
+  if (m.p2 <= m.p1)
+    throw Error("p2 (" + std::to_string(m.p2) + ") must be larger than p1 (" + std::to_string(m.p1) + ")");
+  m.p2_gradient = integer(p, "p2_gradient");
+  m.paths = integer(p, "paths");
+  m.uniqueness_ratio = integer(p, "uniqueness_ratio");
+  m.speckle_window = integer(p, "speckle_window");
+  m.speckle_range = integer(p, "speckle_range");
+  m.lr_check = integer(p, "lr_check");
+  m.fill = p.str("fill") == "none" ? HoleFill::None : HoleFill::Hirschmueller;
+  m.median = p.flag("median");
+  const std::string sub = p.str("subpixel");
+  m.subpixel = sub == "equiangular" ? Subpixel::Equiangular
+               : sub == "none"      ? Subpixel::None
+                                    : Subpixel::Parabola;
+  m.threads = integer(p, "threads");
+  matcher_ = std::make_unique<SemiGlobalMatcher>(m);
+}
+
+void SgmNode::process(Context& ctx) {
   const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
   check_pair(left, right);
   cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);

@@ -19,6 +19,7 @@
 #include "nodes/mat_pool.hpp"
 #include "nodes/stereo/block_match.hpp"
 #include "nodes/stereo/calibrate.hpp"
+#include "nodes/stereo/sgm.hpp"
 #include "nodes/types.hpp"
 #include "runtime/node.hpp"
 
@@ -36,6 +37,22 @@ class BlockMatchNode : public Node {
 
  private:
   std::unique_ptr<BlockMatcher> matcher_;
+  cv::Mat left_grey_, right_grey_;
+  MatPool pool_;
+};
+
+// stereo.sgm: mxr's semi-global matcher (sgm.hpp gives the params).
+class SgmNode : public Node {
+ public:
+  static constexpr In<cv::Mat> kLeft{0, "left"};
+  static constexpr In<cv::Mat> kRight{1, "right"};
+  static constexpr Out<cv::Mat> kDisparity{0, "disparity"};
+  static NodeSpec spec();
+  void open(const Params& params, OpenContext& ctx) override;
+  void process(Context& ctx) override;
+
+ private:
+  std::unique_ptr<SemiGlobalMatcher> matcher_;
   cv::Mat left_grey_, right_grey_;
   MatPool pool_;
 };

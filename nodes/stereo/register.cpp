@@ -7,6 +7,7 @@ void register_stereo_nodes(Registry& registry) {
   registry.add<stereo::CalibrateNode>();
   registry.add<stereo::RectifyNode>();
   registry.add<stereo::BlockMatchNode>();
+  registry.add<stereo::SgmNode>();
   registry.add<stereo::OpenCvBmNode>();
   registry.add<stereo::OpenCvSgbmNode>();
   registry.add<stereo::DepthNode>();

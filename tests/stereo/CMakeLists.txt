@@ -2,4 +2,5 @@ mxr_add_test(test_stereo
   test_block_match.cpp
   test_disparity_metrics.cpp
   test_stereo_nodes.cpp
+  test_sgm.cpp
   LIBS mxr_stereo mxr_eval)

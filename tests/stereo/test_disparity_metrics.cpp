@@ -11,6 +11,7 @@
 #include "nodes/eval/disparity_metrics.hpp"
 #include "nodes/register_all.hpp"
 #include "nodes/stereo/block_match.hpp"
+#include "nodes/stereo/sgm.hpp"
 #include "nodes/types.hpp"
 #include "runtime/node_runner.hpp"
 #include "tests/stereo/synthetic.hpp"
@@ -157,4 +158,33 @@ TEST_CASE("block_match on the Middlebury pairs: cv::StereoBM's error or less, sa
       CHECK(a.bad[0] <= b.bad[0] + slack);
       CHECK(a.bad[1] <= b.bad[1] + slack);
     }
+}
+
+TEST_CASE("sgm on the Middlebury pairs: within 1.5x of Hirschmueller's SGM on Cones, better than cv::StereoSGBM") {
+  const std::string dir = "../shared/data/stereo_gt/";
+  if (!std::filesystem::exists(dir + "cones/im2.png")) {
+    MESSAGE("skipped: " << dir << " is absent");
+    return;
+  }
+  const cv::Mat left = cv::imread(dir + "cones/im2.png"), right = cv::imread(dir + "cones/im6.png");
+  const cv::Mat truth = read_truth(dir + "cones/disp2.pgm", 4);
+  cv::Mat nonocc;
+  mxr::nonoccluded_mask(truth, read_truth(dir + "cones/disp6.pgm", 4), 1.0, nonocc);
+  REQUIRE(!left.empty());
+  cv::Mat grey_left, grey_right, mine, fixed, theirs;
+  cv::cvtColor(left, grey_left, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right, grey_right, cv::COLOR_BGR2GRAY);
+  mxr::stereo::SgmParams p;
+  p.num_disparities = 64;
+  mxr::stereo::SemiGlobalMatcher(p).compute(grey_left, grey_right, mine);
+  // graphs/eval/stereo.json's cv::StereoSGBM settings.
+  cv::StereoSGBM::create(0, 64, 5, 8 * 3 * 25, 32 * 3 * 25, 1, 31, 10, 100, 32)->compute(left, right, fixed);
+  fixed.convertTo(theirs, CV_32F, 1.0 / 16);
+  theirs.setTo(kNaN, fixed < 0);
+  const double sgm = mxr::disparity_scores(mxr::count_disparity(mine, truth, nonocc)).bad[0];
+  const double sgbm = mxr::disparity_scores(mxr::count_disparity(theirs, truth, nonocc)).bad[0];
+  MESSAGE("Cones non-occluded bad-1: mxr sgm " << sgm << " %, cv::StereoSGBM " << sgbm
+                                               << " %, Hirschmueller's SGM 3.06 %");
+  CHECK(sgm <= 1.5 * 3.06);
+  CHECK(sgm < sgbm);
 }

@@ -87,10 +87,16 @@ TEST_CASE("stereo matchers: bad params are load-time errors naming the param") {
     CHECK(error_of([&] { mxr::NodeRunner(registry(), type, {{"no_such_param", 1}}); }) != "");
   }
   CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.opencv_bm", {{"prefilter", "none"}}); }) != "");
+  CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.sgm", {{"num_disparities", 60}}); })
+            .find("multiple of 16 (got 60)") != std::string::npos);
+  CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.sgm", {{"paths", 6}}); })
+            .find("must be 4 or 8 (got 6)") != std::string::npos);
+  CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.sgm", {{"p1", 20}, {"p2", 10}}); }) ==
+        "p2 (10) must be larger than p1 (20)");
 }
 
 TEST_CASE("stereo matchers: different sizes and non-8-bit input are errors, not crashes") {
-  for (const char* type : {"stereo.block_match", "stereo.opencv_bm", "stereo.opencv_sgbm"}) {
+  for (const char* type : {"stereo.block_match", "stereo.sgm", "stereo.opencv_bm", "stereo.opencv_sgbm"}) {
     CAPTURE(type);
     {
       mxr::NodeRunner r(registry(), type);
@@ -107,7 +113,7 @@ TEST_CASE("stereo matchers: different sizes and non-8-bit input are errors, not 
   }
 }
 
-TEST_CASE("stereo matchers: all three recover fronto-parallel planes, and mxr's node equals its algorithm") {
+TEST_CASE("stereo matchers: all four recover fronto-parallel planes, and mxr's node equals its algorithm") {
   const auto scene = mxr::test::planes_with_patch({320, 240}, 9, 27, {150, 60, 90, 100});
   cv::Mat where = interior(scene.left.size(), 47, 8);
   cv::Mat edges = cv::Mat::zeros(where.size(), CV_8UC1);
@@ -116,9 +122,11 @@ TEST_CASE("stereo matchers: all three recover fronto-parallel planes, and mxr's 
   cv::Mat occ;
   cv::dilate(scene.occluded, occ, cv::Mat::ones(1, 15, CV_8UC1));
   where.setTo(0, occ);
-  for (const char* type : {"stereo.block_match", "stereo.opencv_bm", "stereo.opencv_sgbm"}) {
+  for (const char* type : {"stereo.block_match", "stereo.sgm", "stereo.opencv_bm", "stereo.opencv_sgbm"}) {
     CAPTURE(type);
-    mxr::NodeRunner r(registry(), type, {{"num_disparities", 48}, {"block_size", 9}});
+    mxr::json params{{"num_disparities", 48}};
+    if (std::string(type) != "stereo.sgm") params["block_size"] = 9;
+    mxr::NodeRunner r(registry(), type, params);
     r.push("left", bgr(scene.left), 3);
     r.push("right", bgr(scene.right), 3);
     r.run();
