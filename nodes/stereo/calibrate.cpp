@@ -15,10 +15,15 @@ namespace mxr::stereo {
 
 bool find_chessboard(const cv::Mat& grey, cv::Size board, std::vector<cv::Point2f>& corners) {
   corners.clear();
-  if (!cv::findChessboardCorners(grey, board, corners,
-                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
+  // The sector-based detector (Duda & Frese 2018) rather than findChessboardCorners +
+  // an 11 px cornerSubPix: on OpenCV's set the latter put three corners of pair 05 up to
+  // 3.6 px off their rectified row (calibration RMS 0.27 px, one view dropped); this gives
+  // 0.67 px at worst, RMS 0.22 px, every view kept. A small sub-pixel window then stays
+  // within the squares around each corner.
+  if (!cv::findChessboardCornersSB(grey, board, corners,
+                                   cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY))
     return false;
-  cv::cornerSubPix(grey, corners, cv::Size(11, 11), cv::Size(-1, -1),
+  cv::cornerSubPix(grey, corners, cv::Size(5, 5), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01));
   return true;
 }

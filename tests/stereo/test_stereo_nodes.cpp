@@ -326,7 +326,11 @@ TEST_CASE("stereo.calibrate on the real chessboard set: RMS < 0.5 px, rows align
                    << " px, rows mean " << c.row_error_mean << " max " << c.row_error_max
                    << " px, f " << c.rig.K1.at<double>(0, 0));
   CHECK(views.left.size() == 11);
-  CHECK(c.views.left.size() >= 10);
+  CHECK(c.views.left.size() == 11);
   CHECK(c.rig.rms < 0.5);
   CHECK(c.row_error_mean < 0.5);
+  // The worst of 594 corners: corner noise of ~0.2 px per image puts it near 3 sigma.
+  CHECK(c.row_error_max < 1.0);
+  // OpenCV's own prior calibration of the left camera (left_intrinsics.yml, not truth).
+  CHECK(c.rig.K1.at<double>(0, 0) == doctest::Approx(535.9157).epsilon(0.01));
 }
