@@ -149,13 +149,6 @@ void BlockMatchNode::open(const Params& p, OpenContext&) {
   matcher_ = std::make_unique<BlockMatcher>(b);
 }
 
-void BlockMatchNode::process(Context& ctx) {
-  const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
-  check_pair(left, right);
-  cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);
-  matcher_->compute(grey(left, left_grey_), grey(right, right_grey_), disparity);
-  ctx.emit(kDisparity, std::move(disparity));
-}
 
 NodeSpec SgmNode::spec() {
   NodeSpec s("stereo.sgm",
@@ -216,13 +209,16 @@ void SgmNode::open(const Params& p, OpenContext&) {
   matcher_ = std::make_unique<SemiGlobalMatcher>(m);
 }
 
-void SgmNode::process(Context& ctx) {
+template <class Matcher>
+void GreyMatcherNode<Matcher>::process(Context& ctx) {
   const cv::Mat &left = ctx.in(kLeft), &right = ctx.in(kRight);
   check_pair(left, right);
   cv::Mat disparity = pool_.acquire(left.size(), CV_32FC1);
   matcher_->compute(grey(left, left_grey_), grey(right, right_grey_), disparity);
   ctx.emit(kDisparity, std::move(disparity));
 }
+template class GreyMatcherNode<BlockMatcher>;
+template class GreyMatcherNode<SemiGlobalMatcher>;
 
 NodeSpec OpenCvBmNode::spec() {
   NodeSpec s("stereo.opencv_bm", "cv::StereoBM block matcher, for comparison");

@@ -25,36 +25,36 @@
 
 namespace mxr::stereo {
 
-// stereo.block_match: mxr's SAD block matcher (block_match.hpp gives the params).
-class BlockMatchNode : public Node {
+// mxr's own matchers match grey images: the node turns BGR to grey and hands the matcher
+// a pooled output buffer.
+template <class Matcher>
+class GreyMatcherNode : public Node {
  public:
   static constexpr In<cv::Mat> kLeft{0, "left"};
   static constexpr In<cv::Mat> kRight{1, "right"};
   static constexpr Out<cv::Mat> kDisparity{0, "disparity"};
-  static NodeSpec spec();
-  void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;
 
+ protected:
+  std::unique_ptr<Matcher> matcher_;
+
  private:
-  std::unique_ptr<BlockMatcher> matcher_;
   cv::Mat left_grey_, right_grey_;
   MatPool pool_;
 };
 
-// stereo.sgm: mxr's semi-global matcher (sgm.hpp gives the params).
-class SgmNode : public Node {
+// stereo.block_match: mxr's SAD block matcher (block_match.hpp gives the params).
+class BlockMatchNode : public GreyMatcherNode<BlockMatcher> {
  public:
-  static constexpr In<cv::Mat> kLeft{0, "left"};
-  static constexpr In<cv::Mat> kRight{1, "right"};
-  static constexpr Out<cv::Mat> kDisparity{0, "disparity"};
   static NodeSpec spec();
   void open(const Params& params, OpenContext& ctx) override;
-  void process(Context& ctx) override;
+};
 
- private:
-  std::unique_ptr<SemiGlobalMatcher> matcher_;
-  cv::Mat left_grey_, right_grey_;
-  MatPool pool_;
+// stereo.sgm: mxr's semi-global matcher (sgm.hpp gives the params).
+class SgmNode : public GreyMatcherNode<SemiGlobalMatcher> {
+ public:
+  static NodeSpec spec();
+  void open(const Params& params, OpenContext& ctx) override;
 };
 
 // stereo.opencv_bm: cv::StereoBM, for comparison (prefilter normalized_response | xsobel).
