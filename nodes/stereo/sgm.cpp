@@ -193,11 +193,12 @@ struct Volume {
   const int w = v.width, h = v.height, n = v.n;
   const bool diagonals = p.paths == 8;
   const int y0 = s > 0 ? 0 : h - 1, x0 = s > 0 ? 0 : w - 1;
-  const auto p2_for = [&](int a, int c) -> std::uint16_t {
-    if (p.p2_gradient == 0) return std::uint16_t(p.p2);
-    const int step = std::abs(a - c);
-    return std::uint16_t(std::max(p.p1 + 1, p.p2 * p.p2_gradient / (p.p2_gradient + step)));
-  };
+  std::array<std::uint16_t, 256> p2_by_step;  // P2' for each grey-level step
+  for (int step = 0; step < 256; ++step)
+    p2_by_step[step] = std::uint16_t(
+        p.p2_gradient == 0 ? p.p2
+                           : std::max(p.p1 + 1, p.p2 * p.p2_gradient / (p.p2_gradient + step)));
+  const auto p2_for = [&](int a, int c) { return p2_by_step[std::abs(a - c)]; };
   const std::uint16_t p1 = std::uint16_t(p.p1);
   for (int y = y0; y >= 0 && y < h; y += s) {
     const std::uint8_t* grey = v.grey->ptr<std::uint8_t>(y);
