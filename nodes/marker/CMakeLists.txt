@@ -8,6 +8,7 @@ add_library(mxr_marker STATIC
   image_input.cpp
   marker_depth.cpp
   pose.cpp
+  pose_refine.cpp
   pose_params.cpp
   register.cpp
 )

@@ -28,6 +28,7 @@ NodeSpec AprilTagNode::spec() {
       .range(0, 3);
   add_tag_size_param(s);
   add_intrinsics_params(s);
+  add_refine_params(s);
   return s;
 }
 
@@ -43,6 +44,7 @@ void AprilTagNode::open(const Params& params, OpenContext& ctx) {
   c.min_margin = params.number("min_margin");
   c.max_hamming = static_cast<int>(params.integer("max_hamming"));
   read_pose_request(params, sizes_, camera_);
+  refine_ = read_refine_request(params);
   detector_ = std::make_unique<AprilTagDetector>(c);
 }
 
@@ -56,6 +58,12 @@ void AprilTagNode::process(Context& ctx) {
   Markers markers;
   detector_->detect(*gray, markers);
   if (sizes_) set_marker_poses(markers, *sizes_, camera_);
+  if (sizes_ && refine_)
+    refine_marker_poses(markers, *gray, *sizes_, camera_, *refine_, [this](int id) -> const MarkerTemplate& {
+      auto [it, added] = templates_.try_emplace(id);
+      if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);
+      return it->second;
+    });
   ctx.emit(kMarkers, std::move(markers));
 }
 

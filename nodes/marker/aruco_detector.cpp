@@ -113,4 +113,16 @@ void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
   }
 }
 
+MarkerTemplate ArucoDetector::marker_template(int id) const {
+  int modules = dictionary_->markerSize + 2;  // data bits + black border
+  cv::Mat marker;
+  cv::aruco::drawMarker(dictionary_, id, modules, marker, 1);
+  if (first_corner_ == 2) cv::rotate(marker, marker, cv::ROTATE_180);
+  MarkerTemplate t;
+  cv::copyMakeBorder(marker, t.image, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(255));
+  t.black_lo = 1;
+  t.black_hi = 1 + modules;
+  return t;
+}
+
 }  // namespace mxr::marker

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "nodes/marker/pose_refine.hpp"
 #include "nodes/types.hpp"
 
 namespace mxr::marker {
@@ -32,6 +33,10 @@ class ArucoDetector {
 
   // `image` is CV_8UC1 or CV_8UC3. Replaces the contents of `out`.
   void detect(const cv::Mat& image, Markers& out);
+
+  // Marker `id`'s own image in marker orientation, with a one-module white quiet zone
+  // (detection needs one).
+  MarkerTemplate marker_template(int id) const;
 
  private:
   ArucoConfig config_;

@@ -1,5 +1,7 @@
 #include "nodes/marker/aruco_node.hpp"
 
+#include <opencv2/imgproc.hpp>
+
 #include "nodes/marker/image_input.hpp"
 
 namespace mxr::marker {
@@ -14,6 +16,7 @@ NodeSpec ArucoNode::spec() {
       .choices(aruco_corner_refinements());
   add_tag_size_param(s);
   add_intrinsics_params(s);
+  add_refine_params(s);
   return s;
 }
 
@@ -23,6 +26,7 @@ void ArucoNode::open(const Params& params, OpenContext& ctx) {
   c.dictionary = params.str("dictionary");
   c.corner_refinement = params.str("corner_refinement");
   read_pose_request(params, sizes_, camera_);
+  refine_ = read_refine_request(params);
   detector_ = std::make_unique<ArucoDetector>(c);
 }
 
@@ -31,6 +35,18 @@ void ArucoNode::process(Context& ctx) {
   Markers markers;
   detector_->detect(image, markers);
   if (sizes_) set_marker_poses(markers, *sizes_, camera_);
+  if (sizes_ && refine_) {
+    const cv::Mat* gray = &image;
+    if (image.channels() == 3) {
+      cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
+      gray = &gray_;
+    }
+    refine_marker_poses(markers, *gray, *sizes_, camera_, *refine_, [this](int id) -> const MarkerTemplate& {
+      auto [it, added] = templates_.try_emplace(id);
+      if (added) it->second = detector_->marker_template(id);
+      return it->second;
+    });
+  }
   ctx.emit(kMarkers, std::move(markers));
 }
 

@@ -8,7 +8,8 @@
 //                     (OpenCV 4.6 does not report it); pose as marker.apriltag
 //   params:  dictionary (DICT_4X4_50 ... DICT_APRILTAG_36h11), corner_refinement
 //            (none = OpenCV's default, whole-pixel corners; subpix, contour, apriltag),
-//            tag_size, camera or fx, fy, cx, cy, dist
+//            tag_size, camera or fx, fy, cx, cy, dist, refine_pose, refine_blur (as
+//            marker.apriltag's: photometric alignment of the marker's image, the default)
 //
 // For pose set corner_refinement: subpix; whole-pixel corners cost ~0.5 px per corner.
 // ArUco needs a white quiet zone round the black square: on a mid-grey background with a
@@ -22,6 +23,7 @@
 // DESIGN.md's marker frame (x right, y down, z into the marker), as marker.apriltag's.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -43,6 +45,9 @@ class ArucoNode : public Node {
   std::unique_ptr<ArucoDetector> detector_;
   std::optional<TagSizes> sizes_;
   CameraIntrinsics camera_;
+  std::optional<PoseRefineConfig> refine_;
+  std::map<int, MarkerTemplate> templates_;
+  cv::Mat gray_;
 };
 
 }  // namespace mxr::marker

@@ -64,6 +64,13 @@ MarkerPose estimate_marker_pose(const std::array<cv::Point2f, 4>& corners, doubl
   return best;
 }
 
+double corner_reprojection_error(const std::array<cv::Point2f, 4>& corners, double size,
+                                 const cv::Matx33d& rotation, const cv::Vec3d& translation,
+                                 const CameraIntrinsics& camera) {
+  std::array<cv::Point2f, 4> p = project_marker(size, rotation, translation, camera);
+  return rms_distance(std::vector<cv::Point2d>(p.begin(), p.end()), corners);
+}
+
 void set_marker_pose(Marker& marker, double size, const CameraIntrinsics& camera) {
   MarkerPose pose = estimate_marker_pose(marker.corners, size, camera);
   marker.has_pose = std::isfinite(pose.reprojection_error);

@@ -28,6 +28,11 @@ std::array<cv::Point3d, 4> marker_object_points(double size);
 MarkerPose estimate_marker_pose(const std::array<cv::Point2f, 4>& corners, double size,
                                 const CameraIntrinsics& camera);
 
+// RMS distance (px) between `corners` and where the pose projects the marker's corners.
+double corner_reprojection_error(const std::array<cv::Point2f, 4>& corners, double size,
+                                 const cv::Matx33d& rotation, const cv::Vec3d& translation,
+                                 const CameraIntrinsics& camera);
+
 // Fills rotation, translation, reprojection_error and has_pose of `marker`.
 void set_marker_pose(Marker& marker, double size, const CameraIntrinsics& camera);
 

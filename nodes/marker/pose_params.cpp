@@ -108,6 +108,37 @@ void read_pose_request(const Params& params, std::optional<TagSizes>& sizes, Cam
   camera = *given;
 }
 
+void add_refine_params(NodeSpec& spec) {
+  spec.param("refine_pose", ParamKind::Enum, "photometric",
+             "after the corner pose: none, or photometric (align the tag's own image over its area; "
+             "near head-on tags 0.3 deg instead of 3.4 deg worst rotation error at 40 px)")
+      .choices({"none", "photometric"})
+      .param("refine_blur", ParamKind::Float, 0.8, "the camera's Gaussian blur, for refine_pose: photometric")
+      .range(0.2, 5)
+      .unit("px");
+}
+
+std::optional<PoseRefineConfig> read_refine_request(const Params& params) {
+  if (params.str("refine_pose") == "none") return std::nullopt;
+  PoseRefineConfig c;
+  c.blur = params.number("refine_blur");
+  return c;
+}
+
+void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
+                         const CameraIntrinsics& camera, const PoseRefineConfig& config,
+                         const std::function<const MarkerTemplate&(int id)>& template_of) {
+  for (Marker& m : markers) {
+    double size = sizes.of(m.id);
+    if (!m.has_pose || size <= 0) continue;
+    MarkerPose start{m.rotation, m.translation, m.reprojection_error};
+    MarkerPose p = refine_marker_pose(gray, template_of(m.id), size, camera, start, config);
+    m.rotation = p.rotation;
+    m.translation = p.translation;
+    m.reprojection_error = corner_reprojection_error(m.corners, size, p.rotation, p.translation, camera);
+  }
+}
+
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera) {
   for (Marker& m : markers)
     if (double size = sizes.of(m.id); size > 0) set_marker_pose(m, size, camera);

@@ -7,10 +7,12 @@
 //   "tag_size": 0                             no pose (the default)
 #pragma once
 
+#include <functional>
 #include <map>
 #include <optional>
 
 #include "nodes/marker/camera.hpp"
+#include "nodes/marker/pose_refine.hpp"
 #include "nodes/types.hpp"
 #include "runtime/node.hpp"
 
@@ -38,6 +40,17 @@ class TagSizes {
 
 // Poses for the markers that have a size, through `camera`.
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera);
+
+// refine_pose (none | photometric) and refine_blur.
+void add_refine_params(NodeSpec& spec);
+// None when refine_pose is none.
+std::optional<PoseRefineConfig> read_refine_request(const Params& params);
+
+// Refines the poses of the markers that have one (pose_refine.hpp) against `gray`, the
+// frame they were found in; `template_of` gives a marker id's own image.
+void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
+                         const CameraIntrinsics& camera, const PoseRefineConfig& config,
+                         const std::function<const MarkerTemplate&(int id)>& template_of);
 
 // What a detector node's params ask for: tag sizes and the camera when a pose is wanted
 // (sizes stays empty when none is). Throws mxr::Error when a size comes without intrinsics.

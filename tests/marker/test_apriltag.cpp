@@ -12,6 +12,7 @@
 
 #include "nodes/marker/apriltag_detector.hpp"
 #include "nodes/marker/pose.hpp"
+#include "nodes/marker/pose_refine.hpp"
 #include "nodes/register_all.hpp"
 #include "runtime/node_runner.hpp"
 #include "tests/marker/reference.hpp"
@@ -131,13 +132,14 @@ TEST_CASE("ten tags in one VGA frame: all found, no others") {
 TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
   // 16 cm tag, f = 800 px: 43 px at 3 m; a 5 cm tag at 0.3 m (133 px) so it fits the frame.
   // Out-of-plane rotation of a near head-on square is fixed only by the tiny perspective
-  // difference between its edges, so the 0.5 deg goal is asserted from 20 deg of tilt; the
-  // head-on figures are asserted looser and reported. Edge refinement on: without it the
-  // corners are up to 0.4 px off at 40..60 px and the goals fail (1.6 deg, 0.54 %).
+  // difference between its edges (0.02 px for 0.5 deg at 43 px, 3 m): from the four
+  // corners (IPPE) it is off by up to 3.4 deg; the photometric refinement over the whole
+  // tag reaches 0.3 deg. Edge refinement on: it gives IPPE its best corners.
   AprilTagConfig c;
   c.refine_edges = true;
   AprilTagDetector detector(c);
-  double worst_t = 0, worst_r_tilted = 0, worst_r_headon = 0;
+  std::vector<double> headon_corner, headon, tilted_corner, tilted;
+  double worst_t_corner = 0, worst_t = 0;
   for (double tilt : {0.0, 10.0, 20.0, 30.0, 45.0, 60.0})
     for (double dist : {0.3, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0})
       for (int k = 0; k < 4; ++k) {
@@ -154,23 +156,31 @@ TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
         detector.detect(image, found);
         REQUIRE(found.size() == 1);
         CHECK(found[0].id == 5 + k);
-        MarkerPose p = estimate_marker_pose(found[0].corners, size, kCamera);
+        MarkerPose corner = estimate_marker_pose(found[0].corners, size, kCamera);
+        CHECK(corner.reprojection_error < 0.3);
+        MarkerTemplate tag;
+        tag.image = apriltag_image("tag36h11", 5 + k, &tag.black_lo, &tag.black_hi);
+        MarkerPose p = refine_marker_pose(image, tag, size, kCamera, corner);
         double t_pct = cv::norm(p.translation - t) / dist * 100;
         double r_deg = synth::rotation_error_deg(p.rotation, r);
-        CHECK(t_pct <= 0.5);
-        CHECK(p.reprojection_error < 0.3);
+        CHECK(t_pct <= 0.1);
         worst_t = std::max(worst_t, t_pct);
-        if (tilt >= 20) {
-          CHECK(r_deg <= 0.5);
-          worst_r_tilted = std::max(worst_r_tilted, r_deg);
-        } else {
-          CHECK(r_deg <= 5.0);
-          worst_r_headon = std::max(worst_r_headon, r_deg);
-        }
+        worst_t_corner = std::max(worst_t_corner, cv::norm(corner.translation - t) / dist * 100);
+        (tilt >= 20 ? tilted : headon).push_back(r_deg);
+        (tilt >= 20 ? tilted_corner : headon_corner).push_back(synth::rotation_error_deg(corner.rotation, r));
+        CHECK(r_deg <= (tilt >= 20 ? 0.1 : 0.4));
       }
-  MESSAGE("AprilTag pose, refine_edges, 168 synthetic views (blur 0.8 px, noise 2 grey levels): worst translation error "
-          << worst_t << " % of distance; worst rotation error " << worst_r_tilted
-          << " deg at tilt >= 20 deg, " << worst_r_headon << " deg at tilt 0..10 deg");
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  auto worst = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+  CHECK(median(headon) <= 0.05);
+  MESSAGE("AprilTag pose, 168 synthetic views (blur 0.8 px, noise 2 grey levels), corners (IPPE) -> photometric: "
+          << "rotation at tilt 0..10 deg median " << median(headon_corner) << " -> " << median(headon) << " deg, worst "
+          << worst(headon_corner) << " -> " << worst(headon) << " deg; at tilt 20..60 deg median " << median(tilted_corner)
+          << " -> " << median(tilted) << " deg, worst " << worst(tilted_corner) << " -> " << worst(tilted)
+          << " deg; worst translation " << worst_t_corner << " -> " << worst_t << " % of distance");
 }
 
 TEST_CASE("a tag cut by the image border or occluded is never reported with a wrong id") {
