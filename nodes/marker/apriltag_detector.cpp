@@ -11,6 +11,7 @@
 #include <apriltag/tagStandard41h12.h>
 #include <apriltag/tagStandard52h13.h>
 
+#include "nodes/marker/border.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::marker {
@@ -66,6 +67,9 @@ AprilTagDetector::AprilTagDetector(const AprilTagConfig& config) : config_(confi
     throw Error("max_hamming must be 0..3 (got " + std::to_string(config.max_hamming) + ")");
   family_ = maker.create();
   destroy_family_ = maker.destroy;
+  // Half the border: enough white for the edge fit, without losing close-up tags whose
+  // black square is whole.
+  ring_ = (family_->total_width - family_->width_at_border) / 4.0 / family_->width_at_border;
   detector_ = apriltag_detector_create();
   apriltag_detector_add_family_bits(detector_, family_, config.max_hamming);
   detector_->quad_decimate = static_cast<float>(config.decimate);
@@ -101,6 +105,7 @@ void AprilTagDetector::detect(const cv::Mat& gray, Markers& out) {
     m.centre = cv::Point2f(static_cast<float>(det->c[0] - 0.5), static_cast<float>(det->c[1] - 0.5));
     m.hamming = det->hamming;
     m.decision_margin = det->decision_margin;
+    if (!marker_inside_image(m.corners, gray.size(), ring_)) continue;
     out.push_back(std::move(m));
   }
   apriltag_detections_destroy(detections);

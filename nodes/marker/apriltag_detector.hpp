@@ -46,6 +46,7 @@ class AprilTagDetector {
   AprilTagDetector& operator=(const AprilTagDetector&) = delete;
 
   // `gray` is CV_8UC1. Replaces the contents of `out`; order as the library reports.
+  // Tags not inside the image with half their white border are dropped (border.hpp).
   void detect(const cv::Mat& gray, Markers& out);
 
   const AprilTagConfig& config() const { return config_; }
@@ -54,6 +55,7 @@ class AprilTagDetector {
   AprilTagConfig config_;
   apriltag_family* family_ = nullptr;
   void (*destroy_family_)(apriltag_family*) = nullptr;
+  double ring_ = 0;  // the tag's border beyond its black square, fraction of its edge
   apriltag_detector* detector_ = nullptr;
 };
 

@@ -2,6 +2,7 @@
 
 #include <utility>
 
+#include "nodes/marker/border.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::marker {
@@ -109,6 +110,7 @@ void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
     for (int c = 0; c < 4; ++c) m.corners[c] = corners_[i][(c + first_corner_) % 4];
     m.centre = diagonal_crossing(corners_[i]);
     m.hamming = -1;
+    if (!marker_inside_image(m.corners, image.size(), 0.5 / (dictionary_->markerSize + 2))) continue;
     out.push_back(std::move(m));
   }
 }

@@ -31,7 +31,8 @@ class ArucoDetector {
  public:
   explicit ArucoDetector(const ArucoConfig& config);  // throws mxr::Error on unknown names
 
-  // `image` is CV_8UC1 or CV_8UC3. Replaces the contents of `out`.
+  // `image` is CV_8UC1 or CV_8UC3. Replaces the contents of `out`. Markers not inside
+  // the image with half a module of quiet zone round them are dropped (border.hpp).
   void detect(const cv::Mat& image, Markers& out);
 
   // Marker `id`'s own image in marker orientation, with a one-module white quiet zone

@@ -183,25 +183,39 @@ TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
           << " deg; worst translation " << worst_t_corner << " -> " << worst_t << " % of distance");
 }
 
-TEST_CASE("a tag cut by the image border or occluded is never reported with a wrong id") {
+TEST_CASE("a tag cut by the image border is never reported with a wrong id or wrong corners") {
   AprilTagDetector detector(AprilTagConfig{});
   int seen = 0, total = 0;
-  // Slide the tag out through the left and bottom edges.
-  for (double shift = 0.0; shift <= 1.0; shift += 0.1) {
+  // Slide the tag from wholly inside (white border 10 px from the edge) out through the
+  // left, then the bottom edge, 4 px a step.
+  double half_w = 320.0 / 800, half_h = 240.0 / 800;  // image half-extent at 1 m
+  cv::Matx33d r = synth::rotation_deg(5, 5, 12);
+  for (int step = 0; step <= 40; ++step) {
     for (int side = 0; side < 2; ++side) {
+      CAPTURE(step);
+      CAPTURE(side);
+      double inside = (92.0 - 4 * step) / 800;  // ~ the tag's centre from the edge (its half-extent ~82 px)
+      cv::Vec3d t = side == 0 ? cv::Vec3d(-half_w + inside, 0, 1) : cv::Vec3d(0.05, half_h - inside, 1);
       cv::Mat image = blank();
-      double half_w = 320.0 / 800, half_h = 240.0 / 800;  // image half-extent at 1 m
-      cv::Vec3d t = side == 0 ? cv::Vec3d(-half_w - 0.08 + 0.16 * (1 - shift), 0, 1)
-                              : cv::Vec3d(0.05, half_h + 0.08 - 0.16 * (1 - shift), 1);
-      synth::draw(image, synth::apriltag(77, 0.16, synth::rotation_deg(5, 5, 12), t), kCamera);
+      synth::draw(image, synth::apriltag(77, 0.16, r, t), kCamera);
       synth::degrade(image, 0.8, 2.0, 3);
       mxr::Markers found;
       detector.detect(image, found);
-      for (const mxr::Marker& m : found) CHECK(m.id == 77);
+      for (const mxr::Marker& m : found) {
+        CHECK(m.id == 77);
+        CHECK(max_corner_error(m, project_marker(0.16, r, t, kCamera)) <= 0.5);
+      }
+      if (step == 0) CHECK(found.size() == 1);  // wholly inside: found
       seen += static_cast<int>(found.size());
       ++total;
     }
   }
+  MESSAGE(seen << " detections over " << total << " views of a tag sliding out of the frame, all with the true id and corners");
+}
+
+TEST_CASE("an occluded tag is never reported with a wrong id") {
+  AprilTagDetector detector(AprilTagConfig{});
+  int seen = 0;
   // Occluders: a bar of black, white or mid grey over part of the tag.
   for (int shade : {0, 255, 128})
     for (double frac : {0.15, 0.3, 0.5}) {
@@ -214,10 +228,8 @@ TEST_CASE("a tag cut by the image border or occluded is never reported with a wr
       detector.detect(image, found);
       for (const mxr::Marker& m : found) CHECK(m.id == 123);
       seen += static_cast<int>(found.size());
-      ++total;
     }
-  MESSAGE(seen << " detections over " << total << " cut or occluded views, all with the true id");
-  CHECK(seen > 0);  // the fully visible end of the slide is found
+  MESSAGE(seen << " detections over 9 occluded views, all with the true id");
 }
 
 TEST_CASE("no detections on an image without tags") {
