@@ -3,11 +3,13 @@ add_library(mxr_marker STATIC
   apriltag_node.cpp
   aruco_detector.cpp
   aruco_node.cpp
+  border.cpp
   camera.cpp
   draw.cpp
   image_input.cpp
   marker_depth.cpp
   pose.cpp
+  pose_refine.cpp
   pose_params.cpp
   register.cpp
 )

@@ -2,6 +2,7 @@
 
 #include <utility>
 
+#include "nodes/marker/border.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::marker {
@@ -109,8 +110,21 @@ void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
     for (int c = 0; c < 4; ++c) m.corners[c] = corners_[i][(c + first_corner_) % 4];
     m.centre = diagonal_crossing(corners_[i]);
     m.hamming = -1;
+    if (!marker_inside_image(m.corners, image.size(), 0.5 / (dictionary_->markerSize + 2))) continue;
     out.push_back(std::move(m));
   }
+}
+
+MarkerTemplate ArucoDetector::marker_template(int id) const {
+  int modules = dictionary_->markerSize + 2;  // data bits + black border
+  cv::Mat marker;
+  cv::aruco::drawMarker(dictionary_, id, modules, marker, 1);
+  if (first_corner_ == 2) cv::rotate(marker, marker, cv::ROTATE_180);
+  MarkerTemplate t;
+  cv::copyMakeBorder(marker, t.image, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(255));
+  t.black_lo = 1;
+  t.black_hi = 1 + modules;
+  return t;
 }
 
 }  // namespace mxr::marker

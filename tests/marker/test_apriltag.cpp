@@ -12,6 +12,7 @@
 
 #include "nodes/marker/apriltag_detector.hpp"
 #include "nodes/marker/pose.hpp"
+#include "nodes/marker/pose_refine.hpp"
 #include "nodes/register_all.hpp"
 #include "runtime/node_runner.hpp"
 #include "tests/marker/reference.hpp"
@@ -131,13 +132,14 @@ TEST_CASE("ten tags in one VGA frame: all found, no others") {
 TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
   // 16 cm tag, f = 800 px: 43 px at 3 m; a 5 cm tag at 0.3 m (133 px) so it fits the frame.
   // Out-of-plane rotation of a near head-on square is fixed only by the tiny perspective
-  // difference between its edges, so the 0.5 deg goal is asserted from 20 deg of tilt; the
-  // head-on figures are asserted looser and reported. Edge refinement on: without it the
-  // corners are up to 0.4 px off at 40..60 px and the goals fail (1.6 deg, 0.54 %).
+  // difference between its edges (0.02 px for 0.5 deg at 43 px, 3 m): from the four
+  // corners (IPPE) it is off by up to 3.4 deg; the photometric refinement over the whole
+  // tag reaches 0.3 deg. Edge refinement on: it gives IPPE its best corners.
   AprilTagConfig c;
   c.refine_edges = true;
   AprilTagDetector detector(c);
-  double worst_t = 0, worst_r_tilted = 0, worst_r_headon = 0;
+  std::vector<double> headon_corner, headon, tilted_corner, tilted;
+  double worst_t_corner = 0, worst_t = 0;
   for (double tilt : {0.0, 10.0, 20.0, 30.0, 45.0, 60.0})
     for (double dist : {0.3, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0})
       for (int k = 0; k < 4; ++k) {
@@ -154,44 +156,66 @@ TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
         detector.detect(image, found);
         REQUIRE(found.size() == 1);
         CHECK(found[0].id == 5 + k);
-        MarkerPose p = estimate_marker_pose(found[0].corners, size, kCamera);
+        MarkerPose corner = estimate_marker_pose(found[0].corners, size, kCamera);
+        CHECK(corner.reprojection_error < 0.3);
+        MarkerTemplate tag;
+        tag.image = apriltag_image("tag36h11", 5 + k, &tag.black_lo, &tag.black_hi);
+        MarkerPose p = refine_marker_pose(image, tag, size, kCamera, corner);
         double t_pct = cv::norm(p.translation - t) / dist * 100;
         double r_deg = synth::rotation_error_deg(p.rotation, r);
-        CHECK(t_pct <= 0.5);
-        CHECK(p.reprojection_error < 0.3);
+        CHECK(t_pct <= 0.1);
         worst_t = std::max(worst_t, t_pct);
-        if (tilt >= 20) {
-          CHECK(r_deg <= 0.5);
-          worst_r_tilted = std::max(worst_r_tilted, r_deg);
-        } else {
-          CHECK(r_deg <= 5.0);
-          worst_r_headon = std::max(worst_r_headon, r_deg);
-        }
+        worst_t_corner = std::max(worst_t_corner, cv::norm(corner.translation - t) / dist * 100);
+        (tilt >= 20 ? tilted : headon).push_back(r_deg);
+        (tilt >= 20 ? tilted_corner : headon_corner).push_back(synth::rotation_error_deg(corner.rotation, r));
+        CHECK(r_deg <= (tilt >= 20 ? 0.1 : 0.4));
       }
-  MESSAGE("AprilTag pose, refine_edges, 168 synthetic views (blur 0.8 px, noise 2 grey levels): worst translation error "
-          << worst_t << " % of distance; worst rotation error " << worst_r_tilted
-          << " deg at tilt >= 20 deg, " << worst_r_headon << " deg at tilt 0..10 deg");
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  auto worst = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+  CHECK(median(headon) <= 0.05);
+  MESSAGE("AprilTag pose, 168 synthetic views (blur 0.8 px, noise 2 grey levels), corners (IPPE) -> photometric: "
+          << "rotation at tilt 0..10 deg median " << median(headon_corner) << " -> " << median(headon) << " deg, worst "
+          << worst(headon_corner) << " -> " << worst(headon) << " deg; at tilt 20..60 deg median " << median(tilted_corner)
+          << " -> " << median(tilted) << " deg, worst " << worst(tilted_corner) << " -> " << worst(tilted)
+          << " deg; worst translation " << worst_t_corner << " -> " << worst_t << " % of distance");
 }
 
-TEST_CASE("a tag cut by the image border or occluded is never reported with a wrong id") {
+TEST_CASE("a tag cut by the image border is never reported with a wrong id or wrong corners") {
   AprilTagDetector detector(AprilTagConfig{});
   int seen = 0, total = 0;
-  // Slide the tag out through the left and bottom edges.
-  for (double shift = 0.0; shift <= 1.0; shift += 0.1) {
+  // Slide the tag from wholly inside (white border 10 px from the edge) out through the
+  // left, then the bottom edge, 4 px a step.
+  double half_w = 320.0 / 800, half_h = 240.0 / 800;  // image half-extent at 1 m
+  cv::Matx33d r = synth::rotation_deg(5, 5, 12);
+  for (int step = 0; step <= 40; ++step) {
     for (int side = 0; side < 2; ++side) {
+      CAPTURE(step);
+      CAPTURE(side);
+      double inside = (92.0 - 4 * step) / 800;  // ~ the tag's centre from the edge (its half-extent ~82 px)
+      cv::Vec3d t = side == 0 ? cv::Vec3d(-half_w + inside, 0, 1) : cv::Vec3d(0.05, half_h - inside, 1);
       cv::Mat image = blank();
-      double half_w = 320.0 / 800, half_h = 240.0 / 800;  // image half-extent at 1 m
-      cv::Vec3d t = side == 0 ? cv::Vec3d(-half_w - 0.08 + 0.16 * (1 - shift), 0, 1)
-                              : cv::Vec3d(0.05, half_h + 0.08 - 0.16 * (1 - shift), 1);
-      synth::draw(image, synth::apriltag(77, 0.16, synth::rotation_deg(5, 5, 12), t), kCamera);
+      synth::draw(image, synth::apriltag(77, 0.16, r, t), kCamera);
       synth::degrade(image, 0.8, 2.0, 3);
       mxr::Markers found;
       detector.detect(image, found);
-      for (const mxr::Marker& m : found) CHECK(m.id == 77);
+      for (const mxr::Marker& m : found) {
+        CHECK(m.id == 77);
+        CHECK(max_corner_error(m, project_marker(0.16, r, t, kCamera)) <= 0.5);
+      }
+      if (step == 0) CHECK(found.size() == 1);  // wholly inside: found
       seen += static_cast<int>(found.size());
       ++total;
     }
   }
+  MESSAGE(seen << " detections over " << total << " views of a tag sliding out of the frame, all with the true id and corners");
+}
+
+TEST_CASE("an occluded tag is never reported with a wrong id") {
+  AprilTagDetector detector(AprilTagConfig{});
+  int seen = 0;
   // Occluders: a bar of black, white or mid grey over part of the tag.
   for (int shade : {0, 255, 128})
     for (double frac : {0.15, 0.3, 0.5}) {
@@ -204,10 +228,8 @@ TEST_CASE("a tag cut by the image border or occluded is never reported with a wr
       detector.detect(image, found);
       for (const mxr::Marker& m : found) CHECK(m.id == 123);
       seen += static_cast<int>(found.size());
-      ++total;
     }
-  MESSAGE(seen << " detections over " << total << " cut or occluded views, all with the true id");
-  CHECK(seen > 0);  // the fully visible end of the slide is found
+  MESSAGE(seen << " detections over 9 occluded views, all with the true id");
 }
 
 TEST_CASE("no detections on an image without tags") {
