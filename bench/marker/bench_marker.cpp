@@ -1,6 +1,7 @@
-// Marker detection at 640x480 with 1 and with 10 tags: marker.apriltag's detector (with
-// pose) beside a bare libapriltag call, and marker.aruco's beside a bare
-// cv::aruco::detectMarkers, over decimate 1 / 2 (AprilTag) and 1 / 2 threads.
+// Marker detection at 640x480 with 1 and with 10 tags: marker.apriltag's detector (with the
+// corner pose, and with the photometric refinement too) beside a bare libapriltag call, and
+// marker.aruco's beside a bare cv::aruco::detectMarkers, over decimate 1 / 2 (AprilTag) and
+// 1 / 2 threads.
 // Time is wall clock; CPU is the whole process's CPU time per frame (all threads), which
 // a machine shared with other work inflates far less than the wall clock.
 // Counters: `found` (tags detected, so a fast run that finds nothing shows), `goal_ms`
@@ -14,6 +15,7 @@
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
 
+#include <map>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -67,6 +69,33 @@ void BM_AprilTag_mxr(benchmark::State& state) {
   }
   counters(state, markers.size(), c.decimate == 2 && c.threads == 2 ? 8.0 : 0.0);
   if (c.decimate == 2 && c.threads == 1) state.counters["anchor_ms"] = 12.7;  // the demo's defaults
+}
+
+// marker.apriltag's default: the corner pose refined photometrically over each tag.
+// args: tags, threads (decimate 2)
+void BM_AprilTag_mxr_refined(benchmark::State& state) {
+  int tags = static_cast<int>(state.range(0));
+  cv::Mat image = scene(tags, false);
+  AprilTagConfig c;
+  c.decimate = 2;
+  c.refine_edges = true;
+  c.threads = static_cast<int>(state.range(1));
+  AprilTagDetector detector(c);
+  TagSizes sizes(tags == 1 ? 0.16 : 0.09);
+  std::map<int, MarkerTemplate> templates;
+  const auto template_of = [&](int id) -> const MarkerTemplate& {
+    auto [it, added] = templates.try_emplace(id);
+    if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
+    return it->second;
+  };
+  mxr::Markers markers;
+  for (auto _ : state) {
+    detector.detect(image, markers);
+    set_marker_poses(markers, sizes, kCamera);
+    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of);
+    benchmark::DoNotOptimize(markers.data());
+  }
+  counters(state, markers.size(), c.threads == 2 ? 8.0 : 0.0);
 }
 
 // The library alone, same settings: what the wrapper and the pose cost on top.
@@ -123,6 +152,8 @@ void BM_Aruco_opencv(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_AprilTag_mxr)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_AprilTag_mxr_refined)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();

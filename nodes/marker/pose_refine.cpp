@@ -9,8 +9,54 @@ namespace mxr::marker {
 
 namespace {
 
-double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
-double normal_pdf(double x) { return std::exp(-0.5 * x * x) / std::sqrt(2 * CV_PI); }
+// The standard normal's density and distribution, tabulated: building the samples needs
+// millions of them per frame, and erfc / exp were most of the refinement's time. The pdf
+// is interpolated linearly (within 3e-6), the cdf by cubic Hermite with the pdf as its
+// slope (within 1e-9).
+class NormalTable {
+ public:
+  NormalTable() {
+    for (int k = 0; k <= kSteps; ++k) {
+      const double x = -kRange + k * kStep;
+      pdf_[k] = std::exp(-0.5 * x * x) / std::sqrt(2 * CV_PI);
+      cdf_[k] = 0.5 * std::erfc(-x / std::sqrt(2.0));
+    }
+  }
+  double pdf(double x) const {
+    double f;
+    const int k = locate(x, f);
+    if (k < 0) return 0;
+    return pdf_[k] + f * (pdf_[k + 1] - pdf_[k]);
+  }
+  double cdf(double x) const {
+    double f;
+    const int k = locate(x, f);
+    if (k < 0) return x < 0 ? 0 : 1;
+    const double f2 = f * f, f3 = f2 * f;
+    return (2 * f3 - 3 * f2 + 1) * cdf_[k] + (f3 - 2 * f2 + f) * kStep * pdf_[k] +
+           (-2 * f3 + 3 * f2) * cdf_[k + 1] + (f3 - f2) * kStep * pdf_[k + 1];
+  }
+
+ private:
+  static constexpr double kRange = 8, kStep = 1.0 / 128;
+  static constexpr int kSteps = static_cast<int>(2 * kRange / kStep);
+  // Index of the interval holding x and the fraction into it; -1 outside the table.
+  static int locate(double x, double& f) {
+    const double t = (x + kRange) / kStep;
+    if (!(t >= 0 && t < kSteps)) return -1;
+    const int k = static_cast<int>(t);
+    f = t - k;
+    return k;
+  }
+  double pdf_[kSteps + 1], cdf_[kSteps + 1];
+};
+
+const NormalTable& normal() {
+  static const NormalTable table;
+  return table;
+}
+double normal_cdf(double x) { return normal().cdf(x); }
+double normal_pdf(double x) { return normal().pdf(x); }
 
 // One template sample: its point on the marker plane and, there, the blurred template and
 // the blurred weight of what lies outside it (the tag's surroundings).
@@ -30,7 +76,17 @@ void blurred_separable(const cv::Mat& t, double u, double v, double su, double s
   int i1 = std::min(t.cols - 1, static_cast<int>(std::floor(u + 4 * su)));
   int j0 = std::max(0, static_cast<int>(std::floor(v - 4 * sv)));
   int j1 = std::min(t.rows - 1, static_cast<int>(std::floor(v + 4 * sv)));
+  // Per-column weights once, not once per row: the CDFs are most of the cost.
+  thread_local std::vector<double> wx, dx;
+  wx.resize(std::max(0, i1 - i0 + 1));
+  dx.resize(wx.size());
   double sum_x = 0, dsum_x = 0, sum_y = 0, dsum_y = 0;
+  for (int i = i0; i <= i1; ++i) {
+    wx[i - i0] = normal_cdf((i + 1 - u) / su) - normal_cdf((i - u) / su);
+    dx[i - i0] = (normal_pdf((i - u) / su) - normal_pdf((i + 1 - u) / su)) / su;
+    sum_x += wx[i - i0];
+    dsum_x += dx[i - i0];
+  }
   s.value = 0;
   s.grad = {0, 0};
   for (int j = j0; j <= j1; ++j) {
@@ -39,14 +95,14 @@ void blurred_separable(const cv::Mat& t, double u, double v, double su, double s
     sum_y += wy;
     dsum_y += dy;
     const uint8_t* row = t.ptr<uint8_t>(j);
+    double value = 0, grad_x = 0;
     for (int i = i0; i <= i1; ++i) {
-      double wx = normal_cdf((i + 1 - u) / su) - normal_cdf((i - u) / su);
-      double dx = (normal_pdf((i - u) / su) - normal_pdf((i + 1 - u) / su)) / su;
-      if (j == j0) sum_x += wx, dsum_x += dx;
-      s.value += row[i] * wx * wy;
-      s.grad[0] += row[i] * dx * wy;
-      s.grad[1] += row[i] * wx * dy;
+      value += row[i] * wx[i - i0];
+      grad_x += row[i] * dx[i - i0];
     }
+    s.value += value * wy;
+    s.grad[0] += grad_x * wy;
+    s.grad[1] += value * dy;
   }
   s.outside = 1 - sum_x * sum_y;
   s.outside_grad = {-dsum_x * sum_y, -sum_x * dsum_y};
@@ -60,6 +116,9 @@ void blurred_template(const cv::Mat& t, double u, double v, const cv::Matx22d& c
   double a = c(0, 0), b = c(1, 1), rho = std::min(std::abs(c(0, 1)) / std::sqrt(a * b), 0.99);
   double su = std::sqrt(a * (1 - rho)), sv = std::sqrt(b * (1 - rho));
   double sd = std::sqrt(rho * (a + b));
+  // A 1-D part under a quarter of the separable one changes the blur by under 2 %: fold it
+  // in (near head-on tags, whose blur is round on the marker too, skip the quadrature).
+  if (sd < 0.25 * std::min(su, sv)) return blurred_separable(t, u, v, std::sqrt(a), std::sqrt(b), s);
   cv::Vec2d dir(std::sqrt(a), c(0, 1) < 0 ? -std::sqrt(b) : std::sqrt(b));
   dir *= sd / cv::norm(dir);
   // Trapezoid rule over z ~ N(0, 1), nodes at most half the separable part's sigma apart.
@@ -83,6 +142,21 @@ void blurred_template(const cv::Mat& t, double u, double v, const cv::Matx22d& c
   s.grad = sum.grad / total;
   s.outside = sum.outside / total;
   s.outside_grad = sum.outside_grad / total;
+}
+
+// True when the template is one grey over the box of half-width r (modules) around (u, v)
+// and the box lies inside it: the blurred template is flat there, no sample is needed.
+bool flat_around(const cv::Mat& t, double u, double v, double r) {
+  int i0 = static_cast<int>(std::floor(u - r)), i1 = static_cast<int>(std::floor(u + r));
+  int j0 = static_cast<int>(std::floor(v - r)), j1 = static_cast<int>(std::floor(v + r));
+  if (i0 < 0 || j0 < 0 || i1 >= t.cols || j1 >= t.rows) return false;
+  const std::uint8_t first = t.at<std::uint8_t>(j0, i0);
+  for (int j = j0; j <= j1; ++j) {
+    const std::uint8_t* row = t.ptr<std::uint8_t>(j);
+    for (int i = i0; i <= i1; ++i)
+      if (row[i] != first) return false;
+  }
+  return true;
 }
 
 bool sample_bilinear(const cv::Mat& gray, const cv::Point2d& p, double& out) {
@@ -239,8 +313,11 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
       cv::Vec2d cv_ = dx_dq * (scale * cv::Vec3d(start.rotation(0, 1), start.rotation(1, 1), start.rotation(2, 1)));
       cv::Matx22d inv = cv::Matx22d(cu[0], cv_[0], cu[1], cv_[1]).inv();
       // The image blur pulled back onto the marker plane.
+      const cv::Matx22d blur = sigma * sigma * inv * inv.t();
+      if (flat_around(tag.image, u, v, 4 * std::sqrt(std::max(blur(0, 0), blur(1, 1)) + std::abs(blur(0, 1)))))
+        continue;
       Sample s{cv::Point3d(p), 0, {0, 0}, 0, {0, 0}};
-      blurred_template(tag.image, u, v, sigma * sigma * inv * inv.t(), s);
+      blurred_template(tag.image, u, v, blur, s);
       if (cv::norm(inv.t() * s.grad) < min_grad) continue;
       align.add(s);
     }
@@ -254,6 +331,10 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   for (int it = 0; it < config.max_iterations; ++it) {
     Vec9 delta;
     if (!cv::solve(cur.H, -cur.g, delta, cv::DECOMP_CHOLESKY)) break;
+    // Converged: a step this small moves no pixel measurably, so it is not even tried.
+    double w = std::sqrt(delta(0) * delta(0) + delta(1) * delta(1) + delta(2) * delta(2));
+    double t = std::sqrt(delta(3) * delta(3) + delta(4) * delta(4) + delta(5) * delta(5));
+    if (w < 1e-6 && t < 1e-6 * cv::norm(s.translation)) break;
     bool accepted = false;
     for (double f = 1; f >= 0.125 && !accepted; f /= 2) {
       cv::Matx33d rot;
@@ -267,9 +348,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
         accepted = true;
       }
     }
-    double w = std::sqrt(delta(0) * delta(0) + delta(1) * delta(1) + delta(2) * delta(2));
-    double t = std::sqrt(delta(3) * delta(3) + delta(4) * delta(4) + delta(5) * delta(5));
-    if (!accepted || (w < 1e-7 && t < 1e-7 * cv::norm(s.translation))) break;
+    if (!accepted) break;
   }
 
   MarkerPose out = start;
