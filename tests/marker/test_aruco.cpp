@@ -8,6 +8,7 @@
 #include "nodes/marker/apriltag_detector.hpp"
 #include "nodes/marker/aruco_detector.hpp"
 #include "nodes/marker/pose.hpp"
+#include "nodes/marker/pose_refine.hpp"
 #include "nodes/register_all.hpp"
 #include "runtime/node_runner.hpp"
 #include "tests/marker/reference.hpp"
@@ -153,4 +154,45 @@ TEST_CASE("marker.aruco: unknown dictionary or refinement is a load error") {
                        doctest::Contains("subpix"), mxr::Error);
   CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "marker.aruco", {{"tag_size", 0.05}}),
                        doctest::Contains("no intrinsics"), mxr::Error);
+}
+
+TEST_CASE("ArUco poses refined photometrically: head-on rotation well under IPPE's, both dictionary kinds") {
+  // DICT_APRILTAG_36h11 checks the template's 180-degree turn: a template the wrong way
+  // round would pull the pose away or be refused (the start pose returned unchanged, so
+  // not better than IPPE).
+  for (int dict : {cv::aruco::DICT_6X6_250, cv::aruco::DICT_APRILTAG_36h11}) {
+    ArucoConfig config;
+    config.dictionary = dict == cv::aruco::DICT_6X6_250 ? "DICT_6X6_250" : "DICT_APRILTAG_36h11";
+    config.corner_refinement = "subpix";
+    ArucoDetector detector(config);
+    double worst_ippe = 0, worst_refined = 0;
+    for (int k = 0; k < 6; ++k) {
+      CAPTURE(config.dictionary);
+      CAPTURE(k);
+      const int id = 5 + 7 * k;
+      const cv::Matx33d r = synth::rotation_deg(k % 2 ? 4 : -4, 3, 30.0 * k);
+      const cv::Vec3d t(0.02 * (k - 2.5), 0.01, 2.5);  // 16 cm at 2.5 m: 51 px
+      cv::Mat image = paper();
+      // The family's own tag image: marker.aruco reports it in the AprilTag convention.
+      synth::draw(image,
+                  dict == cv::aruco::DICT_6X6_250 ? synth::aruco(id, 0.16, r, t, dict)
+                                                  : synth::apriltag(id, 0.16, r, t),
+                  kCamera);
+      synth::degrade(image, 0.8, 2.0, static_cast<std::uint64_t>(50 + k));
+      mxr::Markers found;
+      detector.detect(image, found);
+      REQUIRE(found.size() == 1);
+      REQUIRE(found[0].id == id);
+      const MarkerPose start = estimate_marker_pose(found[0].corners, 0.16, kCamera);
+      const MarkerPose refined =
+          refine_marker_pose(image, detector.marker_template(id), 0.16, kCamera, start);
+      worst_ippe = std::max(worst_ippe, synth::rotation_error_deg(start.rotation, r));
+      worst_refined = std::max(worst_refined, synth::rotation_error_deg(refined.rotation, r));
+      CHECK(cv::norm(refined.translation - t) < 0.001 * 2.5);
+    }
+    MESSAGE(config.dictionary << " head-on rotation error, worst of 6: IPPE " << worst_ippe
+                              << " deg, refined " << worst_refined << " deg");
+    CHECK(worst_refined <= 0.5);
+    CHECK(worst_refined < worst_ippe);
+  }
 }
