@@ -119,6 +119,50 @@ TEST_CASE("block_match: every instruction set gives the same map with all postfi
   }
 }
 
+TEST_CASE("block_match: every instruction set gives the same map on a random pair") {
+  // Noise has near-ties between disparities everywhere, so the lowest-index rule, the
+  // uniqueness and texture thresholds and the sub-pixel fit all decide somewhere.
+  cv::RNG rng(4);
+  cv::Mat left(90, 203, CV_8UC1), noise(90, 203, CV_8UC1), right;
+  rng.fill(left, cv::RNG::UNIFORM, 0, 256);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 24);
+  cv::Mat shifted = cv::Mat::zeros(left.size(), CV_8UC1);
+  left.colRange(11, left.cols).copyTo(shifted.colRange(0, left.cols - 11));
+  cv::add(shifted, noise, right);
+  for (Prefilter pf : {Prefilter::NormalizedResponse, Prefilter::XSobel, Prefilter::None})
+    for (int block : {5, 9, 21})
+      for (int ndisp : {32, 48, 64})
+        for (mxr::stereo::Subpixel fit : {mxr::stereo::Subpixel::Equiangular, mxr::stereo::Subpixel::Parabola,
+                                          mxr::stereo::Subpixel::None}) {
+          BlockMatchParams p;
+          p.prefilter = pf;
+          p.block_size = block;
+          p.num_disparities = ndisp;
+          p.min_disparity = -5;
+          p.subpixel = fit;
+          p.lr_check = fit == mxr::stereo::Subpixel::None ? -1 : 1;
+          p.uniqueness_ratio = fit == mxr::stereo::Subpixel::Parabola ? 0 : 5;
+          p.speckle_window = fit == mxr::stereo::Subpixel::Equiangular ? 20 : 0;
+          p.speckle_range = 2;
+          cv::Mat expected;
+          BlockMatcher(p, Simd::Baseline).compute(left, right, expected);
+          REQUIRE(cv::countNonZero(mxr::test::valid(expected)) > 0);
+          for (Simd simd : simds())
+            for (int threads : {1, 2}) {
+              CAPTURE(static_cast<int>(pf));
+              CAPTURE(block);
+              CAPTURE(ndisp);
+              CAPTURE(static_cast<int>(fit));
+              CAPTURE(mxr::stereo::to_string(simd));
+              CAPTURE(threads);
+              p.threads = threads;
+              cv::Mat disp;
+              BlockMatcher(p, simd).compute(left, right, disp);
+              CHECK(identical(disp, expected));
+            }
+        }
+}
+
 TEST_CASE("block_match: fronto-parallel planes with an occluding patch, >= 99% within 1 px") {
   const cv::Rect patch(150, 60, 90, 100);
   const auto scene = mxr::test::planes_with_patch({320, 240}, 9, 27, patch);
