@@ -40,20 +40,19 @@ struct Avx2Ops {
                             _mm256_set1_epi16(static_cast<short>(d)));
   }
 
-  // Branch-free: the lowest disparity holding the lowest cost is the minimum, over all
-  // lanes, of d where the cost equals the minimum and 0xffff elsewhere.
+  // The lowest disparity holding the lowest cost: the first set bit of the first chunk
+  // whose lanes equal the minimum (two mask bits per 16-bit lane).
   static int winner(const T* sad, int n, T& best_cost) {
     __m256i m = load(sad);
     for (int d = 16; d < n; d += 16) m = _mm256_min_epu16(m, load(sad + d));
     best_cost = static_cast<T>(_mm_extract_epi16(hmin(m), 0));
     const __m256i bc = _mm256_set1_epi16(static_cast<short>(best_cost));
-    __m256i first = _mm256_set1_epi16(-1);
-    for (int d = 0; d < n; d += 16) {
-      const __m256i not_best = _mm256_xor_si256(_mm256_cmpeq_epi16(load(sad + d), bc),
-                                                _mm256_set1_epi16(-1));
-      first = _mm256_min_epu16(first, _mm256_or_si256(lanes(d), not_best));
+    int first = n;
+    for (int d = n - 16; d >= 0; d -= 16) {
+      const auto at = static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(load(sad + d), bc)));
+      first = at ? d + __builtin_ctz(at) / 2 : first;
     }
-    return _mm_extract_epi16(hmin(first), 0);
+    return first;
   }
 
   static bool unique(const T* sad, int n, T t, int best) {

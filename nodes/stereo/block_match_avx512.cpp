@@ -45,17 +45,19 @@ struct Avx512Ops {
     }
   }
 
-  // The lowest disparity holding the lowest cost: the minimum of d over the lanes where
-  // the cost equals the minimum.
+  // The lowest disparity holding the lowest cost: the first set bit of the first chunk
+  // whose lanes equal the minimum.
   static int winner(const T* sad, int n, T& best_cost) {
     __m512i m = load(sad);
     for (int d = 32; d < n; d += 32) m = _mm512_min_epu16(m, load(sad + d));
     best_cost = hmin(m);
     const __m512i bc = _mm512_set1_epi16(static_cast<short>(best_cost));
-    __m512i first = _mm512_set1_epi16(-1);
-    for (int d = 0; d < n; d += 32)
-      first = _mm512_mask_min_epu16(first, _mm512_cmpeq_epi16_mask(load(sad + d), bc), first, lanes(d));
-    return hmin(first);
+    int first = n;
+    for (int d = n - 32; d >= 0; d -= 32) {
+      const std::uint32_t at = _mm512_cmpeq_epi16_mask(load(sad + d), bc);
+      first = at ? d + __builtin_ctz(at) : first;
+    }
+    return first;
   }
 
   static bool unique(const T* sad, int n, T t, int best) {

@@ -105,43 +105,56 @@ struct LoopOps {
   }
 };
 
-// Winner, uniqueness, texture, sub-pixel and the right view's bookkeeping for pixel x.
+// Winner, uniqueness, texture, sub-pixel and the right view's bookkeeping for the pixels
+// x0 .. x0 + count - 1, whose window costs lie at sad, sad + ndisp, ... First the searches
+// over disparities, one pixel at a time; then the decisions, which are the same for every
+// pixel and have no branches, in loops across the run that the compiler vectorises.
 template <class T, class Ops>
-[[gnu::always_inline]] inline void judge(const BlockMatchParams& p, Band<T>& b,
-                                         const T* sad, int x, int base0, const std::int32_t* tex,
+[[gnu::always_inline]] inline void judge(const BlockMatchParams& p, Band<T>& b, const T* sad,
+                                         int x0, int count, int base0, const std::int32_t* tex,
                                          int tex_threshold, std::int16_t* out) {
   const int ndisp = p.num_disparities;
-  T best_cost;
-  const int bd = Ops::winner(sad, ndisp, best_cost);
-  if (p.lr_check >= 0)
-    Ops::right_update(sad, b.right_cost.data() + base0 - x, b.right_disp.data() + base0 - x,
-                      ndisp);
-
-  bool ok = tex == nullptr || tex[x] >= tex_threshold;
-  if (ok && p.uniqueness_ratio > 0) {
-    // No disparity other than the best and its neighbours within the ratio.
-    // uniqueness_ratio <= 100 and costs below 2^25 keep this within 32 bits.
-    const std::uint32_t thresh = best_cost + std::uint32_t(best_cost) * p.uniqueness_ratio / 100;
-    const T t = static_cast<T>(std::min<std::uint32_t>(thresh, std::numeric_limits<T>::max()));
-    ok = Ops::unique(sad, ndisp, t, bd);
+  std::int32_t best[kRun], ok[kRun];
+  float cm[kRun], c[kRun], cp[kRun];
+  for (int i = 0; i < count; ++i, sad += ndisp) {
+    const int x = x0 + i;
+    T best_cost;
+    const int bd = Ops::winner(sad, ndisp, best_cost);
+    if (p.lr_check >= 0)
+      Ops::right_update(sad, b.right_cost.data() + base0 - x, b.right_disp.data() + base0 - x,
+                        ndisp);
+    bool unique = true;
+    if (p.uniqueness_ratio > 0) {
+      // No disparity other than the best and its neighbours within the ratio.
+      // uniqueness_ratio <= 100 and costs below 2^25 keep this within 32 bits.
+      const std::uint32_t thresh = best_cost + std::uint32_t(best_cost) * p.uniqueness_ratio / 100;
+      unique = Ops::unique(sad, ndisp, static_cast<T>(std::min<std::uint32_t>(
+                                           thresh, std::numeric_limits<T>::max())), bd);
+    }
+    best[i] = bd;
+    ok[i] = unique && (tex == nullptr || tex[x] >= tex_threshold);
+    // At the ends of the range both neighbours are the best itself: no fit.
+    const bool inner = bd > 0 && bd < ndisp - 1;
+    cm[i] = sad[inner ? bd - 1 : bd];
+    c[i] = best_cost;
+    cp[i] = sad[inner ? bd + 1 : bd];
   }
-  if (!ok) {
-    out[x] = kInvalid;
-    b.best[x] = -1;
+  const int base16 = p.min_disparity * 16;
+  if (p.subpixel == Subpixel::None) {
+    for (int i = 0; i < count; ++i) {
+      out[x0 + i] = ok[i] ? static_cast<std::int16_t>(base16 + best[i] * 16) : kInvalid;
+      b.best[x0 + i] = static_cast<std::int16_t>(ok[i] ? best[i] : -1);
+    }
     return;
   }
-  int d16 = (p.min_disparity + bd) * 16;
-  if (p.subpixel != Subpixel::None && bd > 0 && bd < ndisp - 1) {
-    const float cm = sad[bd - 1], c = sad[bd], cp = sad[bd + 1];
-    const float denom = p.subpixel == Subpixel::Parabola ? 2 * (cm - 2 * c + cp)
-                                                         : 2 * (std::max(cm, cp) - c);
-    if (denom > 0) {
-      const float shift = 16 * (cm - cp) / denom;  // in 1/16 px, within +-8
-      d16 += static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f));
-    }
+  const bool parabola = p.subpixel == Subpixel::Parabola;
+  for (int i = 0; i < count; ++i) {
+    const float denom = parabola ? 2 * (cm[i] - 2 * c[i] + cp[i]) : 2 * (std::max(cm[i], cp[i]) - c[i]);
+    const float shift = 16 * (cm[i] - cp[i]) / (denom > 0 ? denom : 1.0f);  // 1/16 px, within +-8
+    const int fit = denom > 0 ? static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f)) : 0;
+    out[x0 + i] = ok[i] ? static_cast<std::int16_t>(base16 + best[i] * 16 + fit) : kInvalid;
+    b.best[x0 + i] = static_cast<std::int16_t>(ok[i] ? best[i] : -1);
   }
-  out[x] = static_cast<std::int16_t>(d16);
-  b.best[x] = static_cast<std::int16_t>(bd);
 }
 
 // Rows [y0, y1) of the output.
@@ -194,8 +207,10 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
                     col + std::size_t(xc) * ndisp,
                     xc - w >= c0 ? col + std::size_t(xc - w) * ndisp : nullptr, s - ndisp, s, ndisp);
       }
-      for (int xc = std::max(run, f.x_min + r); xc < end; ++xc)
-        judge<T, Ops>(p, b, sad + std::size_t(xc - run + 1) * ndisp, xc - r, base0, tex, tex_threshold, out);
+      const int first = std::max(run, f.x_min + r);
+      if (first < end)
+        judge<T, Ops>(p, b, sad + std::size_t(first - run + 1) * ndisp, first - r, end - first,
+                      base0, tex, tex_threshold, out);
       std::copy(sad + std::size_t(end - run) * ndisp, sad + std::size_t(end - run + 1) * ndisp, sad);
     }
 
