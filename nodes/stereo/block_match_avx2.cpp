@@ -18,17 +18,24 @@ struct Avx2Ops {
     return _mm256_cvtepu8_epi16(_mm_or_si128(_mm_subs_epu8(l, v), _mm_subs_epu8(v, l)));
   }
 
-  static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* ra,
-                     const std::uint8_t* rs, T* cx, const T* old, const T* prev, T* sad, int n) {
-    const __m128i vla = _mm_set1_epi8(static_cast<char>(la));
-    const __m128i vls = _mm_set1_epi8(static_cast<char>(ls));
+  // As LoopOps::update, one chunk of disparities at a time so that the window sum stays
+  // in a register along the run.
+  static void update(const std::uint8_t* la, const std::uint8_t* ls, const std::uint8_t* ra,
+                     const std::uint8_t* rs, T* col, int x0, int count, int old_from, int w,
+                     T* sad, int n) {
     for (int d = 0; d < n; d += 16) {
-      const __m256i c = _mm256_add_epi16(
-          load(cx + d), _mm256_sub_epi16(absdiff16(vla, ra + d), absdiff16(vls, rs + d)));
-      store(cx + d, c);
-      __m256i s = _mm256_add_epi16(load(prev + d), c);
-      if (old) s = _mm256_sub_epi16(s, load(old + d));
-      store(sad + d, s);
+      __m256i s = load(sad + d);
+      T* cx = col + std::size_t(x0) * n + d;
+      for (int i = 0; i < count; ++i, cx += n) {
+        const int xc = x0 + i;
+        const __m256i c = _mm256_add_epi16(
+            load(cx), _mm256_sub_epi16(absdiff16(_mm_set1_epi8(static_cast<char>(la[xc])), ra + d - xc),
+                                       absdiff16(_mm_set1_epi8(static_cast<char>(ls[xc])), rs + d - xc)));
+        store(cx, c);
+        s = _mm256_add_epi16(s, c);
+        if (xc >= old_from) s = _mm256_sub_epi16(s, load(cx - std::size_t(w) * n));
+        store(sad + std::size_t(i + 1) * n + d, s);
+      }
     }
   }
 

@@ -31,17 +31,24 @@ struct Avx512Ops {
         _mm_minpos_epu16(_mm_min_epu16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1))), 0));
   }
 
-  static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* ra,
-                     const std::uint8_t* rs, T* cx, const T* old, const T* prev, T* sad, int n) {
-    const __m256i vla = _mm256_set1_epi8(static_cast<char>(la));
-    const __m256i vls = _mm256_set1_epi8(static_cast<char>(ls));
+  // As LoopOps::update, one chunk of disparities at a time so that the window sum stays
+  // in a register along the run.
+  static void update(const std::uint8_t* la, const std::uint8_t* ls, const std::uint8_t* ra,
+                     const std::uint8_t* rs, T* col, int x0, int count, int old_from, int w,
+                     T* sad, int n) {
     for (int d = 0; d < n; d += 32) {
-      const __m512i c = _mm512_add_epi16(
-          load(cx + d), _mm512_sub_epi16(absdiff32(vla, ra + d), absdiff32(vls, rs + d)));
-      store(cx + d, c);
-      __m512i s = _mm512_add_epi16(load(prev + d), c);
-      if (old) s = _mm512_sub_epi16(s, load(old + d));
-      store(sad + d, s);
+      __m512i s = load(sad + d);
+      T* cx = col + std::size_t(x0) * n + d;
+      for (int i = 0; i < count; ++i, cx += n) {
+        const int xc = x0 + i;
+        const __m512i c = _mm512_add_epi16(
+            load(cx), _mm512_sub_epi16(absdiff32(_mm256_set1_epi8(static_cast<char>(la[xc])), ra + d - xc),
+                                       absdiff32(_mm256_set1_epi8(static_cast<char>(ls[xc])), rs + d - xc)));
+        store(cx, c);
+        s = _mm512_add_epi16(s, c);
+        if (xc >= old_from) s = _mm512_sub_epi16(s, load(cx - std::size_t(w) * n));
+        store(sad + std::size_t(i + 1) * n + d, s);
+      }
     }
   }
 

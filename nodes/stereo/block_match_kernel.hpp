@@ -68,15 +68,24 @@ inline std::uint8_t absdiff(std::uint8_t a, std::uint8_t b) {
 // Plain loops over d; the compiler vectorises them for whatever target it compiles for.
 template <class T>
 struct LoopOps {
-  // Column sums gain |la - ra[d]|, lose |ls - rs[d]|; the window sum is the previous
-  // pixel's plus the new column, minus `old` (when not null).
-  static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* __restrict ra,
-                     const std::uint8_t* __restrict rs, T* __restrict cx,
-                     const T* __restrict old, const T* __restrict prev, T* __restrict sad, int n) {
-    for (int d = 0; d < n; ++d) {
-      const T c = T(cx[d] + absdiff(la, ra[d]) - absdiff(ls, rs[d]));
-      cx[d] = c;
-      sad[d] = T(prev[d] + c - (old ? old[d] : T(0)));
+  // Columns xc = x0 .. x0 + count - 1 of a row: column sum xc gains |la[xc] - ra[d - xc]|
+  // and loses |ls[xc] - rs[d - xc]|; window sum i + 1 is window sum i plus column xc, minus
+  // column xc - w where xc >= old_from. Slot 0 of `sad` holds the window before the run.
+  static void update(const std::uint8_t* __restrict la, const std::uint8_t* __restrict ls,
+                     const std::uint8_t* __restrict ra, const std::uint8_t* __restrict rs,
+                     T* __restrict col, int x0, int count, int old_from, int w, T* __restrict sad,
+                     int n) {
+    for (int i = 0; i < count; ++i) {
+      const int xc = x0 + i;
+      T* cx = col + std::size_t(xc) * n;
+      const T* old = xc >= old_from ? cx - std::size_t(w) * n : nullptr;
+      const T* prev = sad + std::size_t(i) * n;
+      T* next = sad + std::size_t(i + 1) * n;
+      for (int d = 0; d < n; ++d) {
+        const T c = T(cx[d] + absdiff(la[xc], ra[d - xc]) - absdiff(ls[xc], rs[d - xc]));
+        cx[d] = c;
+        next[d] = T(prev[d] + c - (old ? old[d] : T(0)));
+      }
     }
   }
   // The lowest cost and the lowest disparity that has it.
@@ -179,9 +188,9 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
   for (int y = y0 - r; y < y0 + r; ++y) {
     const std::uint8_t* lrow = f.left->ptr<std::uint8_t>(y);
     const std::uint8_t* rrow = f.right->ptr<std::uint8_t>(y);
-    for (int x = c0; x <= c1; ++x)
-      Ops::update(lrow[x], 0, rrow + base0 - x, f.zero_right, col + std::size_t(x) * ndisp,
-                  nullptr, sad, sad + ndisp, ndisp);
+    for (int run = c0; run <= c1; run += kRun)
+      Ops::update(lrow, f.zero_left, rrow + base0, f.zero_right + base0, col, run,
+                  std::min(kRun, c1 + 1 - run), std::numeric_limits<int>::max(), w, sad, ndisp);
   }
 
   for (int y = y0; y < y1; ++y) {
@@ -199,14 +208,9 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
 
     for (int run = c0; run <= c1; run += kRun) {
       const int end = std::min(run + kRun, c1 + 1);
-      // Column xc enters the window of pixel xc - r; column xc - w leaves it. Slot 0
-      // holds the window before the run.
-      for (int xc = run; xc < end; ++xc) {
-        T* s = sad + std::size_t(xc - run + 1) * ndisp;
-        Ops::update(ladd[xc], lsub[xc], radd + base0 - xc, rsub + base0 - xc,
-                    col + std::size_t(xc) * ndisp,
-                    xc - w >= c0 ? col + std::size_t(xc - w) * ndisp : nullptr, s - ndisp, s, ndisp);
-      }
+      // Column xc enters the window of pixel xc - r; column xc - w leaves it.
+      Ops::update(ladd, lsub, radd + base0, rsub + base0, col, run, end - run, c0 + w, w, sad,
+                  ndisp);
       const int first = std::max(run, f.x_min + r);
       if (first < end)
         judge<T, Ops>(p, b, sad + std::size_t(first - run + 1) * ndisp, first - r, end - first,
