@@ -121,13 +121,13 @@ bool cpu_has(Simd simd) {
   }
 }
 
-// out = clamp(v, -cap, cap) + cap, the form all prefilters share.
-void clamp_to_u8(const cv::Mat& v16, int cap, cv::Mat& out) {
-  out.create(v16.size(), CV_8UC1);
-  for (int y = 0; y < v16.rows; ++y) {
-    const std::int16_t* s = v16.ptr<std::int16_t>(y);
-    std::uint8_t* o = out.ptr<std::uint8_t>(y);
-    for (int x = 0; x < v16.cols; ++x)
+// Rows [y0, y1) of out = clamp(v, -cap, cap) + cap, the form all prefilters share.
+void clamp_to_u8(const cv::Mat& v16, int cap, int y0, int y1, cv::Mat& out) {
+  const int cols = v16.cols;
+  for (int y = y0; y < y1; ++y) {
+    const std::int16_t* __restrict s = v16.ptr<std::int16_t>(y);
+    std::uint8_t* __restrict o = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < cols; ++x)
       o[x] = static_cast<std::uint8_t>(std::clamp<int>(s[x], -cap, cap) + cap);
   }
 }
@@ -141,7 +141,7 @@ struct BlockMatcher::Impl {
   BandPool pool;
   std::vector<Band<std::uint16_t>> bands16;
   std::vector<Band<std::uint32_t>> bands32;
-  cv::Mat left_pf, right_pf, right_mirror, right_padded, texture, tex_src, scratch16, sum32;
+  cv::Mat left_pf, right_pf, right_padded, texture, tex_src, scratch16, sum32;
   cv::Mat fixed;  // CV_16S disparity * 16
   cv::Mat speckle_buffer;
   std::vector<std::uint8_t> zero_left, zero_right;
@@ -155,7 +155,10 @@ struct BlockMatcher::Impl {
     simd = s;
   }
 
-  void prefilter(const cv::Mat& src, cv::Mat& dst) {
+  // Rows [y0, y1) of the prefiltered image. OpenCV's filters on a band of rows read the
+  // rows around it from the whole image, so bands give the same result as one call.
+  void prefilter(const cv::Mat& src, int y0, int y1, cv::Mat& dst) {
+    const cv::Mat in = src.rowRange(y0, y1);
     switch (p.prefilter) {
       case Prefilter::NormalizedResponse: {
         // The pixel, lightly smoothed (weights 5 and 1 on a cross, as cv::StereoBM does),
@@ -163,72 +166,72 @@ struct BlockMatcher::Impl {
         // grey level before the clamp. Measured on the Middlebury pairs: both the smoothing
         // and the gain lower the bad-pixel rates.
         static const cv::Mat cross = (cv::Mat_<float>(3, 3) << 0, 1, 0, 1, 5, 1, 0, 1, 0);
-        cv::filter2D(src, scratch16, CV_16S, cross, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
-        cv::boxFilter(src, sum32, CV_32S, cv::Size(p.prefilter_size, p.prefilter_size),
+        cv::filter2D(in, scratch16.rowRange(y0, y1), CV_16S, cross, cv::Point(-1, -1), 0,
+                     cv::BORDER_REPLICATE);
+        cv::boxFilter(in, sum32.rowRange(y0, y1), CV_32S, cv::Size(p.prefilter_size, p.prefilter_size),
                       cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
         const float a = 4.0f / 9, b = 4.0f / (p.prefilter_size * p.prefilter_size);
         const float cap = static_cast<float>(p.prefilter_cap);
-        dst.create(src.size(), CV_8UC1);
-        for (int y = 0; y < src.rows; ++y) {
-          const std::int16_t* c = scratch16.ptr<std::int16_t>(y);
-          const std::int32_t* m = sum32.ptr<std::int32_t>(y);
-          std::uint8_t* o = dst.ptr<std::uint8_t>(y);
-          for (int x = 0; x < src.cols; ++x) {
+        const int cols = src.cols;
+        for (int y = y0; y < y1; ++y) {
+          const std::int16_t* __restrict c = scratch16.ptr<std::int16_t>(y);
+          const std::int32_t* __restrict m = sum32.ptr<std::int32_t>(y);
+          std::uint8_t* __restrict o = dst.ptr<std::uint8_t>(y);
+          // Through int so that the compiler vectorises it; v + cap + 0.5 > 0 truncates the same.
+          for (int x = 0; x < cols; ++x) {
             const float v = std::clamp(c[x] * a - static_cast<float>(m[x]) * b, -cap, cap);
-            o[x] = static_cast<std::uint8_t>(v + cap + 0.5f);
+            o[x] = static_cast<std::uint8_t>(static_cast<int>(v + cap + 0.5f));
           }
         }
         break;
       }
       case Prefilter::XSobel:
-        cv::Sobel(src, scratch16, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
-        clamp_to_u8(scratch16, p.prefilter_cap, dst);
+        cv::Sobel(in, scratch16.rowRange(y0, y1), CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+        clamp_to_u8(scratch16, p.prefilter_cap, y0, y1, dst);
         break;
-      case Prefilter::None: src.copyTo(dst); break;
+      case Prefilter::None: in.copyTo(dst.rowRange(y0, y1)); break;
     }
   }
 
-  void texture_map() {
-    if (p.texture_threshold <= 0) {
-      texture.release();
-      return;
-    }
-    tex_src.create(left_pf.size(), CV_8UC1);
-    for (int y = 0; y < left_pf.rows; ++y) {
-      const std::uint8_t* s = left_pf.ptr<std::uint8_t>(y);
-      std::uint8_t* t = tex_src.ptr<std::uint8_t>(y);
+  // Rows [y0, y1) of the per-pixel texture (its window sums need the rows around).
+  void texture_source(int y0, int y1) {
+    const int cols = left_pf.cols;
+    for (int y = y0; y < y1; ++y) {
+      const std::uint8_t* __restrict s = left_pf.ptr<std::uint8_t>(y);
+      std::uint8_t* __restrict t = tex_src.ptr<std::uint8_t>(y);
       if (p.prefilter == Prefilter::None) {
-        const int last = left_pf.cols - 1;
+        const int last = cols - 1;
         for (int x = 0; x <= last; ++x)
           t[x] = static_cast<std::uint8_t>(
               std::abs(int(s[std::min(x + 1, last)]) - int(s[std::max(x - 1, 0)])) / 2);
       } else {
-        for (int x = 0; x < left_pf.cols; ++x)
-          t[x] = static_cast<std::uint8_t>(std::abs(int(s[x]) - p.prefilter_cap));
+        const int cap = p.prefilter_cap;
+        for (int x = 0; x < cols; ++x) t[x] = static_cast<std::uint8_t>(std::abs(int(s[x]) - cap));
       }
     }
-    cv::boxFilter(tex_src, texture, CV_32S, cv::Size(p.block_size, p.block_size), cv::Point(-1, -1),
-                  false, cv::BORDER_REPLICATE);
+  }
+
+  // Rows [y0, y1) of the float output.
+  void to_float(int y0, int y1, cv::Mat& disparity) const {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const int cols = fixed.cols;
+    for (int y = y0; y < y1; ++y) {
+      const std::int16_t* __restrict s = fixed.ptr<std::int16_t>(y);
+      float* __restrict o = disparity.ptr<float>(y);
+      for (int x = 0; x < cols; ++x) o[x] = s[x] == kInvalid ? nan : s[x] * (1.0f / 16);
+    }
   }
 
   template <class T>
-  void run(std::vector<Band<T>>& bands, const kernel::Frame& f) {
-    const int n = p.threads, height = f.left->rows;
-    bands.resize(n);
-    for (Band<T>& b : bands)
-      if (b.best.size() != static_cast<std::size_t>(f.left->cols))
-        b.resize(f.left->cols, f.pad, p.num_disparities);
+  void match(Band<T>& b, const kernel::Frame& f, int y0, int y1) {
+    if (b.best.size() != static_cast<std::size_t>(f.left->cols))
+      b.resize(f.left->cols, f.pad, p.num_disparities);
     using Rows = void (*)(const BlockMatchParams&, const kernel::Frame&, Band<T>&, int, int);
-    Rows match = &kernel::match_rows<T, kernel::LoopOps<T>>;
-    if (simd != Simd::Baseline) match = &kernel::match_rows_avx2;
+    Rows rows = &kernel::match_rows<T, kernel::LoopOps<T>>;
+    if (simd != Simd::Baseline) rows = &kernel::match_rows_avx2;
     if constexpr (std::is_same_v<T, std::uint16_t>)
-      if (simd == Simd::Avx512 && p.num_disparities % 32 == 0) match = &kernel::match_rows_avx512;
-    const int r = p.block_size / 2, rows = height - 2 * r;
-    pool.run([&](int i) {
-      const int y0 = r + static_cast<int>(static_cast<long>(rows) * i / n);
-      const int y1 = r + static_cast<int>(static_cast<long>(rows) * (i + 1) / n);
-      match(p, f, bands[i], y0, y1);
-    });
+      if (simd == Simd::Avx512 && p.num_disparities % 32 == 0) rows = &kernel::match_rows_avx512;
+    rows(p, f, b, y0, y1);
   }
 
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
@@ -238,40 +241,70 @@ struct BlockMatcher::Impl {
       throw Error("block matcher: left is " + std::to_string(left.cols) + "x" +
                   std::to_string(left.rows) + " but right is " + std::to_string(right.cols) +
                   "x" + std::to_string(right.rows));
-    const int width = left.cols, height = left.rows, r = p.block_size / 2;
-    prefilter(left, left_pf);
-    prefilter(right, right_pf);
-    texture_map();
+    const int width = left.cols, height = left.rows, r = p.block_size / 2, n = p.threads;
+    const bool textured = p.texture_threshold > 0, speckles = p.speckle_window > 0;
     // The right image mirrored, so that the candidates x - d of one left pixel lie at
-    // increasing addresses; padded so that every candidate address is in the buffer.
+    // increasing addresses; padded with zeros so that every candidate address is in the
+    // buffer (the padding is written only when the buffer is made).
     const int pad = p.num_disparities + std::abs(p.min_disparity) + 1;
-    cv::flip(right_pf, right_mirror, 1);
-    cv::copyMakeBorder(right_mirror, right_padded, 0, 0, pad, pad, cv::BORDER_CONSTANT, 0);
+    if (right_padded.size() != cv::Size(width + 2 * pad, height)) {
+      right_padded.create(height, width + 2 * pad, CV_8UC1);
+      right_padded.setTo(0);
+    }
+    left_pf.create(left.size(), CV_8UC1);
+    right_pf.create(left.size(), CV_8UC1);
+    scratch16.create(left.size(), CV_16SC1);
+    sum32.create(left.size(), CV_32SC1);
+    if (textured) {
+      tex_src.create(left.size(), CV_8UC1);
+      texture.create(left.size(), CV_32SC1);
+    } else {
+      texture.release();
+    }
+    fixed.create(height, width, CV_16SC1);
+    disparity.create(height, width, CV_32FC1);
     zero_left.assign(width, 0);
     zero_right.assign(width + 2 * pad, 0);
+    bands16.resize(wide ? 0 : n);
+    bands32.resize(wide ? n : 0);
 
-    fixed.create(height, width, CV_16SC1);
-    fixed.setTo(kInvalid);
+    // Everything per pixel or per row neighbourhood of the source images, in bands of rows.
+    auto rows = [&](int i, int total) { return static_cast<int>(static_cast<long>(total) * i / n); };
+    pool.run([&](int i) {
+      const int y0 = rows(i, height), y1 = rows(i + 1, height);
+      if (y0 == y1) return;
+      prefilter(left, y0, y1, left_pf);
+      prefilter(right, y0, y1, right_pf);
+      if (textured) texture_source(y0, y1);
+      cv::flip(right_pf.rowRange(y0, y1), right_padded(cv::Rect(pad, y0, width, y1 - y0)), 1);
+      fixed.rowRange(y0, y1).setTo(kInvalid);
+    });
+
     kernel::Frame f{&left_pf, &right_padded, &texture, &fixed, pad,
             // full window and search range: x - r - min - (n - 1) >= 0, x + r - min <= w - 1
             std::max(r, r + p.min_disparity + p.num_disparities - 1),
             std::min(width - 1 - r, width - 1 - r + p.min_disparity), zero_left.data(),
             zero_right.data()};
-    if (wide)
-      run(bands32, f);
-    else
-      run(bands16, f);
-
-    if (p.speckle_window > 0)
-      cv::filterSpeckles(fixed, kInvalid, p.speckle_window, p.speckle_range * 16, speckle_buffer);
-
-    disparity.create(height, width, CV_32FC1);
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    for (int y = 0; y < height; ++y) {
-      const std::int16_t* s = fixed.ptr<std::int16_t>(y);
-      float* o = disparity.ptr<float>(y);
-      for (int x = 0; x < width; ++x) o[x] = s[x] == kInvalid ? nan : s[x] * (1.0f / 16);
-    }
+    // Output rows r .. height - r - 1 in bands; a band's float rows (with the border rows
+    // for the first and last) follow its matching unless the speckle filter needs them all.
+    const int matched = std::max(0, height - 2 * r);
+    pool.run([&](int i) {
+      const int y0 = r + rows(i, matched), y1 = r + rows(i + 1, matched);
+      if (textured && y0 < y1)
+        cv::boxFilter(tex_src.rowRange(y0, y1), texture.rowRange(y0, y1), CV_32S,
+                      cv::Size(p.block_size, p.block_size), cv::Point(-1, -1), false,
+                      cv::BORDER_REPLICATE);
+      if (wide)
+        match(bands32[i], f, y0, y1);
+      else
+        match(bands16[i], f, y0, y1);
+      if (!speckles)
+        to_float(i == 0 ? 0 : std::min(y0, height), i == n - 1 ? height : std::min(y1, height),
+                 disparity);
+    });
+    if (!speckles) return;
+    cv::filterSpeckles(fixed, kInvalid, p.speckle_window, p.speckle_range * 16, speckle_buffer);
+    pool.run([&](int i) { to_float(rows(i, height), rows(i + 1, height), disparity); });
   }
 };
 

@@ -20,7 +20,8 @@
 // Costs are 16-bit where the window's largest SAD fits (32-bit otherwise); the inner loops
 // run over disparities, in AVX-512 or AVX2 where the CPU has it (a run-time choice), else
 // SSE2.
-// Rows are split into bands, one per thread.
+// Rows are split into bands, one per thread, for the prefilters and the float output as
+// well as the matching.
 #pragma once
 
 #include <memory>
