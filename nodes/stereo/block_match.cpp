@@ -157,6 +157,7 @@ struct BlockMatcher::Impl {
 
   // Rows [y0, y1) of the prefiltered image. OpenCV's filters on a band of rows read the
   // rows around it from the whole image, so bands give the same result as one call.
+  // sum32 (window sums) and scratch16 (Sobel) hold the intermediates.
   void prefilter(const cv::Mat& src, int y0, int y1, cv::Mat& dst) {
     const cv::Mat in = src.rowRange(y0, y1);
     switch (p.prefilter) {
@@ -166,23 +167,27 @@ struct BlockMatcher::Impl {
         // a grey level before the clamp. Measured on Cones and Aloe: weights 5 and 1 with
         // gain 4 lost to StereoBM on Aloe (more smoothing helps there, less on Cones 9x9,
         // more gain on 15x15); these beat StereoBM on both pairs with both windows.
-        static const cv::Mat cross = (cv::Mat_<float>(3, 3) << 0, 1, 0, 1, 4, 1, 0, 1, 0);
-        cv::filter2D(in, scratch16.rowRange(y0, y1), CV_16S, cross, cv::Point(-1, -1), 0,
-                     cv::BORDER_REPLICATE);
         cv::boxFilter(in, sum32.rowRange(y0, y1), CV_32S, cv::Size(p.prefilter_size, p.prefilter_size),
                       cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
         const float a = 4.5f / 8, b = 4.5f / (p.prefilter_size * p.prefilter_size);
         const float cap = static_cast<float>(p.prefilter_cap);
-        const int cols = src.cols;
+        const int last = src.cols - 1;
         for (int y = y0; y < y1; ++y) {
-          const std::int16_t* __restrict c = scratch16.ptr<std::int16_t>(y);
+          // The cross, with the edge pixels repeated outside the image.
+          const std::uint8_t* __restrict up = src.ptr<std::uint8_t>(std::max(y - 1, 0));
+          const std::uint8_t* __restrict mid = src.ptr<std::uint8_t>(y);
+          const std::uint8_t* __restrict down = src.ptr<std::uint8_t>(std::min(y + 1, src.rows - 1));
           const std::int32_t* __restrict m = sum32.ptr<std::int32_t>(y);
           std::uint8_t* __restrict o = dst.ptr<std::uint8_t>(y);
           // Through int so that the compiler vectorises it; v + cap + 0.5 > 0 truncates the same.
-          for (int x = 0; x < cols; ++x) {
-            const float v = std::clamp(c[x] * a - static_cast<float>(m[x]) * b, -cap, cap);
-            o[x] = static_cast<std::uint8_t>(static_cast<int>(v + cap + 0.5f));
-          }
+          auto response = [&](int x, int left, int right) {
+            const int cross = 4 * mid[x] + mid[left] + mid[right] + up[x] + down[x];
+            const float v = std::clamp(static_cast<float>(cross) * a - static_cast<float>(m[x]) * b, -cap, cap);
+            return static_cast<std::uint8_t>(static_cast<int>(v + cap + 0.5f));
+          };
+          o[0] = response(0, 0, std::min(1, last));
+          for (int x = 1; x < last; ++x) o[x] = response(x, x - 1, x + 1);
+          if (last > 0) o[last] = response(last, last - 1, last);
         }
         break;
       }
