@@ -28,9 +28,9 @@ struct Avx2Ops {
       T* cx = col + std::size_t(x0) * n + d;
       for (int i = 0; i < count; ++i, cx += n) {
         const int xc = x0 + i;
-        const __m256i c = _mm256_add_epi16(
-            load(cx), _mm256_sub_epi16(absdiff16(_mm_set1_epi8(static_cast<char>(la[xc])), ra + d - xc),
-                                       absdiff16(_mm_set1_epi8(static_cast<char>(ls[xc])), rs + d - xc)));
+        const __m256i in = absdiff16(_mm_set1_epi8(static_cast<char>(la[xc])), ra + (d - xc));
+        const __m256i out = absdiff16(_mm_set1_epi8(static_cast<char>(ls[xc])), rs + (d - xc));
+        const __m256i c = _mm256_add_epi16(load(cx), _mm256_sub_epi16(in, out));
         store(cx, c);
         s = _mm256_add_epi16(s, c);
         if (xc >= old_from) s = _mm256_sub_epi16(s, load(cx - std::size_t(w) * n));

@@ -41,9 +41,9 @@ struct Avx512Ops {
       T* cx = col + std::size_t(x0) * n + d;
       for (int i = 0; i < count; ++i, cx += n) {
         const int xc = x0 + i;
-        const __m512i c = _mm512_add_epi16(
-            load(cx), _mm512_sub_epi16(absdiff32(_mm256_set1_epi8(static_cast<char>(la[xc])), ra + d - xc),
-                                       absdiff32(_mm256_set1_epi8(static_cast<char>(ls[xc])), rs + d - xc)));
+        const __m512i in = absdiff32(_mm256_set1_epi8(static_cast<char>(la[xc])), ra + (d - xc));
+        const __m512i out = absdiff32(_mm256_set1_epi8(static_cast<char>(ls[xc])), rs + (d - xc));
+        const __m512i c = _mm512_add_epi16(load(cx), _mm512_sub_epi16(in, out));
         store(cx, c);
         s = _mm512_add_epi16(s, c);
         if (xc >= old_from) s = _mm512_sub_epi16(s, load(cx - std::size_t(w) * n));

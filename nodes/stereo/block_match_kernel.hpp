@@ -158,7 +158,8 @@ template <class T, class Ops>
   }
   const bool parabola = p.subpixel == Subpixel::Parabola;
   for (int i = 0; i < count; ++i) {
-    const float denom = parabola ? 2 * (cm[i] - 2 * c[i] + cp[i]) : 2 * (std::max(cm[i], cp[i]) - c[i]);
+    const float denom =
+        parabola ? 2 * (cm[i] - 2 * c[i] + cp[i]) : 2 * (std::max(cm[i], cp[i]) - c[i]);
     const float shift = 16 * (cm[i] - cp[i]) / (denom > 0 ? denom : 1.0f);  // 1/16 px, within +-8
     const int fit = denom > 0 ? static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f)) : 0;
     out[x0 + i] = ok[i] ? static_cast<std::int16_t>(base16 + best[i] * 16 + fit) : kInvalid;

@@ -12,6 +12,7 @@ using mxr::stereo::BlockMatcher;
 using mxr::stereo::BlockMatchParams;
 using mxr::stereo::Prefilter;
 using mxr::stereo::Simd;
+using mxr::stereo::Subpixel;
 
 namespace {
 
@@ -132,17 +133,16 @@ TEST_CASE("block_match: every instruction set gives the same map on a random pai
   for (Prefilter pf : {Prefilter::NormalizedResponse, Prefilter::XSobel, Prefilter::None})
     for (int block : {5, 9, 21})
       for (int ndisp : {32, 48, 64})
-        for (mxr::stereo::Subpixel fit : {mxr::stereo::Subpixel::Equiangular, mxr::stereo::Subpixel::Parabola,
-                                          mxr::stereo::Subpixel::None}) {
+        for (Subpixel fit : {Subpixel::Equiangular, Subpixel::Parabola, Subpixel::None}) {
           BlockMatchParams p;
           p.prefilter = pf;
           p.block_size = block;
           p.num_disparities = ndisp;
           p.min_disparity = -5;
           p.subpixel = fit;
-          p.lr_check = fit == mxr::stereo::Subpixel::None ? -1 : 1;
-          p.uniqueness_ratio = fit == mxr::stereo::Subpixel::Parabola ? 0 : 5;
-          p.speckle_window = fit == mxr::stereo::Subpixel::Equiangular ? 20 : 0;
+          p.lr_check = fit == Subpixel::None ? -1 : 1;
+          p.uniqueness_ratio = fit == Subpixel::Parabola ? 0 : 5;
+          p.speckle_window = fit == Subpixel::Equiangular ? 20 : 0;
           p.speckle_range = 2;
           cv::Mat expected;
           BlockMatcher(p, Simd::Baseline).compute(left, right, expected);
