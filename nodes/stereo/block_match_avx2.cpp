@@ -18,17 +18,24 @@ struct Avx2Ops {
     return _mm256_cvtepu8_epi16(_mm_or_si128(_mm_subs_epu8(l, v), _mm_subs_epu8(v, l)));
   }
 
-  static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* ra,
-                     const std::uint8_t* rs, T* cx, const T* old, const T* prev, T* sad, int n) {
-    const __m128i vla = _mm_set1_epi8(static_cast<char>(la));
-    const __m128i vls = _mm_set1_epi8(static_cast<char>(ls));
+  // As LoopOps::update, one chunk of disparities at a time so that the window sum stays
+  // in a register along the run.
+  static void update(const std::uint8_t* la, const std::uint8_t* ls, const std::uint8_t* ra,
+                     const std::uint8_t* rs, T* col, int x0, int count, int old_from, int w,
+                     T* sad, int n) {
     for (int d = 0; d < n; d += 16) {
-      const __m256i c = _mm256_add_epi16(
-          load(cx + d), _mm256_sub_epi16(absdiff16(vla, ra + d), absdiff16(vls, rs + d)));
-      store(cx + d, c);
-      __m256i s = _mm256_add_epi16(load(prev + d), c);
-      if (old) s = _mm256_sub_epi16(s, load(old + d));
-      store(sad + d, s);
+      __m256i s = load(sad + d);
+      T* cx = col + std::size_t(x0) * n + d;
+      for (int i = 0; i < count; ++i, cx += n) {
+        const int xc = x0 + i;
+        const __m256i in = absdiff16(_mm_set1_epi8(static_cast<char>(la[xc])), ra + (d - xc));
+        const __m256i out = absdiff16(_mm_set1_epi8(static_cast<char>(ls[xc])), rs + (d - xc));
+        const __m256i c = _mm256_add_epi16(load(cx), _mm256_sub_epi16(in, out));
+        store(cx, c);
+        s = _mm256_add_epi16(s, c);
+        if (xc >= old_from) s = _mm256_sub_epi16(s, load(cx - std::size_t(w) * n));
+        store(sad + std::size_t(i + 1) * n + d, s);
+      }
     }
   }
 
@@ -40,20 +47,19 @@ struct Avx2Ops {
                             _mm256_set1_epi16(static_cast<short>(d)));
   }
 
-  // Branch-free: the lowest disparity holding the lowest cost is the minimum, over all
-  // lanes, of d where the cost equals the minimum and 0xffff elsewhere.
+  // The lowest disparity holding the lowest cost: the first set bit of the first chunk
+  // whose lanes equal the minimum (two mask bits per 16-bit lane).
   static int winner(const T* sad, int n, T& best_cost) {
     __m256i m = load(sad);
     for (int d = 16; d < n; d += 16) m = _mm256_min_epu16(m, load(sad + d));
     best_cost = static_cast<T>(_mm_extract_epi16(hmin(m), 0));
     const __m256i bc = _mm256_set1_epi16(static_cast<short>(best_cost));
-    __m256i first = _mm256_set1_epi16(-1);
-    for (int d = 0; d < n; d += 16) {
-      const __m256i not_best = _mm256_xor_si256(_mm256_cmpeq_epi16(load(sad + d), bc),
-                                                _mm256_set1_epi16(-1));
-      first = _mm256_min_epu16(first, _mm256_or_si256(lanes(d), not_best));
+    int first = n;
+    for (int d = n - 16; d >= 0; d -= 16) {
+      const auto at = static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(load(sad + d), bc)));
+      first = at ? d + __builtin_ctz(at) / 2 : first;
     }
-    return _mm_extract_epi16(hmin(first), 0);
+    return first;
   }
 
   static bool unique(const T* sad, int n, T t, int best) {

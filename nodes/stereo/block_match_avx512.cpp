@@ -31,31 +31,40 @@ struct Avx512Ops {
         _mm_minpos_epu16(_mm_min_epu16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1))), 0));
   }
 
-  static void update(std::uint8_t la, std::uint8_t ls, const std::uint8_t* ra,
-                     const std::uint8_t* rs, T* cx, const T* old, const T* prev, T* sad, int n) {
-    const __m256i vla = _mm256_set1_epi8(static_cast<char>(la));
-    const __m256i vls = _mm256_set1_epi8(static_cast<char>(ls));
+  // As LoopOps::update, one chunk of disparities at a time so that the window sum stays
+  // in a register along the run.
+  static void update(const std::uint8_t* la, const std::uint8_t* ls, const std::uint8_t* ra,
+                     const std::uint8_t* rs, T* col, int x0, int count, int old_from, int w,
+                     T* sad, int n) {
     for (int d = 0; d < n; d += 32) {
-      const __m512i c = _mm512_add_epi16(
-          load(cx + d), _mm512_sub_epi16(absdiff32(vla, ra + d), absdiff32(vls, rs + d)));
-      store(cx + d, c);
-      __m512i s = _mm512_add_epi16(load(prev + d), c);
-      if (old) s = _mm512_sub_epi16(s, load(old + d));
-      store(sad + d, s);
+      __m512i s = load(sad + d);
+      T* cx = col + std::size_t(x0) * n + d;
+      for (int i = 0; i < count; ++i, cx += n) {
+        const int xc = x0 + i;
+        const __m512i in = absdiff32(_mm256_set1_epi8(static_cast<char>(la[xc])), ra + (d - xc));
+        const __m512i out = absdiff32(_mm256_set1_epi8(static_cast<char>(ls[xc])), rs + (d - xc));
+        const __m512i c = _mm512_add_epi16(load(cx), _mm512_sub_epi16(in, out));
+        store(cx, c);
+        s = _mm512_add_epi16(s, c);
+        if (xc >= old_from) s = _mm512_sub_epi16(s, load(cx - std::size_t(w) * n));
+        store(sad + std::size_t(i + 1) * n + d, s);
+      }
     }
   }
 
-  // The lowest disparity holding the lowest cost: the minimum of d over the lanes where
-  // the cost equals the minimum.
+  // The lowest disparity holding the lowest cost: the first set bit of the first chunk
+  // whose lanes equal the minimum.
   static int winner(const T* sad, int n, T& best_cost) {
     __m512i m = load(sad);
     for (int d = 32; d < n; d += 32) m = _mm512_min_epu16(m, load(sad + d));
     best_cost = hmin(m);
     const __m512i bc = _mm512_set1_epi16(static_cast<short>(best_cost));
-    __m512i first = _mm512_set1_epi16(-1);
-    for (int d = 0; d < n; d += 32)
-      first = _mm512_mask_min_epu16(first, _mm512_cmpeq_epi16_mask(load(sad + d), bc), first, lanes(d));
-    return hmin(first);
+    int first = n;
+    for (int d = n - 32; d >= 0; d -= 32) {
+      const std::uint32_t at = _mm512_cmpeq_epi16_mask(load(sad + d), bc);
+      first = at ? d + __builtin_ctz(at) : first;
+    }
+    return first;
   }
 
   static bool unique(const T* sad, int n, T t, int best) {
