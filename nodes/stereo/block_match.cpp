@@ -18,18 +18,33 @@
 
 namespace mxr::stereo {
 
-std::string check(const BlockMatchParams& p) {
-  if (p.num_disparities < 16 || p.num_disparities > 256 || p.num_disparities % 16 != 0)
+std::string check_search_range(int num_disparities, int min_disparity) {
+  if (num_disparities < 16 || num_disparities > 256 || num_disparities % 16 != 0)
     return "num_disparities must be a multiple of 16 in 16..256 (got " +
-           std::to_string(p.num_disparities) + ")";
+           std::to_string(num_disparities) + ")";
+  if (min_disparity < -1024 || min_disparity > 1024)
+    return "min_disparity must be in -1024..1024 (got " + std::to_string(min_disparity) + ")";
+  return "";
+}
+
+void check_grey_pair(const char* matcher, const cv::Mat& left, const cv::Mat& right) {
+  if (left.type() != CV_8UC1 || right.type() != CV_8UC1)
+    throw Error(std::string(matcher) + ": left and right must be 8-bit single-channel images");
+  if (left.size() != right.size())
+    throw Error(std::string(matcher) + ": left is " + std::to_string(left.cols) + "x" +
+                std::to_string(left.rows) + " but right is " + std::to_string(right.cols) + "x" +
+                std::to_string(right.rows));
+}
+
+std::string check(const BlockMatchParams& p) {
+  if (std::string range = check_search_range(p.num_disparities, p.min_disparity); !range.empty())
+    return range;
   if (p.block_size < 5 || p.block_size > 41 || p.block_size % 2 == 0)
     return "block_size must be odd in 5..41 (got " + std::to_string(p.block_size) + ")";
   if (p.prefilter_size < 5 || p.prefilter_size > 255 || p.prefilter_size % 2 == 0)
     return "prefilter_size must be odd in 5..255 (got " + std::to_string(p.prefilter_size) + ")";
   if (p.prefilter_cap < 1 || p.prefilter_cap > 63)
     return "prefilter_cap must be in 1..63 (got " + std::to_string(p.prefilter_cap) + ")";
-  if (p.min_disparity < -1024 || p.min_disparity > 1024)
-    return "min_disparity must be in -1024..1024 (got " + std::to_string(p.min_disparity) + ")";
   if (p.uniqueness_ratio < 0 || p.uniqueness_ratio > 100)
     return "uniqueness_ratio must be in 0..100 (got " + std::to_string(p.uniqueness_ratio) + ")";
   if (p.texture_threshold < 0 || p.speckle_window < 0 || p.speckle_range < 0)
@@ -241,12 +256,7 @@ struct BlockMatcher::Impl {
   }
 
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
-    if (left.type() != CV_8UC1 || right.type() != CV_8UC1)
-      throw Error("block matcher: left and right must be 8-bit single-channel images");
-    if (left.size() != right.size())
-      throw Error("block matcher: left is " + std::to_string(left.cols) + "x" +
-                  std::to_string(left.rows) + " but right is " + std::to_string(right.cols) +
-                  "x" + std::to_string(right.rows));
+    check_grey_pair("block matcher", left, right);
     const int width = left.cols, height = left.rows, r = p.block_size / 2, n = p.threads;
     const bool textured = p.texture_threshold > 0, speckles = p.speckle_window > 0;
     // The right image mirrored, so that the candidates x - d of one left pixel lie at

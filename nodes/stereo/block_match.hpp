@@ -60,6 +60,12 @@ struct BlockMatchParams {
 // "" when the params are usable, else what is wrong.
 std::string check(const BlockMatchParams& p);
 
+// What every matcher checks. check_search_range: "" or what is wrong with the disparity
+// range. check_grey_pair: throws mxr::Error, naming `matcher`, unless left and right are
+// CV_8UC1 of one size.
+std::string check_search_range(int num_disparities, int min_disparity);
+void check_grey_pair(const char* matcher, const cv::Mat& left, const cv::Mat& right);
+
 // Instruction sets the matcher's inner loops are compiled for.
 // Avx512 (BW + VL) needs 16-bit costs and num_disparities a multiple of 32; otherwise
 // the matcher runs the AVX2 loops.

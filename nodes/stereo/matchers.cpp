@@ -98,6 +98,13 @@ void fixed_to_float(const cv::Mat& fixed, int min_disparity, cv::Mat& out) {
 
 int integer(const Params& p, const char* name) { return static_cast<int>(p.integer(name)); }
 
+constexpr const char* kSubpixelDoc =
+    "refinement from the best cost's neighbours: equiangular (V), parabola, or none";
+Subpixel subpixel(const Params& p) {
+  const std::string sub = p.str("subpixel");
+  return sub == "parabola" ? Subpixel::Parabola : sub == "none" ? Subpixel::None : Subpixel::Equiangular;
+}
+
 }  // namespace
 
 NodeSpec BlockMatchNode::spec() {
@@ -117,8 +124,7 @@ NodeSpec BlockMatchNode::spec() {
       .param("texture_threshold", ParamKind::Int, 10,
              "windows whose summed texture is below this give no result")
       .range(0, std::nullopt)
-      .param("subpixel", ParamKind::Enum, "equiangular",
-             "refinement from the best cost's neighbours: equiangular (V) or parabola fit, or none")
+      .param("subpixel", ParamKind::Enum, "equiangular", kSubpixelDoc)
       .choices({"equiangular", "parabola", "none"})
       .param("threads", ParamKind::Int, 1, "row bands matched in parallel")
       .range(1, 64);
@@ -141,10 +147,7 @@ void BlockMatchNode::open(const Params& p, OpenContext&) {
   b.speckle_window = integer(p, "speckle_window");
   b.speckle_range = integer(p, "speckle_range");
   b.lr_check = integer(p, "lr_check");
-  const std::string sub = p.str("subpixel");
-  b.subpixel = sub == "parabola" ? Subpixel::Parabola
-               : sub == "none"   ? Subpixel::None
-                                 : Subpixel::Equiangular;
+  b.subpixel = subpixel(p);
   b.threads = integer(p, "threads");
   matcher_ = std::make_unique<BlockMatcher>(b);
 }
@@ -177,8 +180,7 @@ NodeSpec SgmNode::spec() {
              "directions) or none (NaN)")
       .choices({"hirschmueller", "none"})
       .param("median", ParamKind::Bool, d.median, "3x3 median after filling")
-      .param("subpixel", ParamKind::Enum, "parabola",
-             "refinement from the best cost's neighbours: parabola, equiangular (V) or none")
+      .param("subpixel", ParamKind::Enum, "parabola", kSubpixelDoc)
       .choices({"parabola", "equiangular", "none"})
       .param("threads", ParamKind::Int, d.threads, "1, or 2: the two sweep directions at once")
       .range(1, 2);
@@ -201,10 +203,7 @@ void SgmNode::open(const Params& p, OpenContext&) {
   m.lr_check = integer(p, "lr_check");
   m.fill = p.str("fill") == "none" ? HoleFill::None : HoleFill::Hirschmueller;
   m.median = p.flag("median");
-  const std::string sub = p.str("subpixel");
-  m.subpixel = sub == "equiangular" ? Subpixel::Equiangular
-               : sub == "none"      ? Subpixel::None
-                                    : Subpixel::Parabola;
+  m.subpixel = subpixel(p);
   m.threads = integer(p, "threads");
   matcher_ = std::make_unique<SemiGlobalMatcher>(m);
 }

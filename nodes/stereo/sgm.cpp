@@ -15,11 +15,8 @@
 namespace mxr::stereo {
 
 std::string check(const SgmParams& p) {
-  if (p.num_disparities < 16 || p.num_disparities > 256 || p.num_disparities % 16 != 0)
-    return "num_disparities must be a multiple of 16 in 16..256 (got " +
-           std::to_string(p.num_disparities) + ")";
-  if (p.min_disparity < -1024 || p.min_disparity > 1024)
-    return "min_disparity must be in -1024..1024 (got " + std::to_string(p.min_disparity) + ")";
+  if (std::string range = check_search_range(p.num_disparities, p.min_disparity); !range.empty())
+    return range;
   if (p.p1 < 0 || p.p1 > 100)
     return "p1 must be in 0..100 (got " + std::to_string(p.p1) + ")";
   if (p.p2 <= p.p1 || p.p2 > 1000)
@@ -385,12 +382,7 @@ struct SemiGlobalMatcher::Impl {
   }
 
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
-    if (left.type() != CV_8UC1 || right.type() != CV_8UC1)
-      throw Error("semi-global matcher: left and right must be 8-bit single-channel images");
-    if (left.size() != right.size())
-      throw Error("semi-global matcher: left is " + std::to_string(left.cols) + "x" +
-                  std::to_string(left.rows) + " but right is " + std::to_string(right.cols) +
-                  "x" + std::to_string(right.rows));
+    check_grey_pair("semi-global matcher", left, right);
     const int w = left.cols, h = left.rows, n = p.num_disparities;
     const int threads = std::min(p.threads, 2);
     const std::size_t cells = std::size_t(w) * h * n;
