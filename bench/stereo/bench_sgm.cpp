@@ -25,6 +25,9 @@ void BM_mxr_sgm(benchmark::State& state) {
   p.threads = static_cast<int>(state.range(0));
   mxr::stereo::SemiGlobalMatcher matcher(p);
   cv::Mat disparity;
+  // The first frame faults in ~60 MB of cost volumes (hundreds of ms on this VM); a
+  // stream pays that once, so time the frames after it.
+  matcher.compute(pair().left, pair().right, disparity);
   for (auto _ : state) {
     matcher.compute(pair().left, pair().right, disparity);
     benchmark::DoNotOptimize(disparity.data);
@@ -38,6 +41,7 @@ void BM_cv_StereoSGBM_HH(benchmark::State& state) {
   auto sgbm = cv::StereoSGBM::create(0, 64, 5, 8 * 25, 32 * 25, 1, 31, 10, 100, 2,
                                      cv::StereoSGBM::MODE_HH);
   cv::Mat disparity;
+  sgbm->compute(pair().left, pair().right, disparity);  // the same warm-up
   for (auto _ : state) {
     sgbm->compute(pair().left, pair().right, disparity);
     benchmark::DoNotOptimize(disparity.data);
