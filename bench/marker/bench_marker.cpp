@@ -92,7 +92,7 @@ void BM_AprilTag_mxr_refined(benchmark::State& state) {
   for (auto _ : state) {
     detector.detect(image, markers);
     set_marker_poses(markers, sizes, kCamera);
-    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of);
+    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of, c.threads);
     benchmark::DoNotOptimize(markers.data());
   }
   counters(state, markers.size(), c.threads == 2 ? 8.0 : 0.0);

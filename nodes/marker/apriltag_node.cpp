@@ -63,7 +63,7 @@ void AprilTagNode::process(Context& ctx) {
       auto [it, added] = templates_.try_emplace(id);
       if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);
       return it->second;
-    });
+    }, detector_->config().threads);
   ctx.emit(kMarkers, std::move(markers));
 }
 

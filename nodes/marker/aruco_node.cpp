@@ -45,7 +45,7 @@ void ArucoNode::process(Context& ctx) {
       auto [it, added] = templates_.try_emplace(id);
       if (added) it->second = detector_->marker_template(id);
       return it->second;
-    });
+    }, cv::getNumThreads());  // as many as ArUco's own candidate search
   }
   ctx.emit(kMarkers, std::move(markers));
 }

@@ -1,7 +1,10 @@
 #include "nodes/marker/pose_params.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "nodes/marker/pose.hpp"
 
@@ -127,16 +130,33 @@ std::optional<PoseRefineConfig> read_refine_request(const Params& params) {
 
 void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
                          const CameraIntrinsics& camera, const PoseRefineConfig& config,
-                         const std::function<const MarkerTemplate&(int id)>& template_of) {
-  for (Marker& m : markers) {
-    double size = sizes.of(m.id);
-    if (!m.has_pose || size <= 0) continue;
+                         const std::function<const MarkerTemplate&(int id)>& template_of,
+                         int threads) {
+  std::vector<std::size_t> posed;
+  std::vector<const MarkerTemplate*> templates;
+  for (std::size_t i = 0; i < markers.size(); ++i)
+    if (markers[i].has_pose && sizes.of(markers[i].id) > 0) {
+      posed.push_back(i);
+      templates.push_back(&template_of(markers[i].id));
+    }
+  const auto refine = [&](std::size_t k) {
+    Marker& m = markers[posed[k]];
+    const double size = sizes.of(m.id);
     MarkerPose start{m.rotation, m.translation, m.reprojection_error};
-    MarkerPose p = refine_marker_pose(gray, template_of(m.id), size, camera, start, config);
+    MarkerPose p = refine_marker_pose(gray, *templates[k], size, camera, start, config);
     m.rotation = p.rotation;
     m.translation = p.translation;
     m.reprojection_error = corner_reprojection_error(m.corners, size, p.rotation, p.translation, camera);
-  }
+  };
+  // Every tag is refined on its own: worker w takes tags w, w + n, ...
+  const int n = static_cast<int>(std::min<std::size_t>(std::max(threads, 1), posed.size()));
+  std::vector<std::thread> workers;
+  for (int w = 1; w < n; ++w)
+    workers.emplace_back([&, w] {
+      for (std::size_t k = w; k < posed.size(); k += n) refine(k);
+    });
+  for (std::size_t k = 0; k < posed.size(); k += std::max(n, 1)) refine(k);
+  for (std::thread& t : workers) t.join();
 }
 
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera) {
