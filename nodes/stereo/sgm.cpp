@@ -181,7 +181,7 @@ struct Volume {
   int width, height, n;
 };
 
-// Aggregates the paths of one sweep direction: sy = sx = +1 sweeps top-left to
+// Aggregates the paths of one sweep direction: s = +1 sweeps top-left to
 // bottom-right (paths from the left, top-left, top, top-right), -1 the opposite.
 // out[y][x][d] = sum of those paths (accumulate: += instead of =).
 [[gnu::target_clones("avx2", "default")]] void sweep(
