@@ -11,7 +11,10 @@ cleanup() {
 }
 trap cleanup EXIT
 mkfifo "$dir/display"
-Xvfb -displayfd 3 -screen 0 1280x1024x24 -nolisten tcp 3>"$dir/display" 2>"$dir/log" &
+# -noreset: by default the server resets when its last client leaves, and a test case that
+# connects right after the previous one closed its window can hit the reset (seen under
+# ASan: "Failed to open display").
+Xvfb -displayfd 3 -screen 0 1280x1024x24 -nolisten tcp -noreset 3>"$dir/display" 2>"$dir/log" &
 pid=$!
 if ! read -r display < "$dir/display"; then
   echo "with_xvfb.sh: Xvfb did not start:" >&2
