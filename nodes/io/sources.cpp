@@ -237,7 +237,9 @@ class Video : public Node {
   }
   void process(Context& ctx) override {
     if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
-    cv::Mat frame;
+    // read() decodes into a buffer of the right size in place; packets still held
+    // downstream keep theirs.
+    cv::Mat frame = pool_.acquire(size_, CV_8UC3);
     if (!cap_.read(frame) && loop_ && ctx.seq() > 0) {
       cap_.set(cv::CAP_PROP_POS_FRAMES, 0);
       cap_.read(frame);
@@ -246,6 +248,7 @@ class Video : public Node {
       if (ctx.seq() == 0) throw Error("video '" + path_ + "' has no frames OpenCV can decode");
       return ctx.end_of_stream();
     }
+    size_ = frame.size();
     ctx.emit(kImage, std::move(frame));
   }
 
@@ -254,6 +257,8 @@ class Video : public Node {
   cv::VideoCapture cap_;
   bool loop_ = false;
   std::int64_t count_ = -1;
+  cv::Size size_{1, 1};  // the last frame's
+  MatPool pool_;
 };
 
 // source.camera: a live camera through OpenCV videoio (V4L2 on Linux).
@@ -282,9 +287,10 @@ class Camera : public Node {
   }
   void process(Context& ctx) override {
     if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
-    cv::Mat frame;
+    cv::Mat frame = pool_.acquire(size_, CV_8UC3);
     // The camera paces the graph: read() waits for the next frame.
     if (!cap_.read(frame) || frame.empty()) throw Error("camera '" + device_ + "' gave no frame");
+    size_ = frame.size();
     ctx.emit(kImage, std::move(frame));
   }
 
@@ -292,6 +298,8 @@ class Camera : public Node {
   std::string device_;
   cv::VideoCapture cap_;
   std::int64_t count_ = -1;
+  cv::Size size_{1, 1};  // the last frame's
+  MatPool pool_;
 };
 
 // source.synthetic_stereo: a rectified stereo pair of a textured wall and a coloured ball

@@ -175,6 +175,25 @@ TEST_CASE("sink.video writes a file that reads back frame for frame" * doctest::
   CHECK(frames == 12);
 }
 
+TEST_CASE("source.video: frames held downstream keep their pixels while later ones are read" * doctest::timeout(60)) {
+  // The node decodes into pooled buffers: a buffer still referenced must never be reused.
+  fs::path dir = scratch("video_pool");
+  std::string path = (dir / "v.avi").string();
+  {
+    cv::VideoWriter w(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, {64, 48});
+    REQUIRE(w.isOpened());
+    for (int i = 0; i < 6; ++i) w.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar::all(30 + 40 * i)));
+  }
+  NodeRunner r(io_registry(), "source.video", {{"path", path}});
+  r.run(6);
+  REQUIRE(r.outputs("image").size() == 6);
+  for (int i = 0; i < 6; ++i) {
+    const cv::Mat& f = r.output<cv::Mat>("image", i);
+    CAPTURE(i);
+    CHECK(std::abs(cv::mean(f)[0] - (30 + 40 * i)) < 3);  // MJPG is lossy
+  }
+}
+
 TEST_CASE("sink.jsonl writes one line per packet with seq, type and value" * doctest::timeout(60)) {
   fs::path dir = scratch("jsonl");
   std::string path = (dir / "out.jsonl").string();
