@@ -2,17 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <condition_variable>
 #include <cstdint>
-#include <functional>
 #include <limits>
-#include <mutex>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <thread>
 #include <type_traits>
 #include <vector>
 
+#include "nodes/band_pool.hpp"
 #include "nodes/stereo/block_match_kernel.hpp"
 #include "runtime/error.hpp"
 
@@ -68,63 +65,6 @@ namespace {
 
 using kernel::Band;
 using kernel::kInvalid;
-
-// A fixed set of worker threads that run the bands of one frame; the caller runs band 0.
-class BandPool {
- public:
-  explicit BandPool(int threads) {
-    for (int i = 1; i < threads; ++i) workers_.emplace_back([this, i] { work(i); });
-  }
-  ~BandPool() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    for (std::thread& t : workers_) t.join();
-  }
-
-  void run(const std::function<void(int)>& band) {
-    if (workers_.empty()) return band(0);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      job_ = &band;
-      pending_ = static_cast<int>(workers_.size());
-      ++generation_;
-    }
-    wake_.notify_all();
-    band(0);
-    std::unique_lock<std::mutex> lock(mutex_);
-    done_.wait(lock, [this] { return pending_ == 0; });
-    job_ = nullptr;
-  }
-
- private:
-  void work(int index) {
-    std::uint64_t seen = 0;
-    for (;;) {
-      const std::function<void(int)>* job;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-        if (stop_) return;
-        seen = generation_;
-        job = job_;
-      }
-      (*job)(index);
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (--pending_ == 0) done_.notify_one();
-    }
-  }
-
-  std::vector<std::thread> workers_;
-  std::mutex mutex_;
-  std::condition_variable wake_, done_;
-  const std::function<void(int)>* job_ = nullptr;
-  int pending_ = 0;
-  std::uint64_t generation_ = 0;
-  bool stop_ = false;
-};
 
 bool cpu_has(Simd simd) {
   switch (simd) {

@@ -7,9 +7,9 @@
 #include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <thread>
 #include <vector>
 
+#include "nodes/band_pool.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::stereo {
@@ -46,8 +46,7 @@ enum Hole : std::uint8_t { kValid = 0, kOccluded = 1, kMismatch = 2 };
 // 9x7 census: one bit per neighbour, set when the neighbour is darker than the centre.
 // `mirror` stores each row right to left, so that the right-image candidates x - d of a
 // left pixel lie at increasing addresses.
-void census(const cv::Mat& grey, bool mirror, std::vector<std::uint64_t>& out) {
-  cv::Mat padded;
+void census(const cv::Mat& grey, bool mirror, cv::Mat& padded, std::vector<std::uint64_t>& out) {
   cv::copyMakeBorder(grey, padded, kCensusH / 2, kCensusH / 2, kCensusW / 2, kCensusW / 2,
                      cv::BORDER_REPLICATE);
   const int w = grey.cols;
@@ -102,15 +101,6 @@ inline std::uint8_t bit_count(std::uint64_t v) {
       std::fill(c + b, c + n, kMaxCost);
     }
   }
-}
-
-// Runs body(i) for i in 0..n-1, i > 0 on threads of their own.
-template <class F>
-void parallel(int n, F&& body) {
-  std::vector<std::thread> workers;
-  for (int i = 1; i < n; ++i) workers.emplace_back([&body, i] { body(i); });
-  body(0);
-  for (std::thread& t : workers) t.join();
 }
 
 // One step along a path: cur[d] = c[d] + min(prev[d], prev[d -+ 1] + p1, prev_min + p2)
@@ -280,12 +270,13 @@ struct WinnerScratch {
       }
       best[x] = std::int16_t(bd);
       hole[x] = kValid;
-      // No disparity but the best and its neighbours within the ratio.
+      // No disparity but the best and its neighbours within the ratio (0 = no check).
       const std::uint16_t limit = std::uint16_t(
           std::min<std::uint32_t>(bc + std::uint32_t(bc) * p.uniqueness_ratio / 100, 0xffff));
       std::uint16_t close = 0;
-      for (int d = 0; d < n; ++d)
-        close = std::uint16_t(close + ((total[d] <= limit) & (unsigned(d - bd + 1) > 2u)));
+      if (p.uniqueness_ratio > 0)
+        for (int d = 0; d < n; ++d)
+          close = std::uint16_t(close + ((total[d] <= limit) & (unsigned(d - bd + 1) > 2u)));
       if (close != 0) {
         out[x] = kInvalid;
         hole[x] = kMismatch;
@@ -323,9 +314,12 @@ struct SemiGlobalMatcher::Impl {
   std::array<std::vector<std::uint16_t>, 2> summed;
   std::array<PassBuffers, 2> passes;
   std::array<WinnerScratch, 2> winners;
+  std::array<cv::Mat, 2> padded;
+  std::array<cv::Mat, 8> nearest;  // fill_holes: per direction
   cv::Mat fixed, holes, speckle_buffer, filled, median_in, median_out, hole_mask;
+  BandPool pool;
 
-  explicit Impl(const SgmParams& params) : p(params) {}
+  explicit Impl(const SgmParams& params) : p(params), pool(std::min(params.threads, 2)) {}
 
   // Hirschmueller 2008, 4.3: each hole takes the disparities first met along 8
   // directions; occlusions the second lowest (the background), mismatches the median.
@@ -335,7 +329,6 @@ struct SemiGlobalMatcher::Impl {
     static const int dx[kDirs] = {1, -1, 0, 0, 1, -1, 1, -1};
     static const int dy[kDirs] = {0, 0, 1, -1, 1, -1, -1, 1};
     // nearest[k]: the valid disparity first met from each pixel going against direction k.
-    std::array<cv::Mat, kDirs> nearest;
     for (int k = 0; k < kDirs; ++k) {
       nearest[k].create(h, w, CV_16SC1);
       const int sy = dy[k] > 0 ? 1 : -1, sx = dx[k] > 0 ? 1 : -1;
@@ -384,23 +377,23 @@ struct SemiGlobalMatcher::Impl {
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
     check_grey_pair("semi-global matcher", left, right);
     const int w = left.cols, h = left.rows, n = p.num_disparities;
-    const int threads = std::min(p.threads, 2);
+    const int threads = pool.size();
     const std::size_t cells = std::size_t(w) * h * n;
     cost.resize(cells);
     for (int i = 0; i < threads; ++i) summed[i].resize(cells);
     const auto rows = [&](int i) { return std::pair(h * i / threads, h * (i + 1) / threads); };
 
-    parallel(threads, [&](int i) {
-      if (i == 0) census(left, false, census_left);
-      if (i == 1 || threads == 1) census(right, true, census_right);
+    pool.run([&](int i) {
+      if (i == 0) census(left, false, padded[0], census_left);
+      if (i == 1 || threads == 1) census(right, true, padded[1], census_right);
     });
-    parallel(threads, [&](int i) {
+    pool.run([&](int i) {
       const auto [y0, y1] = rows(i);
       cost_rows(census_left.data(), census_right.data(), w, n, p.min_disparity, y0, y1,
                 cost.data());
     });
     const Volume v{cost.data(), &left, w, h, n};
-    parallel(threads, [&](int i) {
+    pool.run([&](int i) {
       passes[i].resize(w, n);
       sweep(p, v, +1, false, passes[i], summed[i].data());
       if (threads == 1) sweep(p, v, -1, true, passes[i], summed[0].data());
@@ -408,7 +401,7 @@ struct SemiGlobalMatcher::Impl {
     });
     fixed.create(h, w, CV_16SC1);
     holes.create(h, w, CV_8UC1);
-    parallel(threads, [&](int i) {
+    pool.run([&](int i) {
       const auto [y0, y1] = rows(i);
       winners[i].resize(w, n);
       winner_rows(p, summed[0].data(), threads > 1 ? summed[1].data() : nullptr, y0, y1,
@@ -416,7 +409,7 @@ struct SemiGlobalMatcher::Impl {
     });
 
     if (p.speckle_window > 0) {
-      filled = fixed.clone();
+      fixed.copyTo(filled);
       cv::filterSpeckles(fixed, kInvalid, p.speckle_window, p.speckle_range * 16, speckle_buffer);
       // Pixels the speckle filter removed are mismatches.
       for (int y = 0; y < h; ++y)
