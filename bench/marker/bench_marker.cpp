@@ -88,11 +88,12 @@ void BM_AprilTag_mxr_refined(benchmark::State& state) {
     if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
     return it->second;
   };
+  mxr::BandPool pool(c.threads);
   mxr::Markers markers;
   for (auto _ : state) {
     detector.detect(image, markers);
     set_marker_poses(markers, sizes, kCamera);
-    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of, c.threads);
+    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of, pool);
     benchmark::DoNotOptimize(markers.data());
   }
   counters(state, markers.size(), c.threads == 2 ? 8.0 : 0.0);

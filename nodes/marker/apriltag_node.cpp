@@ -46,6 +46,7 @@ void AprilTagNode::open(const Params& params, OpenContext& ctx) {
   read_pose_request(params, sizes_, camera_);
   refine_ = read_refine_request(params);
   detector_ = std::make_unique<AprilTagDetector>(c);
+  refine_pool_ = std::make_unique<BandPool>(c.threads);
 }
 
 void AprilTagNode::process(Context& ctx) {
@@ -63,7 +64,7 @@ void AprilTagNode::process(Context& ctx) {
       auto [it, added] = templates_.try_emplace(id);
       if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);
       return it->second;
-    }, detector_->config().threads);
+    }, *refine_pool_);
   ctx.emit(kMarkers, std::move(markers));
 }
 

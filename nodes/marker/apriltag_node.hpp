@@ -51,6 +51,7 @@ class AprilTagNode : public Node {
   CameraIntrinsics camera_;
   std::optional<PoseRefineConfig> refine_;
   std::map<int, MarkerTemplate> templates_;
+  std::unique_ptr<BandPool> refine_pool_;  // the detector's thread count
   cv::Mat gray_;
 };
 

@@ -28,6 +28,7 @@ void ArucoNode::open(const Params& params, OpenContext& ctx) {
   read_pose_request(params, sizes_, camera_);
   refine_ = read_refine_request(params);
   detector_ = std::make_unique<ArucoDetector>(c);
+  refine_pool_ = std::make_unique<BandPool>(cv::getNumThreads());
 }
 
 void ArucoNode::process(Context& ctx) {
@@ -45,7 +46,7 @@ void ArucoNode::process(Context& ctx) {
       auto [it, added] = templates_.try_emplace(id);
       if (added) it->second = detector_->marker_template(id);
       return it->second;
-    }, cv::getNumThreads());  // as many as ArUco's own candidate search
+    }, *refine_pool_);
   }
   ctx.emit(kMarkers, std::move(markers));
 }

@@ -47,6 +47,7 @@ class ArucoNode : public Node {
   CameraIntrinsics camera_;
   std::optional<PoseRefineConfig> refine_;
   std::map<int, MarkerTemplate> templates_;
+  std::unique_ptr<BandPool> refine_pool_;  // as many threads as ArUco's own search
   cv::Mat gray_;
 };
 

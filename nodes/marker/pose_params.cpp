@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstdlib>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "nodes/marker/pose.hpp"
@@ -131,7 +130,7 @@ std::optional<PoseRefineConfig> read_refine_request(const Params& params) {
 void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
                          const CameraIntrinsics& camera, const PoseRefineConfig& config,
                          const std::function<const MarkerTemplate&(int id)>& template_of,
-                         int threads) {
+                         BandPool& pool) {
   std::vector<std::size_t> posed;
   std::vector<const MarkerTemplate*> templates;
   for (std::size_t i = 0; i < markers.size(); ++i)
@@ -148,15 +147,12 @@ void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& 
     m.translation = p.translation;
     m.reprojection_error = corner_reprojection_error(m.corners, size, p.rotation, p.translation, camera);
   };
-  // Every tag is refined on its own: worker w takes tags w, w + n, ...
-  const int n = static_cast<int>(std::min<std::size_t>(std::max(threads, 1), posed.size()));
-  std::vector<std::thread> workers;
-  for (int w = 1; w < n; ++w)
-    workers.emplace_back([&, w] {
-      for (std::size_t k = w; k < posed.size(); k += n) refine(k);
-    });
-  for (std::size_t k = 0; k < posed.size(); k += std::max(n, 1)) refine(k);
-  for (std::thread& t : workers) t.join();
+  if (posed.empty()) return;
+  // Every tag is refined on its own: band w takes tags w, w + n, ...
+  const std::size_t n = static_cast<std::size_t>(pool.size());
+  pool.run([&](int w) {
+    for (std::size_t k = static_cast<std::size_t>(w); k < posed.size(); k += n) refine(k);
+  });
 }
 
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera) {

@@ -11,6 +11,7 @@
 #include <map>
 #include <optional>
 
+#include "nodes/band_pool.hpp"
 #include "nodes/marker/camera.hpp"
 #include "nodes/marker/pose_refine.hpp"
 #include "nodes/types.hpp"
@@ -48,11 +49,12 @@ std::optional<PoseRefineConfig> read_refine_request(const Params& params);
 
 // Refines the poses of the markers that have one (pose_refine.hpp) against `gray`, the
 // frame they were found in; `template_of` gives a marker id's own image (a reference that
-// stays valid; it is called on this thread only). The markers are shared among `threads`.
+// stays valid; it is called on this thread only). The markers are shared among the
+// pool's threads.
 void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
                          const CameraIntrinsics& camera, const PoseRefineConfig& config,
                          const std::function<const MarkerTemplate&(int id)>& template_of,
-                         int threads = 1);
+                         BandPool& pool);
 
 // What a detector node's params ask for: tag sizes and the camera when a pose is wanted
 // (sizes stays empty when none is). Throws mxr::Error when a size comes without intrinsics.

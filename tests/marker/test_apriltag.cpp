@@ -297,6 +297,42 @@ TEST_CASE("node: gray and BGR frames give the same markers, with pose") {
   CHECK(synth::rotation_error_deg(a[0].rotation, r) < 0.5);
 }
 
+TEST_CASE("node: ten tags refined on 2 threads give the poses of 1 thread, closer than the corner poses") {
+  mxr::Registry registry = marker_registry();
+  cv::Mat image = blank();
+  std::vector<cv::Matx33d> truth;
+  for (int i = 0; i < 10; ++i) {
+    truth.push_back(synth::rotation_deg(i % 2 ? 3 : -3, 2, 15.0 * i));
+    cv::Vec3d t(-0.32 + 0.16 * (i % 5), -0.09 + 0.18 * (i / 5), 1.2);
+    synth::draw(image, synth::apriltag(i, 0.09, truth.back(), t), kCamera);
+  }
+  synth::degrade(image, 0.8, 2.0, 4);
+  auto run = [&](int threads, const char* refine) {
+    mxr::NodeRunner node(registry, "marker.apriltag",
+                         {{"tag_size", 0.09}, {"fx", 800}, {"fy", 800}, {"cx", 319.5}, {"cy", 239.5},
+                          {"threads", threads}, {"refine_pose", refine}});
+    node.push("image", mxr::Packet::make<cv::Mat>(image, 0, 0));
+    node.run();
+    return node.output<mxr::Markers>("markers", 0);
+  };
+  const mxr::Markers one = run(1, "photometric"), two = run(2, "photometric"), corners = run(2, "none");
+  REQUIRE(one.size() == 10);
+  REQUIRE(two.size() == 10);
+  REQUIRE(corners.size() == 10);
+  double worst_refined = 0, worst_corners = 0;
+  for (std::size_t i = 0; i < 10; ++i) {
+    CAPTURE(i);
+    REQUIRE(one[i].id == two[i].id);
+    CHECK(one[i].rotation == two[i].rotation);
+    CHECK(one[i].translation == two[i].translation);
+    worst_refined = std::max(worst_refined, synth::rotation_error_deg(two[i].rotation, truth[two[i].id]));
+    worst_corners = std::max(worst_corners, synth::rotation_error_deg(corners[i].rotation, truth[corners[i].id]));
+  }
+  MESSAGE("ten 58 px tags, worst rotation error: corners " << worst_corners << " deg, refined " << worst_refined << " deg");
+  // The accuracy goal is asserted on the sweep above; here one of the ten sits at 0.50 deg.
+  CHECK(worst_refined < 0.5 * worst_corners);
+}
+
 TEST_CASE("node: tag_size by id, intrinsics from a camera file") {
   mxr::Registry registry = marker_registry();
   std::string path = (std::filesystem::temp_directory_path() / "mxr_marker_camera.yml").string();
