@@ -9,7 +9,8 @@ packages=(
   cmake g++ make pkg-config
   libopencv-dev libopencv-contrib-dev libeigen3-dev nlohmann-json3-dev
   doctest-dev libcli11-dev libbenchmark-dev
-  libglfw3-dev libglm-dev libgl-dev libegl-dev libgl1-mesa-dri libegl-mesa0 libtinyobjloader-dev
+  libspdlog-dev
+  libglfw3-dev libglm-dev libgl-dev libopengl-dev libegl-dev libgl1-mesa-dri libegl-mesa0 libtinyobjloader-dev
   libapriltag-dev
   xvfb xauth
 )
@@ -28,7 +29,8 @@ fi
 build=${1:-build}
 shift || true
 jobs=$(nproc)
-if [ ! -f "$build/CMakeCache.txt" ] || [ $# -gt 0 ]; then
+# A configure that failed leaves a CMakeCache.txt but no build system: redo it then.
+if [ ! -f "$build/CMakeCache.txt" ] || [ ! -f "$build/Makefile" ] || [ $# -gt 0 ]; then
   cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
 fi
 cmake --build "$build" -j"$jobs" ${MXR_TARGETS:+--target $MXR_TARGETS}
