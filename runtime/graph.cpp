@@ -88,8 +88,17 @@ std::string type_of(const json& v) {
 
 }  // namespace
 
-GraphError::GraphError(std::vector<std::string> messages)
-    : Error(join_messages(messages)), messages_(std::move(messages)) {}
+GraphError::GraphError(std::vector<std::string> messages, std::vector<GraphProblem> problems)
+    : Error(join_messages(messages)), messages_(std::move(messages)), problems_(std::move(problems)) {}
+
+GraphError json_syntax_error(const json::parse_error& e, std::string_view text, const std::string& file) {
+  // e.byte is 1-based: the byte the parser stopped at.
+  TextPos p = position_of(text, e.byte == 0 ? 0 : e.byte - 1);
+  std::string what = e.what();
+  if (auto cut = what.find("parse error"); cut != std::string::npos) what = what.substr(cut);
+  return GraphError({file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col) + ": " + what},
+                    {{"", "", p.line, p.col, what}});
+}
 
 Params validate_params(const NodeSpec& spec, const json& given, const std::string& pointer,
                        std::vector<Diagnostic>& problems) {
@@ -136,16 +145,15 @@ class Loader {
     try {
       graph_.document = json::parse(text_.begin(), text_.end());
     } catch (const json::parse_error& e) {
-      // e.byte is 1-based: the byte the parser stopped at.
-      TextPos p = position_of(text_, e.byte == 0 ? 0 : e.byte - 1);
-      std::string what = e.what();
-      if (auto cut = what.find("parse error"); cut != std::string::npos) what = what.substr(cut);
-      throw GraphError({graph_.file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col) + ": " + what});
+      throw json_syntax_error(e, text_, graph_.file);
     }
     positions_.emplace(text_);
     apply_overrides(overrides);
     check();
-    if (!problems_.empty()) throw GraphError(format_all());
+    if (!problems_.empty() || !override_errors_.empty()) {
+      auto [messages, located] = format_all();
+      throw GraphError(std::move(messages), std::move(located));
+    }
     return std::move(graph_);
   }
 
@@ -516,8 +524,10 @@ class Loader {
     return graph_.file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col);
   }
 
-  std::vector<std::string> format_all() const {
+  std::pair<std::vector<std::string>, std::vector<GraphProblem>> format_all() const {
     std::vector<std::string> out = override_errors_;
+    std::vector<GraphProblem> located;
+    for (const std::string& e : override_errors_) located.push_back({"", "", 0, 0, e});
     std::vector<const Diagnostic*> sorted;
     for (const auto& d : problems_) sorted.push_back(&d);
     std::stable_sort(sorted.begin(), sorted.end(), [&](const Diagnostic* a, const Diagnostic* b) {
@@ -529,8 +539,10 @@ class Loader {
       if (!d->node_id.empty())
         where += "node '" + d->node_id + "'" + (d->node_type.empty() ? "" : " (" + d->node_type + ")") + ": ";
       out.push_back(where + d->message);
+      TextPos p = overridden_.count(d->pointer) ? TextPos{0, 0} : position(*d);
+      located.push_back({d->pointer, d->node_id, p.line, p.col, d->message});
     }
-    return out;
+    return {out, located};
   }
 
   std::string_view text_;

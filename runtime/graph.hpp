@@ -66,15 +66,29 @@ struct Graph {
   std::string output_type(Endpoint e) const;
 };
 
-// All problems of one graph file, already formatted with their location.
+// One problem of a graph file, located: what one line of GraphError::messages() says.
+struct GraphProblem {
+  std::string pointer;  // "/nodes/3/params/num_disparities"; "" for the whole file
+  std::string node;     // the node's id, "" when not about one node
+  int line = 0, col = 0;  // 1-based; 0 when the problem is in a --set, not the file
+  std::string message;  // the loader's message without its location
+};
+
+// All problems of one graph file, each formatted with its location (messages()) and as
+// the structure the editor shows on nodes and fields (problems(), in the same order).
 class GraphError : public Error {
  public:
-  explicit GraphError(std::vector<std::string> messages);
+  explicit GraphError(std::vector<std::string> messages, std::vector<GraphProblem> problems = {});
   const std::vector<std::string>& messages() const { return messages_; }
+  const std::vector<GraphProblem>& problems() const { return problems_; }
 
  private:
   std::vector<std::string> messages_;
+  std::vector<GraphProblem> problems_;
 };
+
+// A text that is not JSON, located at the byte the parser stopped at.
+GraphError json_syntax_error(const json::parse_error& e, std::string_view text, const std::string& file);
 
 // Overrides are "id.param=value": the value is parsed as JSON when it parses, else taken
 // as a string; it goes through the same checks as the file's own params.

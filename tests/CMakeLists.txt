@@ -14,7 +14,7 @@ function(mxr_add_test name)
                          PROPERTIES TIMEOUT 300)
 endfunction()
 
-foreach(area runtime io util extract body stereo marker interact eval render graphs cli)
+foreach(area runtime io util extract body stereo marker interact eval render graphs cli editor)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
