@@ -41,6 +41,7 @@ pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 # runtime/: packets, ports, specs, params, loader, scheduler. No OpenCV algorithms, no GL.
 add_library(mxr_runtime STATIC
   runtime/graph.cpp
+  runtime/graph_format.cpp
   runtime/json_pos.cpp
   runtime/node.cpp
   runtime/node_runner.cpp

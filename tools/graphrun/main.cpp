@@ -3,6 +3,7 @@
 //   graphrun run graphs/hand_ar.json --frames 300 --stats
 //   graphrun validate graphs/*.json
 //   graphrun describe stereo.block_match
+//   graphrun fmt graphs/*.json
 //
 // Exit codes: 0 success, 1 runtime failure, 2 invalid graph or usage.
 #include <CLI/CLI.hpp>
@@ -12,11 +13,13 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <thread>
 #include <unistd.h>
 
 #include "nodes/register_all.hpp"
 #include "runtime/graph.hpp"
+#include "runtime/graph_format.hpp"
 #include "runtime/scheduler.hpp"
 #include "runtime/schema.hpp"
 
@@ -155,6 +158,54 @@ int validate(const std::vector<std::string>& files) {
   return code;
 }
 
+std::string read_all(std::istream& in) {
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Rewrites each file in the canonical layout (runtime/graph_format.hpp); "-" formats
+// stdin to stdout. With `check`, writes nothing and names the files not in it (exit 1).
+int fmt(const std::vector<std::string>& files, bool check) {
+  int code = kOk;
+  for (const auto& f : files) {
+    std::string text;
+    if (f == "-") {
+      text = read_all(std::cin);
+    } else {
+      std::ifstream in(f, std::ios::binary);
+      if (!in) {
+        std::cerr << f << ": cannot open graph file\n";
+        code = kInvalid;
+        continue;
+      }
+      text = read_all(in);
+    }
+    std::string canonical;
+    try {
+      canonical = mxr::format_graph_text(text, f == "-" ? "<stdin>" : f);
+    } catch (const mxr::GraphError& e) {
+      for (const auto& m : e.messages()) std::cerr << m << '\n';
+      code = kInvalid;
+      continue;
+    }
+    if (f == "-" && !check) {
+      std::cout << canonical;
+    } else if (canonical != text) {
+      if (check) {
+        std::cerr << f << ": not in the canonical layout (graphrun fmt " << f << " rewrites it)\n";
+        if (code == kOk) code = kRuntimeFailure;
+      } else {
+        std::ofstream out(f, std::ios::binary | std::ios::trunc);
+        out << canonical;
+        if (!out) throw mxr::Error("cannot write '" + f + "'");
+        std::cerr << f << ": formatted\n";
+      }
+    }
+  }
+  return code;
+}
+
 int list_nodes(bool as_json) {
   const auto all = mxr::builtin_registry().all();
   if (as_json) {
@@ -248,6 +299,12 @@ int main(int argc, char** argv) {
   auto* validate_cmd = app.add_subcommand("validate", "check graph files without running them");
   validate_cmd->add_option("graphs", files, "graph files")->required();
 
+  std::vector<std::string> fmt_files;
+  bool fmt_check = false;
+  auto* fmt_cmd = app.add_subcommand("fmt", "rewrite graph files in the canonical layout (- : stdin to stdout)");
+  fmt_cmd->add_option("graphs", fmt_files, "graph files")->required();
+  fmt_cmd->add_flag("--check", fmt_check, "write nothing; name the files not in the layout, exit 1");
+
   bool as_json = false;
   auto* nodes_cmd = app.add_subcommand("nodes", "list node types");
   nodes_cmd->add_flag("--json", as_json, "as JSON");
@@ -278,6 +335,7 @@ int main(int argc, char** argv) {
   try {
     if (*run_cmd) return run(r);
     if (*validate_cmd) return validate(files);
+    if (*fmt_cmd) return fmt(fmt_files, fmt_check);
     if (*nodes_cmd) return list_nodes(as_json);
     if (*describe_cmd) return describe(type, as_json);
     if (*dot_cmd) return dot(dot_file);
