@@ -37,6 +37,7 @@ find_package(glm QUIET)
 find_package(tinyobjloader REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # runtime/: packets, ports, specs, params, loader, scheduler. No OpenCV algorithms, no GL.
 add_library(mxr_runtime STATIC
@@ -75,8 +76,10 @@ foreach(area ${MXR_AREAS})
   target_link_libraries(mxr_nodes PUBLIC mxr_${area})
 endforeach()
 
-add_executable(graphrun tools/graphrun/main.cpp)
-target_link_libraries(graphrun PRIVATE mxr_nodes CLI11::CLI11)
+add_executable(graphrun tools/graphrun/main.cpp tools/graphrun/serve.cpp)
+target_link_libraries(graphrun PRIVATE mxr_nodes CLI11::CLI11 PkgConfig::HTTPLIB)
+# `graphrun serve` serves the editor that scripts/setup.sh builds into web/dist.
+target_compile_definitions(graphrun PRIVATE MXR_WEB_DIR="${CMAKE_SOURCE_DIR}/web/dist")
 
 if(MXR_BUILD_TESTS)
   find_package(doctest REQUIRED)

@@ -13,6 +13,7 @@ packages=(
   libglfw3-dev libglm-dev libgl-dev libopengl-dev libegl-dev libgl1-mesa-dri libegl-mesa0 libtinyobjloader-dev
   libapriltag-dev
   xvfb xauth
+  libcpp-httplib-dev
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -4,6 +4,7 @@
 //   graphrun validate graphs/*.json
 //   graphrun describe stereo.block_match
 //   graphrun fmt graphs/*.json
+//   graphrun serve graphs/hand_ar.json      (the browser editor, http://127.0.0.1:8420/)
 //
 // Exit codes: 0 success, 1 runtime failure, 2 invalid graph or usage.
 #include <CLI/CLI.hpp>
@@ -22,6 +23,7 @@
 #include "runtime/graph_format.hpp"
 #include "runtime/scheduler.hpp"
 #include "runtime/schema.hpp"
+#include "tools/graphrun/serve.hpp"
 
 namespace {
 
@@ -305,6 +307,14 @@ int main(int argc, char** argv) {
   fmt_cmd->add_option("graphs", fmt_files, "graph files")->required();
   fmt_cmd->add_flag("--check", fmt_check, "write nothing; name the files not in the layout, exit 1");
 
+  mxr::serve::Options so;
+  so.web_dir = MXR_WEB_DIR;
+  auto* serve_cmd = app.add_subcommand("serve", "the browser editor on a graph file (loopback, port 8420)");
+  serve_cmd->add_option("graph", so.graph, "graph file to open (none: a new graph in this folder)");
+  serve_cmd->add_option("--port", so.port, "TCP port (0: any free one)")->check(CLI::Range(0, 65535));
+  serve_cmd->add_option("--host", so.host, "address to listen on; anything but loopback is logged as a warning");
+  serve_cmd->add_option("--web", so.web_dir, "the built front end")->capture_default_str();
+
   bool as_json = false;
   auto* nodes_cmd = app.add_subcommand("nodes", "list node types");
   nodes_cmd->add_flag("--json", as_json, "as JSON");
@@ -336,6 +346,7 @@ int main(int argc, char** argv) {
     if (*run_cmd) return run(r);
     if (*validate_cmd) return validate(files);
     if (*fmt_cmd) return fmt(fmt_files, fmt_check);
+    if (*serve_cmd) return mxr::serve::serve(so, mxr::builtin_registry(), g_interrupts);
     if (*nodes_cmd) return list_nodes(as_json);
     if (*describe_cmd) return describe(type, as_json);
     if (*dot_cmd) return dot(dot_file);

@@ -1,0 +1,366 @@
+// graphrun serve's API without a browser: every endpoint, the token, the Origin and Host
+// checks, and no file written outside the open file's folder.
+#include <doctest/doctest.h>
+#include <httplib.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "runtime/graph_format.hpp"
+
+extern char** environ;
+namespace fs = std::filesystem;
+using mxr::json;
+
+namespace {
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
+// `graphrun serve` on a scratch folder holding a copy of a graph, on a free port.
+class Served {
+ public:
+  // `graph`: a file under the repo to copy into SCRATCH/graphs/ and open ("" opens none).
+  explicit Served(const std::string& graph, std::vector<std::string> extra = {}) {
+    static int counter = 0;
+    dir_ = fs::temp_directory_path() / ("mxr_test_serve_" + std::to_string(getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "graphs");
+    std::vector<std::string> args = {GRAPHRUN, "serve", "--port", "0"};
+    if (!graph.empty()) {
+      file_ = dir_ / "graphs" / fs::path(graph).filename();
+      fs::copy_file(graph, file_);
+      args.push_back(file_.string());
+    }
+    for (auto& a : extra) args.push_back(std::move(a));
+    int pipefd[2];
+    REQUIRE(pipe(pipefd) == 0);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDERR_FILENO);
+    posix_spawn_file_actions_addclose(&actions, pipefd[0]);
+    posix_spawn_file_actions_addchdir_np(&actions, (dir_ / "graphs").c_str());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    REQUIRE(posix_spawn(&pid_, GRAPHRUN, &actions, nullptr, argv.data(), environ) == 0);
+    posix_spawn_file_actions_destroy(&actions);
+    close(pipefd[1]);
+    err_ = pipefd[0];
+    std::smatch m;
+    static const std::regex ready(R"(at http://127\.0\.0\.1:(\d+)/\n.*token for scripts[^:]*: ([0-9a-f]{32})\n)");
+    auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!std::regex_search(log_, m, ready)) {
+      REQUIRE_MESSAGE(std::chrono::steady_clock::now() < until, "graphrun serve printed no address: " << log_);
+      REQUIRE_MESSAGE(drain(200), "graphrun serve ended: " << log_);
+    }
+    port_ = std::stoi(m[1]);
+    token_ = m[2];
+  }
+  ~Served() {
+    kill(pid_, SIGINT);
+    while (drain(1000)) {
+    }
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    close(err_);
+    fs::remove_all(dir_);
+  }
+
+  // Reads what graphrun printed; false at end of file.
+  bool drain(int timeout_ms) {
+    pollfd p{err_, POLLIN, 0};
+    if (poll(&p, 1, timeout_ms) <= 0) return true;
+    char buf[4096];
+    ssize_t n = ::read(err_, buf, sizeof buf);
+    if (n <= 0) return false;
+    log_.append(buf, static_cast<std::size_t>(n));
+    return true;
+  }
+
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(20, 0);
+    return c;
+  }
+  httplib::Headers with_token() const { return {{"X-MXR-Token", token_}}; }
+
+  const fs::path& dir() const { return dir_; }
+  const fs::path& file() const { return file_; }
+  const std::string& token() const { return token_; }
+  int port() const { return port_; }
+  std::string log() {
+    drain(0);
+    return log_;
+  }
+
+ private:
+  fs::path dir_, file_;
+  pid_t pid_ = -1;
+  int err_ = -1, port_ = 0;
+  std::string token_, log_;
+};
+
+std::string percent_encoded(const std::string& s) {
+  std::string out;
+  char hex[4];
+  for (unsigned char ch : s) {
+    if (std::isalnum(ch) || ch == '.' || ch == '_' || ch == '-') {
+      out += static_cast<char>(ch);
+    } else {
+      std::snprintf(hex, sizeof hex, "%%%02X", ch);
+      out += hex;
+    }
+  }
+  return out;
+}
+
+json body(const httplib::Result& r) {
+  REQUIRE(r);
+  return json::parse(r->body);
+}
+
+}  // namespace
+
+TEST_CASE("serve: GET /api/nodes gives every node type's describe object and the port type hierarchy" * doctest::timeout(120)) {
+  Served s("graphs/hand_ar.json");
+  auto r = s.client().Get("/api/nodes");
+  REQUIRE(r);
+  CHECK(r->status == 200);
+  json j = json::parse(r->body);
+  REQUIRE(j["types"].is_array());
+  CHECK(j["types"].size() >= 30);
+  bool seen_bm = false, seen_typed_output = false;
+  for (const json& t : j["types"]) {
+    for (const char* key : {"type", "doc", "inputs", "outputs", "params"}) CHECK(t.contains(key));
+    if (t["type"] == "stereo.block_match") {
+      seen_bm = true;
+      bool block_size = false;
+      for (const json& p : t["params"])
+        if (p["name"] == "block_size") {
+          block_size = true;
+          CHECK(p["min"] == 5);
+          CHECK(p["max"].is_number());
+          CHECK(p["type"] == "int");
+          CHECK(p["unit"] == "px");
+        }
+      CHECK(block_size);
+    }
+    for (const json& o : t["outputs"])
+      if (!o["type_param"].is_null()) {
+        seen_typed_output = true;
+        CHECK(o["type_by_value"].is_object());
+      }
+  }
+  CHECK(seen_bm);
+  CHECK(seen_typed_output);
+  std::map<std::string, json> parents;
+  for (const json& p : j["port_types"]) parents[p["name"]] = p["parent"];
+  CHECK(parents.at("mask") == "image.gray8");
+  CHECK(parents.at("image.gray8") == "image");
+  CHECK(parents.at("disparity").is_null());
+  CHECK(j["any"] == "any");
+}
+
+TEST_CASE("serve: GET /api/graph is the file as on disk; PUT writes it back in the canonical layout" * doctest::timeout(120)) {
+  Served s("graphs/hand_ar.json");
+  std::string original = read(s.file());
+  auto c = s.client();
+  auto got = c.Get("/api/graph");
+  REQUIRE(got);
+  CHECK(got->status == 200);
+  CHECK(got->body == original);
+
+  // The same document in another layout (what a browser's JSON.stringify sends).
+  std::string compact = json::parse(original).dump();
+  auto put = c.Put("/api/graph", s.with_token(), compact, "application/json");
+  REQUIRE(put);
+  CHECK(put->status == 200);
+  CHECK(body(put)["file"] == "hand_ar.json");
+  CHECK(body(put)["bytes"] == original.size());
+  CHECK(read(s.file()) == original);
+
+  // An edit lands in the canonical layout.
+  json doc = json::parse(original);
+  doc["name"] = "hand_ar_edited";
+  REQUIRE(c.Put("/api/graph", s.with_token(), doc.dump(), "application/json")->status == 200);
+  CHECK(read(s.file()) == mxr::format_graph(doc));
+  CHECK(c.Get("/api/graph")->body == mxr::format_graph(doc));
+
+  // A body that is not JSON is refused with where, and writes nothing.
+  auto bad = c.Put("/api/graph", s.with_token(), "{\"nodes\": [1,]}", "application/json");
+  REQUIRE(bad);
+  CHECK(bad->status == 400);
+  CHECK(body(bad)["error"].get<std::string>().find("hand_ar.json:1:14: parse error") == 0);
+  CHECK(body(bad)["errors"][0]["line"] == 1);
+  CHECK(read(s.file()) == mxr::format_graph(doc));
+}
+
+TEST_CASE("serve: a change without the session's token is refused (401) and writes nothing" * doctest::timeout(120)) {
+  Served s("graphs/test_pattern.json");
+  std::string original = read(s.file());
+  auto c = s.client();
+  std::string doc = R"({"format": "mxr.graph", "version": 1, "nodes": []})";
+  auto none = c.Put("/api/graph", doc, "application/json");
+  REQUIRE(none);
+  CHECK(none->status == 401);
+  auto wrong = c.Put("/api/graph", {{"X-MXR-Token", std::string(32, '0')}}, doc, "application/json");
+  REQUIRE(wrong);
+  CHECK(wrong->status == 401);
+  CHECK(c.Post("/api/validate", doc, "application/json")->status == 401);
+  CHECK(c.Post("/api/run", doc, "application/json")->status == 401);
+  CHECK(c.Post("/api/stop", "", "application/json")->status == 401);
+  CHECK(read(s.file()) == original);
+  // The token opens them.
+  CHECK(c.Post("/api/validate", s.with_token(), doc, "application/json")->status == 200);
+}
+
+TEST_CASE("serve: requests from another Origin, or naming another Host, are refused (403)" * doctest::timeout(120)) {
+  Served s("graphs/test_pattern.json");
+  std::string original = read(s.file());
+  auto c = s.client();
+  std::string self = "http://127.0.0.1:" + std::to_string(s.port());
+  httplib::Headers evil = {{"Origin", "http://evil.example"}, {"X-MXR-Token", s.token()}};
+  auto put = c.Put("/api/graph", evil, "{}", "application/json");
+  REQUIRE(put);
+  CHECK(put->status == 403);
+  CHECK(body(put)["error"] == "requests from http://evil.example are refused");
+  CHECK(c.Get("/api/graph", {{"Origin", "http://evil.example"}})->status == 403);
+  CHECK(c.Get("/api/graph", {{"Origin", "http://localhost:" + std::to_string(s.port() + 1)}})->status == 403);
+  CHECK(read(s.file()) == original);
+  // DNS rebinding: a page from evil.example whose name now resolves to 127.0.0.1.
+  auto rebound = c.Get("/api/graph", {{"Host", "evil.example:" + std::to_string(s.port())}});
+  REQUIRE(rebound);
+  CHECK(rebound->status == 403);
+  // The server's own origin, under each loopback name.
+  CHECK(c.Get("/api/graph", {{"Origin", self}})->status == 200);
+  std::string localhost = "localhost:" + std::to_string(s.port());
+  CHECK(c.Get("/api/graph", {{"Host", localhost}, {"Origin", "http://" + localhost}})->status == 200);
+}
+
+TEST_CASE("serve: PUT ?file= writes only a new NAME.json beside the open file" * doctest::timeout(120)) {
+  Served s("graphs/test_pattern.json");
+  auto c = s.client();
+  std::string doc = R"({"format": "mxr.graph", "version": 1, "nodes": []})";
+  write(s.dir() / "graphs" / "other.json", "{}\n");
+  for (std::string name : {"../escape.json", "/tmp/escape.json", "sub/x.json", "..%2Fescape.json", ".hidden.json",
+                                  "notes.txt", ".json", "a\\b.json"}) {
+    CAPTURE(name);
+    auto r = c.Put("/api/graph?file=" + percent_encoded(name), s.with_token(), doc, "application/json");
+    REQUIRE(r);
+    CHECK(r->status == 403);
+  }
+  CHECK(!fs::exists(s.dir() / "escape.json"));
+  CHECK(!fs::exists("/tmp/escape.json"));
+  auto exists = c.Put("/api/graph?file=other.json", s.with_token(), doc, "application/json");
+  REQUIRE(exists);
+  CHECK(exists->status == 409);
+  CHECK(read(s.dir() / "graphs" / "other.json") == "{}\n");
+
+  auto created = c.Put("/api/graph?file=mine.json", s.with_token(), doc, "application/json");
+  REQUIRE(created);
+  CHECK(created->status == 200);
+  CHECK(read(s.dir() / "graphs" / "mine.json") == mxr::format_graph(json::parse(doc)));
+  // The new file is the open one now: GET reads it, a plain PUT writes it.
+  CHECK(body(c.Get("/api/session"))["file"] == "mine.json");
+  CHECK(c.Get("/api/graph")->body == read(s.dir() / "graphs" / "mine.json"));
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(s.dir() / "graphs")) left.push_back(e.path().filename().string());
+  std::sort(left.begin(), left.end());
+  CHECK(left == std::vector<std::string>{"mine.json", "other.json", "test_pattern.json"});
+}
+
+TEST_CASE("serve: with no graph, GET /api/graph is 404 and the first save names a file in the current folder" * doctest::timeout(120)) {
+  Served s("");
+  auto c = s.client();
+  CHECK(body(c.Get("/api/session"))["file"].is_null());
+  CHECK(c.Get("/api/graph")->status == 404);
+  std::string doc = R"({"format": "mxr.graph", "version": 1, "nodes": []})";
+  CHECK(c.Put("/api/graph", s.with_token(), doc, "application/json")->status == 400);
+  CHECK(c.Put("/api/graph?file=new.json", s.with_token(), doc, "application/json")->status == 200);
+  CHECK(fs::exists(s.dir() / "graphs" / "new.json"));
+}
+
+TEST_CASE("serve: POST /api/validate gives the loader's problems as {pointer, node, line, col, message}" * doctest::timeout(120)) {
+  Served s("graphs/hand_ar.json");
+  auto c = s.client();
+  json doc = json::parse(read(s.file()));
+  auto ok = c.Post("/api/validate", s.with_token(), doc.dump(), "application/json");
+  REQUIRE(ok);
+  CHECK(ok->status == 200);
+  CHECK(body(ok) == json::parse(R"({"errors": []})"));
+
+  doc["nodes"][1]["params"]["block_size"] = 4;    // disparity: out of range
+  doc["nodes"][1]["params"]["num_disparities"] = 60;  // not a multiple of 16
+  doc["edges"][0]["from"] = "cam.truth";              // spheres3d into an image input
+  auto r = c.Post("/api/validate", s.with_token(), doc.dump(), "application/json");
+  REQUIRE(r);
+  json errors = body(r)["errors"];
+  REQUIRE(errors.size() == 3);
+  // Where each would be in the saved file (its canonical layout), in that order.
+  std::string saved = mxr::format_graph(doc);
+  std::vector<std::string> lines;
+  for (std::istringstream in(saved); lines.emplace_back(), std::getline(in, lines.back());) {
+  }
+  CHECK(errors[0]["pointer"] == "/nodes/1/params/num_disparities");
+  CHECK(errors[0]["node"] == "disparity");
+  CHECK(errors[0]["message"] == "must be a multiple of 16 (got 60)");
+  CHECK(errors[1]["pointer"] == "/nodes/1/params/block_size");
+  CHECK(errors[1]["message"].get<std::string>().rfind("must be in [5, ", 0) == 0);
+  CHECK(errors[1]["message"].get<std::string>().find("(got 4)") != std::string::npos);
+  CHECK(errors[2]["pointer"] == "/edges/0");
+  CHECK(errors[2]["message"].get<std::string>().rfind("type mismatch: cam.truth gives 'spheres3d', disparity.left expects '", 0) == 0);
+  int line = errors[1]["line"], col = errors[1]["col"];
+  CHECK(lines.at(line - 1).substr(col - 1, 1) == "4");
+  CHECK(lines.at(errors[0]["line"].get<int>() - 1).find("\"num_disparities\": 60") != std::string::npos);
+
+  auto syntax = c.Post("/api/validate", s.with_token(), "{\"nodes\": ", "application/json");
+  REQUIRE(syntax);
+  CHECK(body(syntax)["errors"].size() == 1);
+  CHECK(body(syntax)["errors"][0]["line"] == 1);
+}
+
+TEST_CASE("serve: GET / is the editor's page with the session's token in it" * doctest::timeout(120)) {
+  fs::path web = fs::temp_directory_path() / ("mxr_test_serve_web_" + std::to_string(getpid()));
+  fs::create_directories(web / "assets");
+  write(web / "index.html", "<meta name=\"mxr-token\" content=\"__MXR_TOKEN__\"><script src=\"./assets/app.js\"></script>");
+  write(web / "assets" / "app.js", "console.log('editor')");
+  {
+    Served s("graphs/test_pattern.json", {"--web", web.string()});
+    auto c = s.client();
+    auto page = c.Get("/");
+    REQUIRE(page);
+    CHECK(page->status == 200);
+    CHECK(page->body == "<meta name=\"mxr-token\" content=\"" + s.token() + "\"><script src=\"./assets/app.js\"></script>");
+    auto js = c.Get("/assets/app.js");
+    REQUIRE(js);
+    CHECK(js->body == "console.log('editor')");
+    CHECK(c.Get("/assets/../index.html")->status != 200);
+    CHECK(c.Get("/assets/../../graphs/test_pattern.json")->status != 200);
+  }
+  fs::remove_all(web);
+  {
+    Served s("graphs/test_pattern.json", {"--web", (web / "absent").string()});
+    auto page = s.client().Get("/");
+    REQUIRE(page);
+    CHECK(page->body.find("not built") != std::string::npos);
+    CHECK(s.log().find("no front end in") != std::string::npos);
+  }
+}
