@@ -13,8 +13,12 @@ packages=(
   libglfw3-dev libglm-dev libgl-dev libopengl-dev libegl-dev libgl1-mesa-dri libegl-mesa0 libtinyobjloader-dev
   libapriltag-dev
   xvfb xauth
-  libcpp-httplib-dev
+  libcpp-httplib-dev chromium
 )
+# The editor's front end (web/) builds with Node and npm. Debian's nodejs and npm only
+# where either is missing: a nodesource nodejs bundles npm, and Debian's npm conflicts
+# with it.
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -35,3 +39,14 @@ if [ ! -f "$build/CMakeCache.txt" ] || [ ! -f "$build/Makefile" ] || [ $# -gt 0 
   cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
 fi
 cmake --build "$build" -j"$jobs" ${MXR_TARGETS:+--target $MXR_TARGETS}
+
+# The editor's front end (web/dist, served by graphrun serve): installed from
+# web/package-lock.json when that changed, built when a source is newer than the build.
+if [ ! -f web/node_modules/.package-lock.json ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
+  echo "setup: npm ci in web/" >&2
+  (cd web && npm ci --no-audit --no-fund --loglevel=error)
+fi
+if [ ! -f web/dist/index.html ] || [ -n "$(find web/src web/index.html web/vite.config.js web/package-lock.json -newer web/dist/index.html | head -1)" ]; then
+  echo "setup: building the editor (web/dist)" >&2
+  (cd web && npm run --silent build -- --logLevel warn)
+fi

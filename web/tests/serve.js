@@ -1,0 +1,48 @@
+// Starts `graphrun serve` on a copy of a graph in a scratch folder, on a free port, and
+// reads the address and the token it prints.
+import { spawn } from 'node:child_process';
+import { copyFileSync, mkdirSync, mkdtempSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { basename, join, resolve } from 'node:path';
+
+export const REPO = resolve(new URL('../..', import.meta.url).pathname);
+export const GRAPHRUN = process.env.GRAPHRUN || join(REPO, 'build/bin/graphrun');
+
+// Copies `graph` (relative to the repo) to SCRATCH/graphs/, beside an empty out/, and
+// serves it from SCRATCH (the graph's own `out/...` paths land there).
+export async function serve(graph, { webDir } = {}) {
+  const scratch = mkdtempSync(join(tmpdir(), 'mxr-editor-'));
+  mkdirSync(join(scratch, 'graphs'));
+  const file = join(scratch, 'graphs', basename(graph));
+  copyFileSync(join(REPO, graph), file);
+  const args = ['serve', join('graphs', basename(graph)), '--port', '0'];
+  if (webDir) args.push('--web', webDir);
+  const proc = spawn(GRAPHRUN, args, { cwd: scratch, stdio: ['ignore', 'pipe', 'pipe'] });
+  let log = '';
+  const ready = new Promise((ok, fail) => {
+    const timer = setTimeout(() => fail(new Error(`graphrun serve printed no address in 20 s:\n${log}`)), 20000);
+    proc.stderr.on('data', (chunk) => {
+      log += chunk;
+      const url = /editing .* at (http:\/\/\S+\/)/.exec(log), token = /token for scripts .*: ([0-9a-f]+)/.exec(log);
+      if (url && token) {
+        clearTimeout(timer);
+        ok({ url: url[1], token: token[1] });
+      }
+    });
+    proc.on('exit', (code) => fail(new Error(`graphrun serve exited (${code}):\n${log}`)));
+  });
+  const { url, token } = await ready;
+  return {
+    url,
+    token,
+    file,
+    scratch,
+    log: () => log,
+    async stop() {
+      if (proc.exitCode !== null) return proc.exitCode;
+      const exited = new Promise((ok) => proc.on('exit', (code) => ok(code)));
+      proc.kill('SIGINT');
+      return exited;
+    },
+  };
+}
