@@ -73,9 +73,16 @@ void write_file_atomically(const fs::path& target, const std::string& text) {
   fs::rename(tmp, target);
 }
 
+// cpp-httplib compresses exactly "application/json", "application/javascript" and text/*
+// with brotli at its highest quality whenever the browser accepts it: 40 s for the editor's
+// 1.8 MB script on a busy 2-core machine, for a loopback connection. These spellings of the
+// same types are sent as they are.
+constexpr const char* kJson = "application/json; charset=utf-8";
+constexpr const char* kJavaScript = "application/javascript; charset=utf-8";
+
 void reply(httplib::Response& res, int status, const json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  res.set_content(body.dump(), kJson);
 }
 
 void refuse(httplib::Response& res, int status, const std::string& message) {
@@ -185,7 +192,7 @@ class Server {
     http_.set_keep_alive_timeout(1);
     http_.set_pre_routing_handler([this](const auto& req, auto& res) { return guard(req, res); });
     http_.Get("/", [this](const auto&, auto& res) { index(res); });
-    http_.set_mount_point("/assets", (fs::path(options_.web_dir) / "assets").string());
+    http_.Get(R"(/assets/([A-Za-z0-9_.-]+))", [this](const auto& req, auto& res) { asset(req.matches[1], res); });
     http_.Get("/api/session", [this](const auto&, auto& res) { reply(res, 200, session()); });
     http_.Get("/api/nodes", [this](const auto&, auto& res) { reply(res, 200, nodes()); });
     http_.Get("/api/graph", [this](const auto&, auto& res) { get_graph(res); });
@@ -218,6 +225,16 @@ class Server {
     res.set_content(html, "text/html");
   }
 
+  // The front end's build output: web/dist/assets/NAME, NAME without a '/'.
+  void asset(const std::string& name, httplib::Response& res) const {
+    fs::path p = fs::path(options_.web_dir) / "assets" / name;
+    if (name.find("..") != std::string::npos || !fs::is_regular_file(p)) return refuse(res, 404, "no asset '" + name + "'");
+    std::string ext = p.extension().string();
+    const char* type = ext == ".js" ? kJavaScript : ext == ".css" ? "text/css" : ext == ".svg" ? "image/svg+xml" : "application/octet-stream";
+    res.set_header("Cache-Control", "max-age=31536000, immutable");  // Vite names them by content hash
+    res.set_content(read_file(p), type);
+  }
+
   json session() const {
     std::lock_guard lock(mutex_);
     // runs: whether this server runs graphs (the run API comes with runtime/pipeline.hpp).
@@ -243,7 +260,7 @@ class Server {
     std::lock_guard lock(mutex_);
     if (file_.empty()) return refuse(res, 404, "no graph file is open: PUT /api/graph?file=NAME.json saves a new one");
     res.set_header("Cache-Control", "no-store");
-    res.set_content(read_file(file_), "application/json");
+    res.set_content(read_file(file_), kJson);
   }
 
   // "name.json" in the open file's folder: no other folder, no hidden file.
