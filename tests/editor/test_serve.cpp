@@ -75,7 +75,7 @@ class Served {
     token_ = m[2];
   }
   ~Served() {
-    kill(pid_, SIGINT);
+    kill(pid_, SIGTERM);  // as SIGINT, which a shell may have left ignored
     while (drain(1000)) {
     }
     int status = 0;

@@ -41,7 +41,7 @@ export async function serve(graph, { webDir } = {}) {
     async stop() {
       if (proc.exitCode !== null) return proc.exitCode;
       const exited = new Promise((ok) => proc.on('exit', (code) => ok(code)));
-      proc.kill('SIGINT');
+      proc.kill('SIGTERM'); // graphrun drains on it as on SIGINT, which a shell may leave ignored
       return exited;
     },
   };
