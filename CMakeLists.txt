@@ -44,6 +44,7 @@ add_library(mxr_runtime STATIC
   runtime/graph.cpp
   runtime/graph_format.cpp
   runtime/json_pos.cpp
+  runtime/log.cpp
   runtime/node.cpp
   runtime/node_runner.cpp
   runtime/params.cpp
@@ -54,7 +55,7 @@ add_library(mxr_runtime STATIC
   runtime/stats.cpp
 )
 target_include_directories(mxr_runtime PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads)
 
 # nodes/: one folder per area; each adds its sources to mxr_nodes.
 # The value types shared by nodes and the renderer (nodes/types.hpp).

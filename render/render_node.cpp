@@ -16,8 +16,7 @@ std::string rgb_rule(const json& v) {
   return "";
 }
 
-glm::vec3 rgb(const Params& params, const std::string& name) {
-  const auto v = params.numbers(name);
+glm::vec3 rgb(const std::vector<double>& v) {
   return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
 }
 
@@ -34,38 +33,50 @@ NodeSpec RenderScene::spec() {
       .optional_input(kEvents, "events", "collisions: touched objects are highlighted")
       .latest_input(kRig, "rig", "stereo rig: each eye gets its own camera's K and pose")
       .output(kImage, "image.bgr8", "the rendered frame, read back (both eyes in one image)")
-      .param("width", ParamKind::Int, 640, "eye image width").range(16, 8192).unit("px")
-      .param("height", ParamKind::Int, 480, "eye image height").range(16, 8192).unit("px")
-      .param("fx", ParamKind::Float, 525.0, "focal length x (used when no rig)").range(1, {}).unit("px")
-      .param("fy", ParamKind::Float, 525.0, "focal length y (used when no rig)").range(1, {}).unit("px")
-      .param("cx", ParamKind::Float, 319.5, "principal point x, OpenCV pixel centres").unit("px")
-      .param("cy", ParamKind::Float, 239.5, "principal point y, OpenCV pixel centres").unit("px")
-      .param("near", ParamKind::Float, 0.01, "near clipping depth").range(1e-6, {}).unit("m")
-      .param("far", ParamKind::Float, 100.0, "far clipping depth").range(1e-6, {}).unit("m")
-      .param("stereo", ParamKind::String, "mono", "eye layout")
+      .param(kWidth, 640, "eye image width").range(16, 8192).unit("px")
+      .param(kHeight, 480, "eye image height").range(16, 8192).unit("px")
+      .param(kFx, 525.0, "focal length x (used when no rig)").range(1, {}).unit("px")
+      .param(kFy, 525.0, "focal length y (used when no rig)").range(1, {}).unit("px")
+      .param(kCx, 319.5, "principal point x, OpenCV pixel centres").unit("px")
+      .param(kCy, 239.5, "principal point y, OpenCV pixel centres").unit("px")
+      .param(kNear, 0.01, "near clipping depth").range(1e-6, {}).unit("m")
+      .param(kFar, 100.0, "far clipping depth").range(1e-6, {}).unit("m")
+      .rule(kFar, "near < far", [](const Params& p) {
+        return p.get(kFar) > p.get(kNear) ? std::string()
+                                          : "must be beyond near (got " + json(p.get(kFar)).dump() + " m, near is " +
+                                                json(p.get(kNear)).dump() + " m)";
+      })
+      .param(kStereo, "mono", "eye layout")
       .choices(stereo_mode_names())
-      .param("interaxial", ParamKind::Float, 0.065,
+      .param(kInteraxial, 0.065,
              "off-axis stereo (no rig): distance B between the virtual eyes")
       .range(0, {}).unit("m")
-      .param("screen_depth", ParamKind::Float, 1.0,
+      .param(kScreenDepth, 1.0,
              "off-axis stereo (no rig): depth S where parallax is 0")
       .range(1e-6, {}).unit("m")
-      .param("objects", ParamKind::Json, json::array(), "the scene: list of objects (render/scene.hpp)")
-      .check(check_scene)
-      .param("window", ParamKind::Bool, false, "show a window (GLFW); else render headless (EGL)")
-      .param("title", ParamKind::String, "mxr", "window title")
-      .param("background", ParamKind::FloatArray, json::array({0, 0, 0}),
-             "RGB 0..1 where no video is")
+      .param(kObjects, json::array(), "the scene: list of objects (render/scene.hpp); meshes relative to the graph file")
+      .rule(kObjects, "a valid scene", [](const Params& p) { return check_scene(p.get(kObjects), p.base_dir()); })
+      .param(kWindow, false, "show a window (GLFW); else render headless (EGL)")
+      .param(kTitle, "mxr", "window title")
+      .param(kBackground, {0, 0, 0}, "RGB 0..1 where no video is")
       .check(rgb_rule)
-      .param("hand_colour", ParamKind::FloatArray, json::array({0.2, 0.6, 1.0}),
-             "RGB 0..1 of the hand spheres")
+      .param(kHandColour, {0.2, 0.6, 1.0}, "RGB 0..1 of the hand spheres")
       .check(rgb_rule)
-      .param("hand_alpha", ParamKind::Float, 0.5, "opacity of the hand spheres").range(0, 1)
-      .param("blob_colour", ParamKind::FloatArray, json::array({0, 1, 0}),
-             "RGB 0..1 of the blob boxes")
+      .param(kHandAlpha, 0.5, "opacity of the hand spheres").range(0, 1)
+      .param(kBlobColour, {0, 1, 0}, "RGB 0..1 of the blob boxes")
       .check(rgb_rule)
-      .param("read_back", ParamKind::Bool, true,
-             "read each frame back and send it on `image` (off: window only)");
+      .param(kReadBack, true, "read each frame back and send it on `image` (off: window only)")
+      .rule(kReadBack, "a window, or read_back", [](const Params& p) {
+        return p.get(kWindow) || p.get(kReadBack)
+                   ? std::string()
+                   : "window=false and read_back=false: the render would go nowhere; set one of them";
+      })
+      .rule(kStereo, "quad_buffer needs a window", [](const Params& p) {
+        return p.get(kWindow) || parse_stereo_mode(p.get(kStereo)) != StereoMode::QuadBuffer
+                   ? std::string()
+                   : "'quad_buffer' needs a window with a quad-buffered (stereo) OpenGL context, and "
+                     "headless rendering has none; use side_by_side, top_bottom or anaglyph";
+      });
 }
 
 RenderScene::RenderScene() = default;
@@ -73,33 +84,23 @@ RenderScene::~RenderScene() = default;
 
 void RenderScene::open(const Params& params, OpenContext& ctx) {
   RenderOptions options;
-  options.eye_size = {static_cast<int>(params.integer("width")),
-                      static_cast<int>(params.integer("height"))};
-  options.mode = parse_stereo_mode(params.str("stereo"));
-  options.near = params.number("near");
-  options.far = params.number("far");
-  if (options.far <= options.near)
-    throw Error("far (" + std::to_string(options.far) + " m) must be beyond near (" +
-                std::to_string(options.near) + " m)");
-  options.background = rgb(params, "background");
-  options.hand_colour = rgb(params, "hand_colour");
-  options.hand_alpha = static_cast<float>(params.number("hand_alpha"));
-  options.blob_colour = rgb(params, "blob_colour");
-  const Intrinsics camera{params.number("fx"), params.number("fy"), params.number("cx"),
-                          params.number("cy"), options.eye_size.width, options.eye_size.height};
-  read_back_ = params.flag("read_back");
-  const bool window = params.flag("window");
-  if (!window && !read_back_)
-    throw Error("window=false and read_back=false: the render would go nowhere; set one of them");
-  if (!window && options.mode == StereoMode::QuadBuffer)
-    throw Error("stereo 'quad_buffer' needs a window with a quad-buffered (stereo) OpenGL "
-                "context, and headless rendering has none; use side_by_side, top_bottom or "
-                "anaglyph");
+  options.eye_size = {params.get(kWidth), params.get(kHeight)};
+  options.mode = parse_stereo_mode(params.get(kStereo));
+  options.near = params.get(kNear);
+  options.far = params.get(kFar);
+  options.background = rgb(params.get(kBackground));
+  options.hand_colour = rgb(params.get(kHandColour));
+  options.hand_alpha = static_cast<float>(params.get(kHandAlpha));
+  options.blob_colour = rgb(params.get(kBlobColour));
+  const Intrinsics camera{params.get(kFx), params.get(kFy), params.get(kCx),
+                          params.get(kCy), options.eye_size.width, options.eye_size.height};
+  read_back_ = params.get(kReadBack);
+  const bool window = params.get(kWindow);
 
-  std::vector<SceneObject> scene = parse_scene(params.raw("objects"));
+  std::vector<SceneObject> scene = parse_scene(params.get(kObjects), params.base_dir());
   highlighted_.assign(scene.size(), false);
   context_ = window ? GlContext::window(output_size(options.mode, options.eye_size),
-                                        params.str("title") + " (" + ctx.node_id() + ")",
+                                        params.get(kTitle) + " (" + ctx.node_id() + ")",
                                         options.mode == StereoMode::QuadBuffer)
                     : GlContext::headless();
   renderer_ = std::make_unique<Renderer>(options, std::move(scene));
@@ -107,7 +108,7 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
   // Without a rig: the params' camera, or off-axis eyes around it (2.6.2).
   const EyeCamera centre{camera, glm::dmat4(1.0)};
   eyes_ = eye_count(options.mode) == 2
-              ? off_axis_eyes(camera, params.number("interaxial"), params.number("screen_depth"))
+              ? off_axis_eyes(camera, params.get(kInteraxial), params.get(kScreenDepth))
               : std::array<EyeCamera, 2>{centre, centre};
 }
 

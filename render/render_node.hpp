@@ -44,8 +44,16 @@ namespace mxr::render {
 class GlContext;
 class Renderer;
 
-class RenderScene : public Node {
+class RenderScene : public NodeBase<RenderScene> {
  public:
+  static inline const Param<int> kWidth{"width"}, kHeight{"height"};
+  static inline const Param<double> kFx{"fx"}, kFy{"fy"}, kCx{"cx"}, kCy{"cy"}, kNear{"near"}, kFar{"far"},
+      kInteraxial{"interaxial"}, kScreenDepth{"screen_depth"}, kHandAlpha{"hand_alpha"};
+  static inline const Param<std::string> kStereo{"stereo"}, kTitle{"title"};
+  static inline const Param<json> kObjects{"objects"};
+  static inline const Param<bool> kWindow{"window"}, kReadBack{"read_back"};
+  static inline const Param<std::vector<double>> kBackground{"background"}, kHandColour{"hand_colour"},
+      kBlobColour{"blob_colour"};
   static constexpr In<cv::Mat> kVideo{0, "video"};
   static constexpr In<cv::Mat> kVideoRight{1, "video_right"};
   static constexpr In<Markers> kMarkers{2, "markers"};

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "runtime/error.hpp"
+#include "runtime/params.hpp"
 
 namespace mxr::render {
 
@@ -42,7 +43,7 @@ glm::vec3 colour_field(const json& v, const std::string& where) {
   return glm::vec3(c);
 }
 
-SceneObject parse_object(const json& o, std::size_t index) {
+SceneObject parse_object(const json& o, std::size_t index, const std::string& base_dir) {
   const std::string where = "objects[" + std::to_string(index) + "]";
   if (!o.is_object()) throw Error(where + ": must be an object (got " + o.dump() + ")");
   for (const auto& [key, value] : o.items())
@@ -68,11 +69,10 @@ SceneObject parse_object(const json& o, std::size_t index) {
   if (obj.shape == Shape::Mesh) {
     if (!o.contains("mesh") || !o["mesh"].is_string())
       throw Error(where + ".mesh: shape \"mesh\" needs the path of an OBJ file");
-    obj.mesh = o["mesh"].get<std::string>();
+    obj.mesh = resolve_input_path(o["mesh"].get<std::string>(), base_dir);
     std::error_code ec;
     if (!std::filesystem::is_regular_file(obj.mesh, ec))
-      throw Error(where + ".mesh: no such file \"" + obj.mesh + "\" (relative to " +
-                  std::filesystem::current_path().string() + ")");
+      throw Error(where + ".mesh: no such file \"" + obj.mesh + "\"");
   } else if (o.contains("mesh")) {
     throw Error(where + ".mesh: only for shape \"mesh\" (shape is \"" + shape + "\")");
   }
@@ -109,12 +109,12 @@ glm::dmat4 SceneObject::local() const {
   return glm::scale(M, scale);
 }
 
-std::vector<SceneObject> parse_scene(const json& objects) {
+std::vector<SceneObject> parse_scene(const json& objects, const std::string& base_dir) {
   if (!objects.is_array()) throw Error("objects: must be an array of objects (got " + objects.dump() + ")");
   std::vector<SceneObject> scene;
   std::set<std::string> names;
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    scene.push_back(parse_object(objects[i], i));
+    scene.push_back(parse_object(objects[i], i, base_dir));
     if (!names.insert(scene.back().name).second)
       throw Error("objects[" + std::to_string(i) + "].name: \"" + scene.back().name +
                   "\" is used twice (events name objects, so names are unique)");
@@ -122,9 +122,9 @@ std::vector<SceneObject> parse_scene(const json& objects) {
   return scene;
 }
 
-std::string check_scene(const json& objects) {
+std::string check_scene(const json& objects, const std::string& base_dir) {
   try {
-    parse_scene(objects);
+    parse_scene(objects, base_dir);
   } catch (const Error& e) {
     return e.what();
   }

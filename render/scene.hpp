@@ -6,7 +6,7 @@
 //    "colour": [0.9, 0.2, 0.2], "highlight": [1, 1, 0], "lit": true}
 //
 // shape: cube | sphere | arrow | plane | axes | mesh (then "mesh": "path/to/file.obj",
-// relative to the working directory). Every primitive fits the unit cube centred on its
+// relative to the graph file's folder). Every primitive fits the unit cube centred on its
 // origin (an arrow points along +x, a plane lies in z = 0, axes run 0..1 along x, y, z),
 // so `scale` is the object's size in metres. `marker`: the id whose pose carries the
 // object (marker frame: x right, y down, z into the marker, so z < 0 is in front of it);
@@ -42,9 +42,9 @@ struct SceneObject {
 
 // Parses and checks the `objects` param; throws mxr::Error naming the object and field
 // ("objects[2].shape: must be one of cube, sphere, ... (got "cone")"). Mesh files must exist.
-std::vector<SceneObject> parse_scene(const json& objects);
+std::vector<SceneObject> parse_scene(const json& objects, const std::string& base_dir = "");
 
 // The same checks as a spec rule: "" when fine, else the message.
-std::string check_scene(const json& objects);
+std::string check_scene(const json& objects, const std::string& base_dir = "");
 
 }  // namespace mxr::render

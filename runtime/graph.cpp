@@ -5,6 +5,7 @@
 #include <functional>
 #include <optional>
 #include <tuple>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
@@ -39,7 +40,7 @@ std::string Graph::output_type(Endpoint e) const {
   const NodeInstance& n = nodes[e.node];
   const PortSpec& out = n.type->spec.outputs[e.port];
   if (out.type_param.empty() || !n.params.all().contains(out.type_param)) return out.type;
-  return out.type_by_value.at(n.params.str(out.type_param));
+  return out.type_by_value.at(n.params.raw(out.type_param).get<std::string>());
 }
 
 namespace {
@@ -101,12 +102,14 @@ GraphError json_syntax_error(const json::parse_error& e, std::string_view text, 
 }
 
 Params validate_params(const NodeSpec& spec, const json& given, const std::string& pointer,
-                       std::vector<Diagnostic>& problems) {
+                       std::vector<Diagnostic>& problems, const std::string& base_dir,
+                       const std::set<std::string>& cwd_relative) {
   json values = json::object();
   if (!given.is_object()) {
     problems.push_back({pointer, "", "", "params must be an object, got " + type_of(given), false});
-    return Params(values);
+    return Params(values, base_dir);
   }
+  std::size_t problems_before = problems.size();
   std::vector<std::string> names;
   for (const auto& p : spec.params) names.push_back(p.name);
   for (const auto& [key, value] : given.items()) {
@@ -125,10 +128,25 @@ Params validate_params(const NodeSpec& spec, const json& given, const std::strin
     }
     if (std::string err = p.validate(*it); !err.empty())
       problems.push_back({pointer + "/" + pointer_token(p.name), "", "", err, false});
+    else if (p.kind == ParamKind::InputPath && !cwd_relative.count(p.name))
+      values[p.name] = resolve_input_path(it->get<std::string>(), base_dir);
     else
       values[p.name] = *it;
   }
-  return Params(std::move(values));
+  Params params(std::move(values), base_dir);
+  // Rules across params read valid values only.
+  if (problems.size() == problems_before)
+    for (const ParamRule& r : spec.rules) {
+      std::string err;
+      try {
+        err = r.check(params);
+      } catch (const std::exception& e) {
+        err = e.what();
+      }
+      if (!err.empty())
+        problems.push_back({r.param.empty() ? pointer : pointer + "/" + pointer_token(r.param), "", "", err, false});
+    }
+  return params;
 }
 
 namespace {
@@ -136,7 +154,7 @@ namespace {
 class Loader {
  public:
   Loader(std::string_view text, std::string file, const Registry& registry)
-      : text_(text), registry_(registry) {
+      : text_(text), registry_(registry), base_dir_(std::filesystem::path(file).parent_path().string()) {
     graph_.file = std::move(file);
     graph_.port_types = &registry.port_types();
   }
@@ -188,6 +206,7 @@ class Loader {
             if (!n.contains("params")) n["params"] = json::object();
             if (n["params"].is_object()) n["params"][param] = value;
             overridden_["/nodes/" + std::to_string(i) + "/params/" + pointer_token(param)] = o;
+            set_params_[i].insert(param);
             found = true;
           }
         }
@@ -331,7 +350,8 @@ class Loader {
       }
       if (inst.type) {
         std::vector<Diagnostic> ps;
-        inst.params = validate_params(inst.type->spec, n.value("params", json::object()), ptr + "/params", ps);
+        inst.params = validate_params(inst.type->spec, n.value("params", json::object()), ptr + "/params", ps,
+                                      base_dir_, set_params_[i]);
         for (auto& d : ps) problems_.push_back({d.pointer, id, tname, d.message, d.at_key});
       }
       // A node that cannot be built is left out, so that it causes no further errors.
@@ -552,7 +572,9 @@ class Loader {
   std::vector<Diagnostic> problems_;
   std::vector<std::string> override_errors_;
   std::map<std::string, std::string> overridden_;  // pointer -> the --set that wrote it
+  std::map<std::size_t, std::set<std::string>> set_params_;  // node index -> params given by --set
   int main_partition_ = -1;
+  std::string base_dir_;  // input paths in the file are relative to its folder
 };
 
 }  // namespace

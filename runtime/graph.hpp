@@ -3,6 +3,7 @@
 //   graphs/ar.json:14:9: /nodes/3/params/num_disparities: node 'bm' (stereo.block_match): must be a multiple of 16 (got 60)
 #pragma once
 
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -97,9 +98,12 @@ Graph load_graph_file(const std::string& path, const Registry& registry,
 Graph load_graph_text(std::string_view text, const std::string& file, const Registry& registry,
                       const std::vector<std::string>& overrides = {});
 
-// A node's params checked against its spec, defaults filled in; problems are appended
-// to `problems` as (pointer, message) with pointers under `pointer`.
+// A node's params checked against its spec and then its rules, defaults filled in; problems
+// are appended to `problems` with pointers under `pointer`. InputPath values are resolved
+// against `base_dir` (the graph file's folder), except the params named in `cwd_relative`
+// (given on the command line, so relative to the working directory).
 Params validate_params(const NodeSpec& spec, const json& given, const std::string& pointer,
-                       std::vector<Diagnostic>& problems);
+                       std::vector<Diagnostic>& problems, const std::string& base_dir = "",
+                       const std::set<std::string>& cwd_relative = {});
 
 }  // namespace mxr

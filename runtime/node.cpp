@@ -32,6 +32,23 @@ NodeSpec& NodeSpec::param(std::string name, ParamKind kind, json default_value,
   return *this;
 }
 
+NodeSpec& NodeSpec::add_param(const ParamHandleBase& handle, json default_value, std::string param_doc) {
+  param(handle.name(), handle.kind(), std::move(default_value), std::move(param_doc));
+  params.back().handle = &handle;
+  return *this;
+}
+
+NodeSpec& NodeSpec::rule(const ParamHandleBase& param, std::string what,
+                         std::function<std::string(const Params&)> check) {
+  rules.push_back({param.name(), std::move(what), std::move(check)});
+  return *this;
+}
+
+NodeSpec& NodeSpec::rule(std::string what, std::function<std::string(const Params&)> check) {
+  rules.push_back({"", std::move(what), std::move(check)});
+  return *this;
+}
+
 NodeSpec& NodeSpec::type_output_by(const std::string& param_name,
                                    std::map<std::string, std::string> types) {
   const ParamSpec* p = find_param(param_name);
@@ -60,6 +77,8 @@ NodeSpec& NodeSpec::range(std::optional<double> min, std::optional<double> max) 
 }
 
 NodeSpec& NodeSpec::choices(std::vector<std::string> values) {
+  if (last_param().kind != ParamKind::String && last_param().kind != ParamKind::Enum)
+    throw Error(type + ": param '" + last_param().name + "' has choices but is a " + to_string(last_param().kind));
   last_param().kind = ParamKind::Enum;
   last_param().choices = std::move(values);
   return *this;
@@ -108,6 +127,7 @@ json NodeSpec::describe() const {
                            {"enum", p.choices.empty() ? json() : json(p.choices)},
                            {"unit", p.unit},
                            {"doc", p.doc}});
+  for (const auto& r : rules) j["rules"].push_back({{"param", r.param.empty() ? json() : json(r.param)}, {"doc", r.doc}});
   if (delay) j["delay"] = true;
   return j;
 }

@@ -1,21 +1,49 @@
 // The node contract: one static spec per node type, and open / process / close.
 //
-//   class Invert : public mxr::Node {
+// Writing a node (read this, then a node of the same shape in nodes/<area>/):
+//
+//   // mask.not: inverts a mask.  inputs: mask (mask)  outputs: mask (mask)
+//   class Invert : public mxr::NodeBase<Invert> {
 //    public:
-//     static constexpr mxr::In<cv::Mat> kIn{0, "in"};
-//     static constexpr mxr::Out<cv::Mat> kOut{0, "out"};
+//     static constexpr mxr::In<cv::Mat> kIn{0, "mask"};
+//     static constexpr mxr::Out<cv::Mat> kOut{0, "mask"};
+//     static inline const Param<int> kBorder{"border"};
 //     static mxr::NodeSpec spec() {
 //       return mxr::NodeSpec("mask.not", "Inverts a mask")
 //           .input(kIn, "mask", "mask to invert")
-//           .output(kOut, "mask", "inverted mask");
+//           .output(kOut, "mask", "inverted mask")
+//           .param(kBorder, 0, "pixels left untouched at the edge").range(0, 64).unit("px");
 //     }
-//     void process(mxr::Context& ctx) override { ... ctx.emit(kOut, std::move(out)); }
+//     void open(const mxr::Params& p, mxr::OpenContext&) override { border_ = p.get(kBorder); }
+//     void process(mxr::Context& ctx) override {
+//       const cv::Mat& in = ctx.in(kIn);
+//       cv::Mat out = pool_.acquire(in.size(), CV_8UC1);  // no allocation in steady state
+//       invert(in, border_, out);                         // the algorithm: a free function
+//       ctx.emit(kOut, std::move(out));
+//     }
+//    private:
+//     mxr::MatPool pool_;  // nodes/types.hpp
+//     int border_ = 0;
 //   };
 //
-// open(params, ctx) does the slow things once (allocate, build maps, load files) and may
-// throw mxr::Error; process(ctx) runs once per firing with synchronized inputs and must
-// not allocate in steady state; close(ctx) runs once at end of stream and may still emit.
-// A node never runs two firings at once, so it needs no locks of its own.
+// - Ports and params are typed handles, each name written once. Port handles carry their
+//   index in the spec (checked when the spec is built); param handles are `static inline
+//   const Param<T>` members (params.hpp: int, double, bool, std::string, InputPath,
+//   OutputPath, vectors, json, or an enum with its names), and the registry refuses a
+//   class whose handles and spec differ. Rules that span params go in the spec
+//   (`.rule(kP2, "p2 > p1", fn)`), so the loader reports them with file:line:col.
+// - open(params, ctx) does the slow things once (allocate, build maps, load files) and may
+//   throw mxr::Error; process(ctx) runs once per firing with synchronized inputs; close(ctx)
+//   runs once at end of stream and may still emit. A node never runs two firings at once,
+//   so it needs no locks of its own.
+// - No allocation in steady state: output images come from a MatPool (a pooled cv::Mat is
+//   reused once every packet holding it is gone), scratch buffers are members.
+// - Errors: throw mxr::Error with what is wrong and the values (`expected CV_8UC1, got
+//   CV_8UC3`); the runtime adds the node id, type and seq. Messages for the user go through
+//   ctx.log() (spdlog, a logger named by the node id); a warning that could repeat every frame
+//   is a WarnOnce (runtime/log.hpp): logged once, counted, the count logged at close.
+// - Test a node with NodeRunner (runtime/node_runner.hpp) on synthetic frames, and its
+//   algorithm without the runtime.
 #pragma once
 
 #include <cstdint>
@@ -24,6 +52,8 @@
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <spdlog/fwd.h>
 
 #include "runtime/packet.hpp"
 #include "runtime/params.hpp"
@@ -66,6 +96,7 @@ struct NodeSpec {
   std::vector<PortSpec> inputs;
   std::vector<PortSpec> outputs;
   std::vector<ParamSpec> params;
+  std::vector<ParamRule> rules;
   bool delay = false;  // may close a cycle (util.delay)
 
   NodeSpec() = default;
@@ -98,18 +129,36 @@ struct NodeSpec {
   // An output whose port type follows an Enum param: {param value -> port type}. The
   // param must be declared before this output.
   template <class T>
-  NodeSpec& output_typed_by(Out<T> port, const std::string& param_name,
+  NodeSpec& output_typed_by(Out<T> port, const ParamHandleBase& param,
                             std::map<std::string, std::string> types, std::string port_doc) {
     add_output(port.index, port.name, "", std::move(port_doc), typeid(T));
-    return type_output_by(param_name, std::move(types));
+    return type_output_by(param.name(), std::move(types));
   }
 
-  // Params. Modifiers after a param apply to it: .param(...).range(0, 179).unit("px").
+  // Params, by their typed handles. Modifiers after a param apply to it:
+  // .param(kHue, 60, "hue").range(0, 179).unit("deg").
+  template <class N, class T>
+  NodeSpec& param(const ParamHandle<N, T>& handle, ParamValue<T> default_value, std::string param_doc) {
+    add_param(handle, to_param_json(handle, default_value), std::move(param_doc));
+    if constexpr (std::is_enum_v<T>) choices(handle.choice_names());
+    return *this;
+  }
+  template <class N, class T>
+  NodeSpec& required(const ParamHandle<N, T>& handle, std::string param_doc) {
+    add_param(handle, json(), std::move(param_doc));
+    if constexpr (std::is_enum_v<T>) choices(handle.choice_names());
+    return *this;
+  }
+  // A param without a handle, for node types whose spec is built at run time (bindings).
   NodeSpec& param(std::string name, ParamKind kind, json default_value, std::string param_doc);
   NodeSpec& range(std::optional<double> min, std::optional<double> max);
-  NodeSpec& choices(std::vector<std::string> values);  // makes the param an Enum
+  NodeSpec& choices(std::vector<std::string> values);  // makes a string param an Enum
   NodeSpec& unit(std::string unit_name);
   NodeSpec& check(std::function<std::string(const json&)> rule);
+  // A rule across params, reported at `param`; `what` says what it demands.
+  NodeSpec& rule(const ParamHandleBase& param, std::string what, std::function<std::string(const Params&)> check);
+  // A rule about the params as a whole ("a camera file or fx / fy, not both").
+  NodeSpec& rule(std::string what, std::function<std::string(const Params&)> check);
   NodeSpec& is_delay() {
     delay = true;
     return *this;
@@ -126,6 +175,12 @@ struct NodeSpec {
   NodeSpec& add_output(int index, const char* name, std::string port_type, std::string port_doc,
                        std::type_index cpp);
   NodeSpec& type_output_by(const std::string& param_name, std::map<std::string, std::string> types);
+  NodeSpec& add_param(const ParamHandleBase& handle, json default_value, std::string param_doc);
+  template <class N, class T>
+  static json to_param_json(const ParamHandle<N, T>& handle, const ParamValue<T>& value) {
+    if constexpr (std::is_enum_v<T>) return handle.name_of(value);
+    else return json(value);
+  }
   ParamSpec& last_param();
 };
 
@@ -134,6 +189,8 @@ class OpenContext {
  public:
   virtual ~OpenContext() = default;
   virtual const std::string& node_id() const = 0;
+  // This node's logger (named by its id); runtime/log.hpp.
+  virtual spdlog::logger& log() const = 0;
   // Sources: fire at most `fps` times a second (0 = as fast as the graph runs).
   virtual void set_fps(double fps) = 0;
   // Sources: how many packets the stream holds, when known (for the progress bar).
@@ -154,6 +211,8 @@ class Context {
   // index and time of this firing.
   virtual std::int64_t seq() const = 0;
   virtual Nanos capture() const = 0;
+  // This node's logger (named by its id); runtime/log.hpp.
+  virtual spdlog::logger& log() const = 0;
 
   // The packet on input `index`, or nullptr when there is none (an optional input left
   // unconnected, a Latest input that has not received anything yet, or close()).
@@ -192,6 +251,14 @@ class Node {
   }
   virtual void process(Context& ctx) = 0;
   virtual void close(Context& ctx) { (void)ctx; }
+};
+
+// The base of a node class with params: `Param<T>` declares a handle of this class.
+template <class Self>
+class NodeBase : public Node {
+ public:
+  template <class T>
+  using Param = ParamHandle<Self, T>;
 };
 
 }  // namespace mxr

@@ -4,6 +4,7 @@
 #include <set>
 
 #include "runtime/graph.hpp"
+#include "runtime/log.hpp"
 
 namespace mxr {
 
@@ -12,6 +13,7 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
   explicit Ctx(NodeRunner& r) : r_(r) {}
   // OpenContext
   const std::string& node_id() const override { return id_; }
+  spdlog::logger& log() const override { return *r_.log_; }
   void set_fps(double fps) override { r_.fps_ = fps; }
   void set_length(std::int64_t frames) override { r_.length_ = frames; }
   std::string input_type(int index) const override {
@@ -49,7 +51,7 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
 };
 
 NodeRunner::NodeRunner(const Registry& registry, const std::string& type, const json& params)
-    : registry_(registry), type_(registry.find(type)) {
+    : registry_(registry), type_(registry.find(type)), log_(make_logger(type)) {
   if (!type_) throw Error("unknown node type '" + type + "'");
   std::vector<Diagnostic> problems;
   Params p = validate_params(type_->spec, params, "/params", problems);

@@ -55,6 +55,7 @@ class NodeRunner {
   class Ctx;
   const Registry& registry_;
   const NodeType* type_;
+  std::shared_ptr<spdlog::logger> log_;
   std::unique_ptr<Node> node_;
   std::vector<std::vector<Packet>> pushed_;   // per input, in push order
   std::vector<std::vector<Packet>> outputs_;  // per output

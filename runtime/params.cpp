@@ -1,6 +1,7 @@
 #include "runtime/params.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 namespace mxr {
@@ -15,6 +16,8 @@ const char* to_string(ParamKind kind) {
     case ParamKind::IntArray: return "int[]";
     case ParamKind::FloatArray: return "float[]";
     case ParamKind::Json: return "json";
+    case ParamKind::InputPath: return "input path";
+    case ParamKind::OutputPath: return "output path";
   }
   return "?";
 }
@@ -68,6 +71,8 @@ std::string ParamSpec::validate(const json& v) const {
       if (!v.is_boolean()) return "expected a boolean, got " + kind_of(v);
       break;
     case ParamKind::String:
+    case ParamKind::InputPath:
+    case ParamKind::OutputPath:
       if (!v.is_string()) return "expected a string, got " + kind_of(v);
       break;
     case ParamKind::Enum: {
@@ -109,6 +114,11 @@ json ParamSpec::schema() const {
     case ParamKind::Float: s["type"] = "number"; bounds(s); break;
     case ParamKind::Bool: s["type"] = "boolean"; break;
     case ParamKind::String: s["type"] = "string"; break;
+    case ParamKind::InputPath:
+    case ParamKind::OutputPath:
+      s["type"] = "string";
+      s["format"] = kind == ParamKind::InputPath ? "input-path" : "output-path";
+      break;
     case ParamKind::Enum: s["enum"] = choices; break;
     case ParamKind::IntArray:
     case ParamKind::FloatArray:
@@ -123,32 +133,17 @@ json ParamSpec::schema() const {
   return s;
 }
 
-namespace {
-const json& lookup(const json& values, const std::string& name) {
-  auto it = values.find(name);
-  if (it == values.end()) throw Error("no param '" + name + "'");
+const json& Params::raw(const std::string& name) const {
+  auto it = values_.find(name);
+  if (it == values_.end()) throw Error("no param '" + name + "'");
   return *it;
 }
-}  // namespace
 
-std::int64_t Params::integer(const std::string& name) const {
-  return static_cast<std::int64_t>(lookup(values_, name).get<double>());
+std::string Params::input_path(const std::string& path) const { return resolve_input_path(path, base_dir_); }
+
+std::string resolve_input_path(const std::string& path, const std::string& base_dir) {
+  if (path.empty() || base_dir.empty() || path.front() == '/') return path;
+  return (std::filesystem::path(base_dir) / path).lexically_normal().string();
 }
-double Params::number(const std::string& name) const { return lookup(values_, name).get<double>(); }
-bool Params::flag(const std::string& name) const { return lookup(values_, name).get<bool>(); }
-std::string Params::str(const std::string& name) const {
-  return lookup(values_, name).get<std::string>();
-}
-std::vector<std::int64_t> Params::integers(const std::string& name) const {
-  std::vector<std::int64_t> out;
-  for (const auto& v : lookup(values_, name)) out.push_back(static_cast<std::int64_t>(v.get<double>()));
-  return out;
-}
-std::vector<double> Params::numbers(const std::string& name) const {
-  std::vector<double> out;
-  for (const auto& v : lookup(values_, name)) out.push_back(v.get<double>());
-  return out;
-}
-const json& Params::raw(const std::string& name) const { return lookup(values_, name); }
 
 }  // namespace mxr

@@ -1,5 +1,6 @@
 #include "runtime/registry.hpp"
 
+#include <algorithm>
 #include <cstdint>
 
 namespace mxr {
@@ -35,6 +36,11 @@ void Registry::add_erased(NodeType type) {
              "', unknown or of another C++ type");
   check_ports(s.inputs, "input");
   check_ports(s.outputs, "output");
+  for (std::size_t i = 0; i < s.params.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (s.params[i].name == s.params[j].name) fail("param '" + s.params[i].name + "' is declared twice");
+  for (const ParamRule& r : s.rules)
+    if (!r.param.empty() && !s.find_param(r.param)) fail("a rule names param '" + r.param + "', which the spec does not declare");
   for (const ParamSpec& p : s.params) {
     if (p.kind == ParamKind::Enum && p.choices.empty()) fail("param '" + p.name + "' is an enum with no choices");
     if (!p.required())
@@ -43,6 +49,18 @@ void Registry::add_erased(NodeType type) {
   }
   std::string name = s.type;
   nodes_.emplace(std::move(name), std::move(type));
+}
+
+void Registry::check_param_handles(const NodeSpec& s, const std::vector<const ParamHandleBase*>& declared) {
+  auto fail = [&](const std::string& what) { throw Error("node type '" + s.type + "': " + what); };
+  for (const ParamSpec& p : s.params) {
+    if (!p.handle) fail("param '" + p.name + "' has no typed handle (declare it as a Param<T> of the node class)");
+    if (std::find(declared.begin(), declared.end(), p.handle) == declared.end())
+      fail("param '" + p.name + "' is declared with a handle of another node class");
+  }
+  for (const ParamHandleBase* h : declared)
+    if (std::none_of(s.params.begin(), s.params.end(), [&](const ParamSpec& p) { return p.handle == h; }))
+      fail("param handle '" + h->name() + "' is not declared in the spec, so reading it would fail at run time");
 }
 
 const NodeType* Registry::find(const std::string& type) const {

@@ -25,9 +25,13 @@ class Registry {
   PortTypeRegistry& port_types() { return port_types_; }
   const PortTypeRegistry& port_types() const { return port_types_; }
 
+  // Also checks that the class's param handles and its spec's params are the same set, so
+  // that open() cannot read a param the spec does not declare.
   template <class N>
   void add() {
-    add_erased(NodeType{N::spec(), [] { return std::unique_ptr<Node>(new N()); }});
+    NodeType type{N::spec(), [] { return std::unique_ptr<Node>(new N()); }};
+    check_param_handles(type.spec, declared_param_handles<N>());
+    add_erased(std::move(type));
   }
   // Checks the spec (port types exist and match the C++ types, indices are in order,
   // defaults satisfy their own rules); throws mxr::Error naming the node type if not.
@@ -37,6 +41,8 @@ class Registry {
   std::vector<const NodeType*> all() const;  // sorted by type name
 
  private:
+  static void check_param_handles(const NodeSpec& spec, const std::vector<const ParamHandleBase*>& declared);
+
   PortTypeRegistry port_types_;
   std::map<std::string, NodeType> nodes_;
 };

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <thread>
 
+#include "runtime/log.hpp"
 #include "runtime/ring_queue.hpp"
 
 namespace mxr {
@@ -57,6 +58,7 @@ struct Scheduler::Impl {
   struct NodeState {
     const NodeInstance* inst = nullptr;
     std::unique_ptr<Node> node;
+    std::shared_ptr<spdlog::logger> log;  // named by the node's id
     int partition = 0;
     std::vector<int> in_queue;                // per input port: queue index, or -1
     std::vector<std::vector<int>> out_queues; // per output port
@@ -147,6 +149,7 @@ class Scheduler::Impl::FiringContext final : public Context {
   explicit FiringContext(NodeState& s) : s_(s) {}
   std::int64_t seq() const override { return s_.seq; }
   Nanos capture() const override { return s_.capture; }
+  spdlog::logger& log() const override { return *s_.log; }
   const Packet* packet(int index) const override {
     if (index < 0 || index >= static_cast<int>(s_.inputs.size())) return nullptr;
     const Packet& p = s_.inputs[index];
@@ -172,6 +175,7 @@ class Scheduler::Impl::NodeOpenContext final : public OpenContext {
  public:
   NodeOpenContext(NodeState& s, const Graph& g) : s_(s), graph_(g) {}
   const std::string& node_id() const override { return s_.inst->id; }
+  spdlog::logger& log() const override { return *s_.log; }
   void set_fps(double fps) override { s_.fps = fps; }
   void set_length(std::int64_t frames) override { s_.length = frames; }
   std::string input_type(int index) const override {
@@ -199,6 +203,7 @@ void Scheduler::Impl::build() {
   for (std::size_t i = 0; i < graph.nodes.size(); ++i) {
     NodeState& s = nodes[i];
     s.inst = &graph.nodes[i];
+    s.log = make_logger(s.inst->id);
     const NodeSpec& spec = s.inst->type->spec;
     s.partition = s.inst->partition;
     s.in_queue.assign(spec.inputs.size(), -1);
@@ -234,6 +239,7 @@ void Scheduler::Impl::build() {
 }
 
 void Scheduler::Impl::open_all() {
+  const Nanos start = now_ns();
   for (NodeState& s : nodes) {
     s.node = s.inst->type->make();
     NodeOpenContext ctx(s, graph);
@@ -243,6 +249,7 @@ void Scheduler::Impl::open_all() {
       throw Error("node '" + s.inst->id + "' (" + s.inst->type->spec.type + "): " + e.what());
     }
   }
+  runtime_log().debug("opened {} nodes in {:.1f} ms", nodes.size(), static_cast<double>(now_ns() - start) / 1e6);
   // The stream is as long as its longest source, when every source knows its length.
   std::int64_t total = 0;
   for (const NodeState& s : nodes)

@@ -249,7 +249,7 @@ BENCHMARK(BM_Shadow_opencv) SIZES;
 // --- conditioning (thesis: erode 6.54, dilate 6.52), 3x3 box, one iteration
 void BM_Erode_3x3(benchmark::State& state) {
   Frames f(size_of(state));
-  const cv::Mat k = mxr::structuring_element("rect", 3);
+  const cv::Mat k = mxr::structuring_element(mxr::ElementShape::Rect, 3);
   cv::Mat out;
   for (auto _ : state) {
     mxr::morph(f.mask, mxr::MorphOp::Erode, k, 1, out);
@@ -261,7 +261,7 @@ BENCHMARK(BM_Erode_3x3) SIZES;
 
 void BM_Dilate_3x3(benchmark::State& state) {
   Frames f(size_of(state));
-  const cv::Mat k = mxr::structuring_element("rect", 3);
+  const cv::Mat k = mxr::structuring_element(mxr::ElementShape::Rect, 3);
   cv::Mat out;
   for (auto _ : state) {
     mxr::morph(f.mask, mxr::MorphOp::Dilate, k, 1, out);
@@ -273,7 +273,7 @@ BENCHMARK(BM_Dilate_3x3) SIZES;
 
 void BM_Open_3x3(benchmark::State& state) {
   Frames f(size_of(state));
-  const cv::Mat k = mxr::structuring_element("rect", 3);
+  const cv::Mat k = mxr::structuring_element(mxr::ElementShape::Rect, 3);
   cv::Mat out;
   for (auto _ : state) {
     mxr::morph(f.mask, mxr::MorphOp::Open, k, 1, out);
@@ -285,7 +285,7 @@ BENCHMARK(BM_Open_3x3) SIZES;
 
 void BM_Close_3x3(benchmark::State& state) {
   Frames f(size_of(state));
-  const cv::Mat k = mxr::structuring_element("rect", 3);
+  const cv::Mat k = mxr::structuring_element(mxr::ElementShape::Rect, 3);
   cv::Mat out;
   for (auto _ : state) {
     mxr::morph(f.mask, mxr::MorphOp::Close, k, 1, out);
@@ -296,7 +296,7 @@ BENCHMARK(BM_Close_3x3) SIZES;
 
 void BM_Dilate_7x7_ellipse(benchmark::State& state) {
   Frames f(size_of(state));
-  const cv::Mat k = mxr::structuring_element("ellipse", 7);
+  const cv::Mat k = mxr::structuring_element(mxr::ElementShape::Ellipse, 7);
   cv::Mat out;
   for (auto _ : state) {
     mxr::morph(f.mask, mxr::MorphOp::Dilate, k, 1, out);

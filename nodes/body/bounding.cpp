@@ -75,29 +75,26 @@ NodeSpec BoundingShape<Shape>::spec() {
                       : "BoundingEllipsoidExtractor: mask -> ellipses fitted to its largest contours (thesis 4.2.4)")
       .input(kMask, "mask", "mask from an image extractor")
       .output(kBlobs, "blobs2d", "blobs, largest first")
-      .param("method", ParamKind::Enum, "contours",
-             "contours of the mask itself, or of its Canny edges (the thesis)")
-      .choices({"contours", "canny"})
-      .param("max_count", ParamKind::Int, 1, "most blobs reported (1 = the largest)")
+      .param(kMethod, BlobMethod::Contours, "contours of the mask itself, or of its Canny edges (the thesis)")
+      .param(kMaxCount, 1, "most blobs reported (1 = the largest)")
       .range(1, 1000)
-      .param("min_area", ParamKind::Float, 0.0, "smallest contour area reported")
+      .param(kMinArea, 0.0, "smallest contour area reported")
       .range(0, std::nullopt)
       .unit("px^2")
-      .param("canny_low", ParamKind::Float, 50.0, "canny: lower hysteresis threshold")
+      .param(kCannyLow, 50.0, "canny: lower hysteresis threshold")
       .range(0, 1000)
-      .param("canny_ratio", ParamKind::Float, 3.0,
-             "canny: upper / lower threshold (Canny recommends 2..3)")
+      .param(kCannyRatio, 3.0, "canny: upper / lower threshold (Canny recommends 2..3)")
       .range(2, 3);
 }
 
 template <BlobShape Shape>
 void BoundingShape<Shape>::open(const Params& params, OpenContext&) {
   options_.shape = Shape;
-  options_.method = params.str("method") == "canny" ? BlobMethod::Canny : BlobMethod::Contours;
-  options_.max_count = static_cast<int>(params.integer("max_count"));
-  options_.min_area = params.number("min_area");
-  options_.canny_low = params.number("canny_low");
-  options_.canny_ratio = params.number("canny_ratio");
+  options_.method = params.get(kMethod);
+  options_.max_count = params.get(kMaxCount);
+  options_.min_area = params.get(kMinArea);
+  options_.canny_low = params.get(kCannyLow);
+  options_.canny_ratio = params.get(kCannyRatio);
 }
 
 template <BlobShape Shape>

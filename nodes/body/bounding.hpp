@@ -49,10 +49,15 @@ void find_blobs(const cv::Mat& mask, const BlobOptions& options, BlobScratch& sc
 Blobs2d find_blobs(const cv::Mat& mask, const BlobOptions& options);
 
 template <BlobShape Shape>
-class BoundingShape : public Node {
+class BoundingShape : public NodeBase<BoundingShape<Shape>> {
  public:
+  template <class T>
+  using Param = ParamHandle<BoundingShape<Shape>, T>;
   static constexpr In<cv::Mat> kMask{0, "mask"};
   static constexpr Out<Blobs2d> kBlobs{0, "blobs"};
+  static inline const Param<BlobMethod> kMethod{"method", {{"contours", BlobMethod::Contours}, {"canny", BlobMethod::Canny}}};
+  static inline const Param<int> kMaxCount{"max_count"};
+  static inline const Param<double> kMinArea{"min_area"}, kCannyLow{"canny_low"}, kCannyRatio{"canny_ratio"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

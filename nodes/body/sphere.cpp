@@ -76,41 +76,42 @@ NodeSpec BoundingSphere::spec() {
       .input(kDisparity, "disparity", "disparity of the left rectified image")
       .latest_input(kRig, "rig", "stereo calibration (K from P1, baseline); else the params")
       .output(kSpheres, "spheres3d", "bounding spheres in the left camera frame")
-      .param("depth_model", ParamKind::Enum, "rig",
-             "rig: Z = f B / d; thesis: Z = k1 / (255 - d) + k2 (eq. 4.2.5)")
-      .choices({"rig", "thesis"})
-      .param("k1", ParamKind::Float, 0.0, "thesis model K1")
-      .param("k2", ParamKind::Float, 0.0, "thesis model K2")
+      .param(kDepthModel, DepthModel::Rig, "rig: Z = f B / d; thesis: Z = k1 / (255 - d) + k2 (eq. 4.2.5)")
+      .param(kK1, 0.0, "thesis model K1")
+      .param(kK2, 0.0, "thesis model K2")
       .unit("m")
-      .param("sample", ParamKind::Float, 0.5, "centred fraction of the bbox sampled for disparity")
+      .param(kSample, 0.5, "centred fraction of the bbox sampled for disparity")
       .range(0.01, 1)
-      .param("fx", ParamKind::Float, 0.0, "focal length x without a rig")
+      .param(kFx, 0.0, "focal length x without a rig")
       .range(0, std::nullopt)
       .unit("px")
-      .param("fy", ParamKind::Float, 0.0, "focal length y without a rig (0 = fx)")
+      .param(kFy, 0.0, "focal length y without a rig (0 = fx)")
       .range(0, std::nullopt)
       .unit("px")
-      .param("cx", ParamKind::Float, 0.0, "principal point x without a rig")
+      .param(kCx, 0.0, "principal point x without a rig")
       .unit("px")
-      .param("cy", ParamKind::Float, 0.0, "principal point y without a rig")
+      .param(kCy, 0.0, "principal point y without a rig")
       .unit("px")
-      .param("baseline", ParamKind::Float, 0.0, "stereo baseline without a rig")
+      .param(kBaseline, 0.0, "stereo baseline without a rig")
       .range(0, std::nullopt)
-      .unit("m");
+      .unit("m")
+      .rule(kK1, "depth_model 'thesis' needs k1 != 0", [](const Params& p) {
+        return p.get(kDepthModel) == DepthModel::Thesis && p.get(kK1) == 0
+                   ? std::string("depth_model 'thesis' needs k1 (fit it with calib.marker_depth); got k1 = 0")
+                   : std::string();
+      });
 }
 
 void BoundingSphere::open(const Params& params, OpenContext&) {
-  options_.model = params.str("depth_model") == "thesis" ? DepthModel::Thesis : DepthModel::Rig;
-  options_.k1 = params.number("k1");
-  options_.k2 = params.number("k2");
-  options_.sample = params.number("sample");
-  params_camera_.fx = params.number("fx");
-  params_camera_.fy = params.number("fy") > 0 ? params.number("fy") : params_camera_.fx;
-  params_camera_.cx = params.number("cx");
-  params_camera_.cy = params.number("cy");
-  params_camera_.baseline = params.number("baseline");
-  if (options_.model == DepthModel::Thesis && options_.k1 == 0)
-    throw Error("depth_model 'thesis' needs k1 (fit it with calib.marker_depth); got k1 = 0");
+  options_.model = params.get(kDepthModel);
+  options_.k1 = params.get(kK1);
+  options_.k2 = params.get(kK2);
+  options_.sample = params.get(kSample);
+  params_camera_.fx = params.get(kFx);
+  params_camera_.fy = params.get(kFy) > 0 ? params.get(kFy) : params_camera_.fx;
+  params_camera_.cx = params.get(kCx);
+  params_camera_.cy = params.get(kCy);
+  params_camera_.baseline = params.get(kBaseline);
 }
 
 void BoundingSphere::process(Context& ctx) {

@@ -56,12 +56,15 @@ void bounding_spheres(const Blobs2d& blobs, const cv::Mat& disparity, const Pinh
 // The rectified left camera of a rig: K from P1, baseline from P2.
 Pinhole pinhole_from_rig(const Rig& rig);
 
-class BoundingSphere : public Node {
+class BoundingSphere : public NodeBase<BoundingSphere> {
  public:
   static constexpr In<Blobs2d> kBlobs{0, "blobs"};
   static constexpr In<cv::Mat> kDisparity{1, "disparity"};
   static constexpr In<Rig> kRig{2, "rig"};
   static constexpr Out<Spheres3d> kSpheres{0, "spheres"};
+  static inline const Param<DepthModel> kDepthModel{"depth_model", {{"rig", DepthModel::Rig}, {"thesis", DepthModel::Thesis}}};
+  static inline const Param<double> kK1{"k1"}, kK2{"k2"}, kSample{"sample"}, kFx{"fx"}, kFy{"fy"}, kCx{"cx"},
+      kCy{"cy"}, kBaseline{"baseline"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

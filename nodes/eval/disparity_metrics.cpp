@@ -106,20 +106,19 @@ NodeSpec DisparityEvaluator::spec() {
       .optional_input(kMask, "mask", "non-occluded pixels (non-zero)")
       .optional_input(kTruthRight, "disparity", "right-view ground truth, to find occlusions")
       .output(kBad2, "scalar", "this frame's bad-2 over all known pixels, %")
-      .param("out", ParamKind::String, "", "JSON summary written at end of stream (\"\" = none)")
-      .param("name", ParamKind::String, "", "label stored in the summary")
-      .param("per_frame", ParamKind::Bool, false, "store every frame's scores in the summary")
-      .param("occlusion_tolerance", ParamKind::Float, 1.0,
-             "truth_right: left and right truth agree within this")
+      .param(kPath, "", "JSON summary written at end of stream (\"\" = none)")
+      .param(kName, "", "label stored in the summary")
+      .param(kPerFrame, false, "store every frame's scores in the summary")
+      .param(kOcclusionTolerance, 1.0, "truth_right: left and right truth agree within this")
       .range(0, std::nullopt)
       .unit("px");
 }
 
 void DisparityEvaluator::open(const Params& p, OpenContext&) {
-  out_ = p.str("out");
-  name_ = p.str("name");
-  per_frame_ = p.flag("per_frame");
-  occlusion_tolerance_ = p.number("occlusion_tolerance");
+  out_ = p.get(kPath);
+  name_ = p.get(kName);
+  per_frame_ = p.get(kPerFrame);
+  occlusion_tolerance_ = p.get(kOcclusionTolerance);
   frames_.clear();
 }
 

@@ -61,13 +61,17 @@ void nonoccluded_mask(const cv::Mat& truth_left, const cv::Mat& truth_right, dou
 
 json to_json(const DisparityScores& s, const DisparityCounts& c);
 
-class DisparityEvaluator : public Node {
+class DisparityEvaluator : public NodeBase<DisparityEvaluator> {
  public:
   static constexpr In<cv::Mat> kDisparity{0, "disparity"};
   static constexpr In<cv::Mat> kTruth{1, "truth"};
   static constexpr In<cv::Mat> kMask{2, "mask"};
   static constexpr In<cv::Mat> kTruthRight{3, "truth_right"};
   static constexpr Out<double> kBad2{0, "bad2"};
+  static inline const Param<OutputPath> kPath{"path"};
+  static inline const Param<std::string> kName{"name"};
+  static inline const Param<bool> kPerFrame{"per_frame"};
+  static inline const Param<double> kOcclusionTolerance{"occlusion_tolerance"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

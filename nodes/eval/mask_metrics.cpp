@@ -122,23 +122,22 @@ NodeSpec MaskEvaluator::spec() {
       .optional_input(kBlobs, "blobs2d", "blobs found in the mask, for the bbox success rate")
       .output(kVc, "scalar", "this frame's V_C (NaN when the truth has no foreground)")
       .output(kVi, "scalar", "this frame's V_I (NaN when the truth has no foreground)")
-      .param("truth_encoding", ParamKind::Enum, "binary",
+      .param(kTruthEncoding, TruthEncoding::Binary,
              "binary: > 127 is foreground; cdnet: 255 fg, 0/50 bg (50 shadow), 85/170 unscored")
-      .choices({"binary", "cdnet"})
-      .param("roi", ParamKind::String, "", "mask file of the scored region (\"\" = everything)")
-      .param("out", ParamKind::String, "", "JSON summary written at end of stream (\"\" = none)")
-      .param("name", ParamKind::String, "", "label stored in the summary")
-      .param("per_frame", ParamKind::Bool, false, "store every frame's counts in the summary");
+      .param(kRoi, "", "mask file of the scored region (\"\" = everything)")
+      .param(kPath, "", "JSON summary written at end of stream (\"\" = none)")
+      .param(kName, "", "label stored in the summary")
+      .param(kPerFrame, false, "store every frame's counts in the summary");
 }
 
 void MaskEvaluator::open(const Params& params, OpenContext&) {
-  encoding_ = params.str("truth_encoding") == "cdnet" ? TruthEncoding::Cdnet : TruthEncoding::Binary;
-  out_ = params.str("out");
-  name_ = params.str("name");
-  per_frame_ = params.flag("per_frame");
+  encoding_ = params.get(kTruthEncoding);
+  out_ = params.get(kPath);
+  name_ = params.get(kName);
+  per_frame_ = params.get(kPerFrame);
   frames_.clear();
   roi_.release();
-  if (const std::string roi = params.str("roi"); !roi.empty()) {
+  if (const std::string roi = params.get(kRoi); !roi.empty()) {
     roi_ = cv::imread(roi, cv::IMREAD_GRAYSCALE);
     if (roi_.empty()) throw Error("cannot read roi mask '" + roi + "'");
   }

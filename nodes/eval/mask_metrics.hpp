@@ -58,13 +58,19 @@ void truth_foreground(const cv::Mat& truth, TruthEncoding encoding, cv::Mat& out
 // Thesis 5.2.2: does `box` match one of the foreground objects of `truth_fg`?
 bool bbox_matches(const cv::Rect& box, const cv::Mat& truth_fg, double tolerance = 0.25);
 
-class MaskEvaluator : public Node {
+class MaskEvaluator : public NodeBase<MaskEvaluator> {
  public:
   static constexpr In<cv::Mat> kMask{0, "mask"};
   static constexpr In<cv::Mat> kTruth{1, "truth"};
   static constexpr In<Blobs2d> kBlobs{2, "blobs"};
   static constexpr Out<double> kVc{0, "v_c"};
   static constexpr Out<double> kVi{1, "v_i"};
+  static inline const Param<TruthEncoding> kTruthEncoding{
+      "truth_encoding", {{"binary", TruthEncoding::Binary}, {"cdnet", TruthEncoding::Cdnet}}};
+  static inline const Param<InputPath> kRoi{"roi"};
+  static inline const Param<OutputPath> kPath{"path"};
+  static inline const Param<std::string> kName{"name"};
+  static inline const Param<bool> kPerFrame{"per_frame"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

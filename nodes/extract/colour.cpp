@@ -61,33 +61,25 @@ NodeSpec ColourExtractor::spec() {
                   "ColourExtractor: mask of pixels whose HSV lies in a range (thesis 4.2.2)")
       .input(kImage, "image.bgr8", "image to classify")
       .output(kMask, "mask", "255 where the pixel's colour is in range")
-      .param("h_min", ParamKind::Int, 0, "lowest hue kept; above h_max wraps through red")
+      .param(kHMin, 0, "lowest hue kept; above h_max wraps through red")
       .range(0, 179)
-      .param("h_max", ParamKind::Int, 179, "highest hue kept")
+      .param(kHMax, 179, "highest hue kept")
       .range(0, 179)
-      .param("s_min", ParamKind::Int, 0, "lowest saturation kept")
+      .param(kSMin, 0, "lowest saturation kept")
       .range(0, 255)
-      .param("s_max", ParamKind::Int, 255, "highest saturation kept")
+      .param(kSMax, 255, "highest saturation kept")
       .range(0, 255)
-      .param("v_min", ParamKind::Int, 0, "lowest value (brightness) kept")
+      .param(kVMin, 0, "lowest value (brightness) kept")
       .range(0, 255)
-      .param("v_max", ParamKind::Int, 255, "highest value (brightness) kept")
-      .range(0, 255);
+      .param(kVMax, 255, "highest value (brightness) kept")
+      .range(0, 255)
+      .rule(kSMax, "s_min <= s_max", [](const Params& p) { return ordered(p, kSMin, kSMax); })
+      .rule(kVMax, "v_min <= v_max", [](const Params& p) { return ordered(p, kVMin, kVMax); });
 }
 
 void ColourExtractor::open(const Params& params, OpenContext&) {
-  range_.h_min = static_cast<int>(params.integer("h_min"));
-  range_.h_max = static_cast<int>(params.integer("h_max"));
-  range_.s_min = static_cast<int>(params.integer("s_min"));
-  range_.s_max = static_cast<int>(params.integer("s_max"));
-  range_.v_min = static_cast<int>(params.integer("v_min"));
-  range_.v_max = static_cast<int>(params.integer("v_max"));
-  if (range_.s_min > range_.s_max)
-    throw Error("s_min (" + std::to_string(range_.s_min) + ") is above s_max (" +
-                std::to_string(range_.s_max) + ")");
-  if (range_.v_min > range_.v_max)
-    throw Error("v_min (" + std::to_string(range_.v_min) + ") is above v_max (" +
-                std::to_string(range_.v_max) + ")");
+  range_ = {params.get(kHMin), params.get(kHMax), params.get(kSMin),
+            params.get(kSMax), params.get(kVMin), params.get(kVMax)};
 }
 
 void ColourExtractor::process(Context& ctx) {

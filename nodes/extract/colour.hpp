@@ -28,10 +28,12 @@ struct HsvRange {
 // (re)created as CV_8UC1 of the same size. Same result as cvtColor + inRange.
 void colour_extract(const cv::Mat& bgr, const HsvRange& range, cv::Mat& mask);
 
-class ColourExtractor : public Node {
+class ColourExtractor : public NodeBase<ColourExtractor> {
  public:
   static constexpr In<cv::Mat> kImage{0, "image"};
   static constexpr Out<cv::Mat> kMask{0, "mask"};
+  static inline const Param<int> kHMin{"h_min"}, kHMax{"h_max"}, kSMin{"s_min"}, kSMax{"s_max"},
+      kVMin{"v_min"}, kVMax{"v_max"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

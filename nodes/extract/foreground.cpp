@@ -148,57 +148,44 @@ NodeSpec ForegroundExtractor::spec() {
       .latest_input(kBackground, "image.bgr8", "background image; the newest one is used")
       .output(kMask, "mask", "255 where the pixel is foreground")
       .output(kModel, "image.bgr8", "the background model this frame was compared with")
-      .param("method", ParamKind::Enum, "per_channel",
+      .param(kMethod, Method::PerChannel,
              "per_channel = ForegroundExtractor1, euclidean = ForegroundExtractor2, mog2 = OpenCV MOG2")
-      .choices({"per_channel", "euclidean", "mog2"})
-      .param("space", ParamKind::Enum, "bgr", "per_channel: compare grey or BGR pixels")
-      .choices({"gray", "bgr"})
-      .param("combine", ParamKind::Enum, "all",
+      .param(kSpace, Space::Bgr, "per_channel: compare grey or BGR pixels")
+      .param(kCombine, ChannelCombine::All,
              "per_channel in bgr: foreground when any or all channels exceed the threshold")
-      .choices({"any", "all"})
-      .param("threshold", ParamKind::Float, 30.0,
-             "per_channel: channel difference; euclidean: BGR distance")
+      .param(kThreshold, 30.0, "per_channel: channel difference; euclidean: BGR distance")
       .range(0, 442)
-      .param("background", ParamKind::String, "", "background image file (\"\" = none)")
-      .param("learn_frames", ParamKind::Int, 0,
-             "learn the background from the first N frames (their masks are empty)")
+      .param(kBackgroundFile, "", "background image file (\"\" = none)")
+      .param(kLearnFrames, 0, "learn the background from the first N frames (their masks are empty)")
       .range(0, 100000)
-      .param("learn", ParamKind::Enum, "mean",
-             "background of the learned frames: mean, or median (keeps them in memory)")
-      .choices({"mean", "median"})
-      .param("learn_rate", ParamKind::Float, 0.0,
+      .param(kLearn, Learn::Mean, "background of the learned frames: mean, or median (keeps them in memory)")
+      .param(kLearnRate, 0.0,
              "running-average update of the background at background pixels (mog2: its learning rate, 0 = automatic)")
       .range(0, 1)
-      .param("history", ParamKind::Int, 500, "mog2: frames in its history")
+      .param(kHistory, 500, "mog2: frames in its history")
       .range(1, 100000)
-      .param("var_threshold", ParamKind::Float, 16.0,
-             "mog2: squared Mahalanobis distance that makes a pixel foreground")
+      .param(kVarThreshold, 16.0, "mog2: squared Mahalanobis distance that makes a pixel foreground")
       .range(0, 10000)
-      .param("detect_shadows", ParamKind::Bool, true,
-             "mog2: mark shadows (they are left out of the mask)");
+      .param(kDetectShadows, true, "mog2: mark shadows (they are left out of the mask)");
 }
 
 void ForegroundExtractor::open(const Params& params, OpenContext&) {
-  const std::string method = params.str("method");
-  method_ = method == "mog2"        ? Method::Mog2
-            : method == "euclidean" ? Method::Euclidean
-                                    : Method::PerChannel;
-  gray_ = params.str("space") == "gray";
-  combine_ = params.str("combine") == "any" ? ChannelCombine::Any : ChannelCombine::All;
-  threshold_ = params.number("threshold");
-  learn_frames_ = static_cast<int>(params.integer("learn_frames"));
-  learn_rate_ = params.number("learn_rate");
-  learn_median_ = params.str("learn") == "median";
+  method_ = params.get(kMethod);
+  gray_ = params.get(kSpace) == Space::Gray;
+  combine_ = params.get(kCombine);
+  threshold_ = params.get(kThreshold);
+  learn_frames_ = params.get(kLearnFrames);
+  learn_rate_ = params.get(kLearnRate);
+  learn_median_ = params.get(kLearn) == Learn::Median;
   learned_ = 0;
   learning_.clear();
   if (method_ == Method::Mog2) {
-    mog2_ = cv::createBackgroundSubtractorMOG2(static_cast<int>(params.integer("history")),
-                                               params.number("var_threshold"),
-                                               params.flag("detect_shadows"));
+    mog2_ = cv::createBackgroundSubtractorMOG2(params.get(kHistory), params.get(kVarThreshold),
+                                               params.get(kDetectShadows));
     mog2_rate_ = learn_rate_ > 0 ? learn_rate_ : -1;
     return;
   }
-  if (const std::string file = params.str("background"); !file.empty()) {
+  if (const std::string file = params.get(kBackgroundFile); !file.empty()) {
     cv::Mat background = cv::imread(file, cv::IMREAD_COLOR);
     if (background.empty())
       throw Error("cannot read background image '" + file + "' (missing or not an image)");

@@ -51,19 +51,30 @@ void foreground_euclidean(const cv::Mat& image, const cv::Mat& background, doubl
 // an even count).
 void median_background(const std::vector<cv::Mat>& frames, cv::Mat& background);
 
-class ForegroundExtractor : public Node {
+class ForegroundExtractor : public NodeBase<ForegroundExtractor> {
  public:
+  enum class Method { PerChannel, Euclidean, Mog2 };
+  enum class Space { Gray, Bgr };
+  enum class Learn { Mean, Median };
   static constexpr In<cv::Mat> kImage{0, "image"};
   static constexpr In<cv::Mat> kBackground{1, "background"};
   static constexpr Out<cv::Mat> kMask{0, "mask"};
   static constexpr Out<cv::Mat> kModel{1, "background"};
+  static inline const Param<Method> kMethod{
+      "method", {{"per_channel", Method::PerChannel}, {"euclidean", Method::Euclidean}, {"mog2", Method::Mog2}}};
+  static inline const Param<Space> kSpace{"space", {{"gray", Space::Gray}, {"bgr", Space::Bgr}}};
+  static inline const Param<ChannelCombine> kCombine{"combine", {{"any", ChannelCombine::Any}, {"all", ChannelCombine::All}}};
+  static inline const Param<double> kThreshold{"threshold"}, kLearnRate{"learn_rate"}, kVarThreshold{"var_threshold"};
+  static inline const Param<InputPath> kBackgroundFile{"background"};
+  static inline const Param<int> kLearnFrames{"learn_frames"}, kHistory{"history"};
+  static inline const Param<Learn> kLearn{"learn", {{"mean", Learn::Mean}, {"median", Learn::Median}}};
+  static inline const Param<bool> kDetectShadows{"detect_shadows"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;
 
  private:
-  enum class Method { PerChannel, Euclidean, Mog2 };
   void set_background(const cv::Mat& background);
   void learn(const cv::Mat& image);
   void update(const cv::Mat& image, const cv::Mat& mask);

@@ -79,18 +79,16 @@ NodeSpec MaskInRange::spec() {
   return NodeSpec("mask.in_range", "Mask of pixels whose disparity lies in [min, max]")
       .input(kDisparity, "disparity", "disparity in pixels, NaN = invalid")
       .output(kOut, "mask", "255 where min <= disparity <= max")
-      .param("min", ParamKind::Float, 0.0, "smallest disparity kept")
+      .param(kMin, 0.0, "smallest disparity kept")
       .unit("px")
-      .param("max", ParamKind::Float, 1e9, "largest disparity kept")
-      .unit("px");
+      .param(kMax, 1e9, "largest disparity kept")
+      .unit("px")
+      .rule(kMax, "min <= max (else the mask is always empty)", [](const Params& p) { return ordered(p, kMin, kMax); });
 }
 
 void MaskInRange::open(const Params& params, OpenContext&) {
-  min_ = static_cast<float>(params.number("min"));
-  max_ = static_cast<float>(params.number("max"));
-  if (min_ > max_)
-    throw Error("min (" + std::to_string(min_) + ") is above max (" + std::to_string(max_) +
-                "): the mask would always be empty");
+  min_ = static_cast<float>(params.get(kMin));
+  max_ = static_cast<float>(params.get(kMax));
 }
 
 void MaskInRange::process(Context& ctx) {

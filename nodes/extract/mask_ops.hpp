@@ -48,10 +48,11 @@ class MaskNot : public Node {
   MatPool pool_;
 };
 
-class MaskInRange : public Node {
+class MaskInRange : public NodeBase<MaskInRange> {
  public:
   static constexpr In<cv::Mat> kDisparity{0, "disparity"};
   static constexpr Out<cv::Mat> kOut{0, "mask"};
+  static inline const Param<double> kMin{"min"}, kMax{"max"};
   static NodeSpec spec();
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;

@@ -30,12 +30,10 @@ constexpr OpInfo info(MorphOp op) {
 
 }  // namespace
 
-cv::Mat structuring_element(const std::string& shape, int size) {
-  const int cv_shape = shape == "ellipse" ? cv::MORPH_ELLIPSE
-                       : shape == "cross" ? cv::MORPH_CROSS
-                                          : cv::MORPH_RECT;
-  if (shape != "rect" && shape != "ellipse" && shape != "cross")
-    throw Error("unknown structuring element shape '" + shape + "' (rect, ellipse or cross)");
+cv::Mat structuring_element(ElementShape shape, int size) {
+  const int cv_shape = shape == ElementShape::Ellipse ? cv::MORPH_ELLIPSE
+                       : shape == ElementShape::Cross ? cv::MORPH_CROSS
+                                                      : cv::MORPH_RECT;
   if (size < 1) throw Error("structuring element size must be >= 1, got " + std::to_string(size));
   return cv::getStructuringElement(cv_shape, cv::Size(size, size));
 }
@@ -53,9 +51,8 @@ NodeSpec Morphology<Op>::spec() {
   return NodeSpec(info(Op).type, info(Op).doc)
       .input(kIn, "mask", "mask to condition")
       .output(kOut, "mask", "conditioned mask")
-      .param("shape", ParamKind::Enum, "rect", "structuring element shape")
-      .choices({"rect", "ellipse", "cross"})
-      .param("size", ParamKind::Int, 3, "structuring element edge")
+      .param(kShape, ElementShape::Rect, "structuring element shape")
+      .param(kSize, 3, "structuring element edge")
       .range(1, 99)
       .unit("px")
       .check([](const json& v) {
@@ -63,14 +60,14 @@ NodeSpec Morphology<Op>::spec() {
                    ? std::string()
                    : "must be odd so the kernel is centred (got " + v.dump() + ")";
       })
-      .param("iterations", ParamKind::Int, 1, "times the operation is applied")
+      .param(kIterations, 1, "times the operation is applied")
       .range(1, 100);
 }
 
 template <MorphOp Op>
 void Morphology<Op>::open(const Params& params, OpenContext&) {
-  kernel_ = structuring_element(params.str("shape"), static_cast<int>(params.integer("size")));
-  iterations_ = static_cast<int>(params.integer("iterations"));
+  kernel_ = structuring_element(params.get(kShape), params.get(kSize));
+  iterations_ = params.get(kIterations);
 }
 
 template <MorphOp Op>

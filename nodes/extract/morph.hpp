@@ -21,18 +21,24 @@
 namespace mxr {
 
 enum class MorphOp { Erode, Dilate, Open, Close };
+enum class ElementShape { Rect, Ellipse, Cross };
 
-// The structuring element: shape "rect", "ellipse" or "cross", size x size.
-cv::Mat structuring_element(const std::string& shape, int size);
+// The structuring element, size x size.
+cv::Mat structuring_element(ElementShape shape, int size);
 // out = op(mask) with `kernel`, `iterations` times.
 void morph(const cv::Mat& mask, MorphOp op, const cv::Mat& kernel, int iterations,
            cv::Mat& out);
 
 template <MorphOp Op>
-class Morphology : public Node {
+class Morphology : public NodeBase<Morphology<Op>> {
  public:
+  template <class T>
+  using Param = ParamHandle<Morphology<Op>, T>;
   static constexpr In<cv::Mat> kIn{0, "mask"};
   static constexpr Out<cv::Mat> kOut{0, "mask"};
+  static inline const Param<ElementShape> kShape{
+      "shape", {{"rect", ElementShape::Rect}, {"ellipse", ElementShape::Ellipse}, {"cross", ElementShape::Cross}}};
+  static inline const Param<int> kSize{"size"}, kIterations{"iterations"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

@@ -88,24 +88,22 @@ NodeSpec ShadowSuppressor::spec() {
       .input(kMask, "mask", "foreground mask of the frame")
       .output(kObject, "mask", "foreground without shadow pixels")
       .output(kShadow, "mask", "the shadow pixels")
-      .param("alpha", ParamKind::Float, 0.4, "lowest V_I / V_B of a shadow (stronger light: lower)")
+      .param(kAlpha, 0.4, "lowest V_I / V_B of a shadow (stronger light: lower)")
       .range(0, 1)
-      .param("beta", ParamKind::Float, 0.9, "highest V_I / V_B of a shadow (keeps noise out)")
+      .param(kBeta, 0.9, "highest V_I / V_B of a shadow (keeps noise out)")
       .range(0, 1)
-      .param("tau_h", ParamKind::Int, 30, "largest hue change of a shadow (0..179 scale)")
+      .param(kTauH, 30, "largest hue change of a shadow (0..179 scale)")
       .range(0, 90)
-      .param("tau_s", ParamKind::Int, 40, "largest saturation increase of a shadow")
-      .range(-255, 255);
+      .param(kTauS, 40, "largest saturation increase of a shadow")
+      .range(-255, 255)
+      .rule(kBeta, "alpha <= beta (else no pixel could be shadow)", [](const Params& p) { return ordered(p, kAlpha, kBeta); });
 }
 
 void ShadowSuppressor::open(const Params& params, OpenContext&) {
-  params_.alpha = params.number("alpha");
-  params_.beta = params.number("beta");
-  params_.tau_h = static_cast<int>(params.integer("tau_h"));
-  params_.tau_s = static_cast<int>(params.integer("tau_s"));
-  if (params_.alpha > params_.beta)
-    throw Error("alpha (" + std::to_string(params_.alpha) + ") is above beta (" +
-                std::to_string(params_.beta) + "): no pixel could be shadow");
+  params_.alpha = params.get(kAlpha);
+  params_.beta = params.get(kBeta);
+  params_.tau_h = params.get(kTauH);
+  params_.tau_s = params.get(kTauS);
 }
 
 void ShadowSuppressor::process(Context& ctx) {

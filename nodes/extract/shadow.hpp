@@ -40,13 +40,15 @@ void shadow_suppress_hsv(const cv::Mat& image, const cv::Mat& background_hsv,
 void shadow_suppress(const cv::Mat& image, const cv::Mat& background, const cv::Mat& mask,
                      const ShadowParams& params, cv::Mat& object, cv::Mat& shadow);
 
-class ShadowSuppressor : public Node {
+class ShadowSuppressor : public NodeBase<ShadowSuppressor> {
  public:
   static constexpr In<cv::Mat> kImage{0, "image"};
   static constexpr In<cv::Mat> kBackground{1, "background"};
   static constexpr In<cv::Mat> kMask{2, "mask"};
   static constexpr Out<cv::Mat> kObject{0, "mask"};
   static constexpr Out<cv::Mat> kShadow{1, "shadow"};
+  static inline const Param<double> kAlpha{"alpha"}, kBeta{"beta"};
+  static inline const Param<int> kTauH{"tau_h"}, kTauS{"tau_s"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

@@ -101,18 +101,18 @@ NodeSpec CollisionDetector::spec() {
       .input(kSpheres, "spheres3d", "hand bounding spheres, camera frame")
       .optional_input(kMarkers, "markers", "marker poses that carry the objects")
       .output(kEvents, "events", "enter / stay / exit per touched object")
-      .param("objects", ParamKind::Json, json::array(),
+      .param(kObjects, json::array(),
              "virtual objects: [{name, marker?, offset [x,y,z] m, radius m}]")
       .check(check_collision_objects)
-      .param("margin", ParamKind::Float, 0.0,
+      .param(kMargin, 0.0,
              "touching when the gap between the spheres is at most this")
       .unit("m");
 }
 
 void CollisionDetector::open(const Params& params, OpenContext& ctx) {
   (void)ctx;
-  objects_ = parse_collision_objects(params.raw("objects"));
-  margin_ = params.number("margin");
+  objects_ = parse_collision_objects(params.get(kObjects));
+  margin_ = params.get(kMargin);
   touching_.assign(objects_.size(), false);
 }
 

@@ -60,11 +60,13 @@ void collision_events(const std::vector<CollisionObject>& objects, const Spheres
                       const Markers& markers, double margin, std::vector<bool>& touching,
                       Events& events);
 
-class CollisionDetector : public Node {
+class CollisionDetector : public NodeBase<CollisionDetector> {
  public:
   static constexpr In<Spheres3d> kSpheres{0, "spheres"};
   static constexpr In<Markers> kMarkers{1, "markers"};
   static constexpr Out<Events> kEvents{0, "events"};
+  static inline const Param<json> kObjects{"objects"};
+  static inline const Param<double> kMargin{"margin"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

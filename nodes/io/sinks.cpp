@@ -38,20 +38,22 @@ class Null : public Node {
 
 // sink.image: one file per packet, named by seq: PNG / JPEG / ... for 8-bit images;
 // float images (disparity, depth) as 16-bit PNG of value * scale, or as PFM.
-class ImageFiles : public Node {
+class ImageFiles : public NodeBase<ImageFiles> {
  public:
   static constexpr In<Packet> kIn{0, "image"};
+  static inline const Param<OutputPath> kPath{"path"};
+  static inline const Param<double> kScale{"scale"};
   static NodeSpec spec() {
     NodeSpec s("sink.image", "Writes one image file per packet, named by its seq");
     s.input(kIn, kAnyType, "an image: image.bgr8, image.gray8, mask, disparity, depth")
-        .param("pattern", ParamKind::String, "out/frame_%06d.png", "printf pattern taking the seq")
-        .param("scale", ParamKind::Float, 1.0, "float images as 16-bit PNG: stored = value * scale")
+        .param(kPath, "out/frame_%06d.png", "file name: a printf pattern taking the seq")
+        .param(kScale, 1.0, "float images as 16-bit PNG: stored = value * scale")
         .range(1e-6, std::nullopt);
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    pattern_ = p.str("pattern");
-    scale_ = p.number("scale");
+    pattern_ = p.get(kPath);
+    scale_ = p.get(kScale);
     type_ = ctx.input_type(kIn.index);
     make_parent_dir(format_frame_path(pattern_, 0));
   }
@@ -66,21 +68,24 @@ class ImageFiles : public Node {
 
 // sink.video: a video file (OpenCV videoio); opened at the first frame, whose size and
 // channel count every later frame must keep.
-class VideoFile : public Node {
+class VideoFile : public NodeBase<VideoFile> {
  public:
   static constexpr In<Packet> kIn{0, "image"};
+  static inline const Param<OutputPath> kPath{"path"};
+  static inline const Param<double> kFps{"fps"};
+  static inline const Param<std::string> kFourcc{"fourcc"};
   static NodeSpec spec() {
     NodeSpec s("sink.video", "Writes its frames to a video file");
     s.input(kIn, kAnyType, "image.bgr8 or image.gray8 / mask frames")
-        .param("path", ParamKind::String, "out/video.avi", "video file; .avi (MJPG) or .mp4 (mp4v)")
-        .param("fps", ParamKind::Float, 30.0, "frame rate written in the file").range(0.1, 1000).unit("Hz")
-        .param("fourcc", ParamKind::String, "", "codec; empty = by extension");
+        .param(kPath, "out/video.avi", "video file; .avi (MJPG) or .mp4 (mp4v)")
+        .param(kFps, 30.0, "frame rate written in the file").range(0.1, 1000).unit("Hz")
+        .param(kFourcc, "", "codec; empty = by extension");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    path_ = p.str("path");
-    fps_ = p.number("fps");
-    fourcc_ = p.str("fourcc");
+    path_ = p.get(kPath);
+    fps_ = p.get(kFps);
+    fourcc_ = p.get(kFourcc);
     if (fourcc_.empty()) fourcc_ = fs::path(path_).extension() == ".mp4" ? "mp4v" : "MJPG";
     if (fourcc_.size() != 4) throw Error("fourcc must have 4 characters (got \"" + fourcc_ + "\")");
     type_ = ctx.input_type(kIn.index);
@@ -115,17 +120,18 @@ class VideoFile : public Node {
 };
 
 // sink.jsonl: one JSON object per packet, {"seq": n, "type": "...", "value": ...}.
-class JsonLines : public Node {
+class JsonLines : public NodeBase<JsonLines> {
  public:
   static constexpr In<Packet> kIn{0, "in"};
+  static inline const Param<OutputPath> kPath{"path"};
   static NodeSpec spec() {
     NodeSpec s("sink.jsonl", "Writes one JSON object per packet (JSON lines)");
     s.input(kIn, kAnyType, "anything with a JSON view")
-        .param("path", ParamKind::String, "-", "output file; - = standard output");
+        .param(kPath, "-", "output file; - = standard output");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    path_ = p.str("path");
+    path_ = p.get(kPath);
     type_name_ = ctx.input_type(kIn.index);
     type_ = ctx.port_type(type_name_);
     if (path_ != "-") {

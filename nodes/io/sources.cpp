@@ -13,41 +13,44 @@
 #include "nodes/io/test_pattern.hpp"
 #include "nodes/mat_pool.hpp"
 #include "nodes/types.hpp"
+#include "runtime/log.hpp"
 
 namespace mxr {
 namespace {
 
-NodeSpec& pacing_params(NodeSpec& spec, std::int64_t default_count) {
-  return spec.param("fps", ParamKind::Float, 0.0, "frames per second; 0 = as fast as the graph runs")
-      .range(0, 1000)
-      .unit("Hz")
-      .param("count", ParamKind::Int, default_count, "packets to emit; -1 = all (or forever)")
-      .range(-1, std::nullopt);
-}
-
-PixelFormat pixel_format(const std::string& name) {
-  if (name == "gray8") return PixelFormat::Gray8;
-  if (name == "disparity") return PixelFormat::Disparity;
-  return PixelFormat::Bgr8;
-}
+// fps and count, shared by the sources of node class N.
+template <class N>
+struct Pacing {
+  static inline const ParamHandle<N, double> kFps{"fps"};
+  static inline const ParamHandle<N, std::int64_t> kCount{"count"};
+  static NodeSpec& declare(NodeSpec& spec, std::int64_t default_count) {
+    return spec.param(kFps, 0.0, "frames per second; 0 = as fast as the graph runs")
+        .range(0, 1000)
+        .unit("Hz")
+        .param(kCount, default_count, "packets to emit; -1 = all (or forever)")
+        .range(-1, std::nullopt);
+  }
+};
 
 const std::map<std::string, std::string> kFormatTypes = {
     {"bgr8", "image.bgr8"}, {"gray8", "image.gray8"}, {"disparity", "disparity"}};
 
 // source.counter: emits 0, 1, 2, ... (offset by `start`) on `value` (int).
-class Counter : public Node {
+class Counter : public NodeBase<Counter> {
  public:
+  using Pace = Pacing<Counter>;
   static constexpr Out<std::int64_t> kValue{0, "value"};
+  static inline const Param<std::int64_t> kStart{"start"};
   static NodeSpec spec() {
     NodeSpec s("source.counter", "Emits the integers start, start+1, ...");
     s.output(kValue, "int", "the count");
-    pacing_params(s, 10).param("start", ParamKind::Int, 0, "first value");
+    Pace::declare(s, 10).param(kStart, 0, "first value");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    count_ = p.integer("count");
-    start_ = p.integer("start");
-    ctx.set_fps(p.number("fps"));
+    count_ = p.get(Pace::kCount);
+    start_ = p.get(kStart);
+    ctx.set_fps(p.get(Pace::kFps));
     ctx.set_length(count_);
   }
   void process(Context& ctx) override {
@@ -60,26 +63,32 @@ class Counter : public Node {
 };
 
 // source.test_pattern: synthetic BGR video (bars, checkerboard, moving ball, noise).
-class TestPatternSource : public Node {
+class TestPatternSource : public NodeBase<TestPatternSource> {
  public:
+  using Pace = Pacing<TestPatternSource>;
   static constexpr Out<cv::Mat> kImage{0, "image"};
+  static inline const Param<TestPattern> kPattern{"pattern",
+                                                  {{"bars", TestPattern::Bars},
+                                                   {"checkerboard", TestPattern::Checkerboard},
+                                                   {"ball", TestPattern::Ball},
+                                                   {"noise", TestPattern::Noise}}};
+  static inline const Param<int> kWidth{"width"}, kHeight{"height"}, kSquare{"square"};
   static NodeSpec spec() {
     NodeSpec s("source.test_pattern", "Synthetic video: colour bars, checkerboard, a moving ball, noise");
     s.output(kImage, "image.bgr8", "the frame");
-    pacing_params(s, 100)
-        .param("pattern", ParamKind::Enum, "ball", "what to draw")
-        .choices({"bars", "checkerboard", "ball", "noise"})
-        .param("width", ParamKind::Int, 640, "frame width").range(8, 8192).unit("px")
-        .param("height", ParamKind::Int, 480, "frame height").range(8, 8192).unit("px")
-        .param("square", ParamKind::Int, 40, "checkerboard square").range(1, 4096).unit("px");
+    Pace::declare(s, 100)
+        .param(kPattern, TestPattern::Ball, "what to draw")
+        .param(kWidth, 640, "frame width").range(8, 8192).unit("px")
+        .param(kHeight, 480, "frame height").range(8, 8192).unit("px")
+        .param(kSquare, 40, "checkerboard square").range(1, 4096).unit("px");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    pattern_ = parse_test_pattern(p.str("pattern"));
-    size_ = {static_cast<int>(p.integer("width")), static_cast<int>(p.integer("height"))};
-    square_ = static_cast<int>(p.integer("square"));
-    count_ = p.integer("count");
-    ctx.set_fps(p.number("fps"));
+    pattern_ = p.get(kPattern);
+    size_ = {p.get(kWidth), p.get(kHeight)};
+    square_ = p.get(kSquare);
+    count_ = p.get(Pace::kCount);
+    ctx.set_fps(p.get(Pace::kFps));
     ctx.set_length(count_);
     // Bars and checkerboard do not move: draw once, emit the same immutable frame.
     if (pattern_ == TestPattern::Bars || pattern_ == TestPattern::Checkerboard)
@@ -102,13 +111,34 @@ class TestPatternSource : public Node {
   MatPool pool_;
 };
 
+// The params of the image-sequence sources of node class N: pacing, loop, start, format.
+template <class N>
+struct SequenceParams {
+  using Pace = Pacing<N>;
+  static inline const ParamHandle<N, bool> kLoop{"loop"};
+  static inline const ParamHandle<N, int> kStart{"start"};
+  static inline const ParamHandle<N, PixelFormat> kFormat{
+      "format", {{"bgr8", PixelFormat::Bgr8}, {"gray8", PixelFormat::Gray8}, {"disparity", PixelFormat::Disparity}}};
+  static inline const ParamHandle<N, double> kScale{"scale"};
+  static NodeSpec& declare(NodeSpec& s) {
+    return Pace::declare(s, -1)
+        .param(kLoop, false, "start again after the last file")
+        .param(kStart, 0, "first index of a printf pattern").range(0, std::nullopt)
+        .param(kFormat, PixelFormat::Bgr8, "decode as BGR, gray, or disparity (float px)")
+        .param(kScale, 1.0, "disparity PNGs: stored value = disparity * scale")
+        .range(1e-6, std::nullopt);
+  }
+};
+
 // The file list and position shared by the image-sequence sources.
 class FileSequence {
  public:
-  void open(const std::string& pattern, const Params& p) {
-    files_ = list_files(pattern, static_cast<int>(p.integer("start")));
-    loop_ = p.flag("loop");
-    count_ = p.integer("count");
+  template <class N>
+  void open(const std::string& pattern, const Params& p, SequenceParams<N>) {
+    using S = SequenceParams<N>;
+    files_ = list_files(pattern, p.get(S::kStart));
+    loop_ = p.get(S::kLoop);
+    count_ = p.get(S::Pace::kCount);
   }
   std::int64_t length() const {
     if (loop_) return count_;
@@ -130,32 +160,24 @@ class FileSequence {
   std::int64_t count_ = -1;
 };
 
-NodeSpec& sequence_params(NodeSpec& s) {
-  return pacing_params(s, -1)
-      .param("loop", ParamKind::Bool, false, "start again after the last file")
-      .param("start", ParamKind::Int, 0, "first index of a printf pattern").range(0, std::nullopt)
-      .param("format", ParamKind::Enum, "bgr8", "decode as BGR, gray, or disparity (float px)")
-      .choices({"bgr8", "gray8", "disparity"})
-      .param("scale", ParamKind::Float, 1.0, "disparity PNGs: stored value = disparity * scale")
-      .range(1e-6, std::nullopt);
-}
-
 // source.images: an image sequence by glob ("dir/*.png") or printf pattern ("%06d.png").
-class Images : public Node {
+class Images : public NodeBase<Images> {
  public:
+  using Seq = SequenceParams<Images>;
   static constexpr Out<cv::Mat> kImage{0, "image"};
+  static inline const Param<InputPath> kPattern{"pattern"};
   static NodeSpec spec() {
     NodeSpec s("source.images", "Image files by glob or printf pattern, in sorted order");
-    s.param("pattern", ParamKind::String, json(), "glob (*.png) or printf pattern (%06d.png) or one file");
-    sequence_params(s);
-    s.output_typed_by(kImage, "format", kFormatTypes, "the decoded image");
+    s.required(kPattern, "glob (*.png) or printf pattern (%06d.png) or one file");
+    Seq::declare(s);
+    s.output_typed_by(kImage, Seq::kFormat, kFormatTypes, "the decoded image");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    files_.open(p.str("pattern"), p);
-    format_ = pixel_format(p.str("format"));
-    scale_ = p.number("scale");
-    ctx.set_fps(p.number("fps"));
+    files_.open(p.get(kPattern), p, Seq{});
+    format_ = p.get(Seq::kFormat);
+    scale_ = p.get(Seq::kScale);
+    ctx.set_fps(p.get(Seq::Pace::kFps));
     ctx.set_length(files_.length());
   }
   void process(Context& ctx) override {
@@ -171,28 +193,30 @@ class Images : public Node {
 };
 
 // source.stereo_images: left and right sequences paired by index; one seq per pair.
-class StereoImages : public Node {
+class StereoImages : public NodeBase<StereoImages> {
  public:
+  using Seq = SequenceParams<StereoImages>;
   static constexpr Out<cv::Mat> kLeft{0, "left"};
   static constexpr Out<cv::Mat> kRight{1, "right"};
+  static inline const Param<InputPath> kLeftFiles{"left"}, kRightFiles{"right"};
   static NodeSpec spec() {
     NodeSpec s("source.stereo_images", "Left and right image files paired by index");
-    s.param("left", ParamKind::String, json(), "left images: glob, printf pattern or one file")
-        .param("right", ParamKind::String, json(), "right images: glob, printf pattern or one file");
-    sequence_params(s);
-    s.output_typed_by(kLeft, "format", kFormatTypes, "left image")
-        .output_typed_by(kRight, "format", kFormatTypes, "right image");
+    s.required(kLeftFiles, "left images: glob, printf pattern or one file")
+        .required(kRightFiles, "right images: glob, printf pattern or one file");
+    Seq::declare(s);
+    s.output_typed_by(kLeft, Seq::kFormat, kFormatTypes, "left image")
+        .output_typed_by(kRight, Seq::kFormat, kFormatTypes, "right image");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    left_.open(p.str("left"), p);
-    right_.open(p.str("right"), p);
+    left_.open(p.get(kLeftFiles), p, Seq{});
+    right_.open(p.get(kRightFiles), p, Seq{});
     if (left_.size() != right_.size())
       throw Error("left matches " + std::to_string(left_.size()) + " files, right " +
                   std::to_string(right_.size()) + ": pairs need equal counts");
-    format_ = pixel_format(p.str("format"));
-    scale_ = p.number("scale");
-    ctx.set_fps(p.number("fps"));
+    format_ = p.get(Seq::kFormat);
+    scale_ = p.get(Seq::kScale);
+    ctx.set_fps(p.get(Seq::Pace::kFps));
     ctx.set_length(left_.length());
   }
   void process(Context& ctx) override {
@@ -214,24 +238,27 @@ class StereoImages : public Node {
 };
 
 // source.video: frames of a video file (OpenCV videoio / FFmpeg).
-class Video : public Node {
+class Video : public NodeBase<Video> {
  public:
+  using Pace = Pacing<Video>;
   static constexpr Out<cv::Mat> kImage{0, "image"};
+  static inline const Param<InputPath> kPath{"path"};
+  static inline const Param<bool> kLoop{"loop"};
   static NodeSpec spec() {
     NodeSpec s("source.video", "Frames of a video file");
     s.output(kImage, "image.bgr8", "the frame");
-    s.param("path", ParamKind::String, json(), "video file");
-    pacing_params(s, -1).param("loop", ParamKind::Bool, false, "start again at the end");
+    s.required(kPath, "video file");
+    Pace::declare(s, -1).param(kLoop, false, "start again at the end");
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    path_ = p.str("path");
+    path_ = p.get(kPath);
     if (!std::filesystem::exists(path_)) throw Error("video file '" + path_ + "' does not exist");
     if (!cap_.open(path_) || !cap_.isOpened()) throw Error("cannot open video '" + path_ + "'");
-    loop_ = p.flag("loop");
-    count_ = p.integer("count");
+    loop_ = p.get(kLoop);
+    count_ = p.get(Pace::kCount);
     auto frames = static_cast<std::int64_t>(cap_.get(cv::CAP_PROP_FRAME_COUNT));
-    ctx.set_fps(p.number("fps"));
+    ctx.set_fps(p.get(Pace::kFps));
     if (!loop_ && frames > 0) ctx.set_length(count_ < 0 ? frames : std::min(count_, frames));
     else if (count_ >= 0) ctx.set_length(count_);
   }
@@ -262,34 +289,43 @@ class Video : public Node {
 };
 
 // source.camera: a live camera through OpenCV videoio (V4L2 on Linux).
-class Camera : public Node {
+class Camera : public NodeBase<Camera> {
  public:
   static constexpr Out<cv::Mat> kImage{0, "image"};
+  static inline const Param<std::string> kDevice{"device"};
+  static inline const Param<int> kWidth{"width"}, kHeight{"height"};
+  static inline const Param<double> kCameraFps{"camera_fps"};
+  static inline const Param<std::int64_t> kCount{"count"};
   static NodeSpec spec() {
     NodeSpec s("source.camera", "Frames of a live camera (V4L2 through OpenCV)");
     s.output(kImage, "image.bgr8", "the frame");
-    s.param("device", ParamKind::String, "/dev/video0", "device path, or an index such as \"0\"")
-        .param("width", ParamKind::Int, 640, "requested width; 0 = the camera's").range(0, 8192).unit("px")
-        .param("height", ParamKind::Int, 480, "requested height; 0 = the camera's").range(0, 8192).unit("px")
-        .param("camera_fps", ParamKind::Float, 30.0, "requested capture rate; 0 = the camera's").range(0, 1000).unit("Hz")
-        .param("count", ParamKind::Int, -1, "frames to take; -1 = until stopped").range(-1, std::nullopt);
+    s.param(kDevice, "/dev/video0", "device path, or an index such as \"0\"")
+        .param(kWidth, 640, "requested width; 0 = the camera's").range(0, 8192).unit("px")
+        .param(kHeight, 480, "requested height; 0 = the camera's").range(0, 8192).unit("px")
+        .param(kCameraFps, 30.0, "requested capture rate; 0 = the camera's").range(0, 1000).unit("Hz")
+        .param(kCount, -1, "frames to take; -1 = until stopped").range(-1, std::nullopt);
     return s;
   }
   void open(const Params& p, OpenContext&) override {
-    device_ = p.str("device");
+    device_ = p.get(kDevice);
     bool index = !device_.empty() && std::all_of(device_.begin(), device_.end(), ::isdigit);
     bool opened = index ? cap_.open(std::stoi(device_), cv::CAP_V4L2) : cap_.open(device_, cv::CAP_V4L2);
     if (!opened || !cap_.isOpened()) throw Error("cannot open camera '" + device_ + "'");
-    if (p.integer("width") > 0) cap_.set(cv::CAP_PROP_FRAME_WIDTH, static_cast<double>(p.integer("width")));
-    if (p.integer("height") > 0) cap_.set(cv::CAP_PROP_FRAME_HEIGHT, static_cast<double>(p.integer("height")));
-    if (p.number("camera_fps") > 0) cap_.set(cv::CAP_PROP_FPS, p.number("camera_fps"));
-    count_ = p.integer("count");
+    if (p.get(kWidth) > 0) cap_.set(cv::CAP_PROP_FRAME_WIDTH, p.get(kWidth));
+    if (p.get(kHeight) > 0) cap_.set(cv::CAP_PROP_FRAME_HEIGHT, p.get(kHeight));
+    if (p.get(kCameraFps) > 0) cap_.set(cv::CAP_PROP_FPS, p.get(kCameraFps));
+    count_ = p.get(kCount);
   }
   void process(Context& ctx) override {
     if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     cv::Mat frame = pool_.acquire(size_, CV_8UC3);
-    // The camera paces the graph: read() waits for the next frame.
-    if (!cap_.read(frame) || frame.empty()) throw Error("camera '" + device_ + "' gave no frame");
+    // The camera paces the graph: read() waits for the next frame. A camera that never
+    // delivered is an error; one that stops (unplugged) ends the stream, saying so.
+    if (!cap_.read(frame) || frame.empty()) {
+      if (ctx.seq() == 0) throw Error("camera '" + device_ + "' gave no frame");
+      ctx.log().warn("camera '{}' stopped delivering after {} frames; ending the stream", device_, ctx.seq());
+      return ctx.end_of_stream();
+    }
     size_ = frame.size();
     ctx.emit(kImage, std::move(frame));
   }
@@ -304,8 +340,13 @@ class Camera : public Node {
 
 // source.synthetic_stereo: a rectified stereo pair of a textured wall and a coloured ball
 // moving in depth, with the rig and the exact truth: mxr's own default input.
-class SyntheticStereo : public Node {
+class SyntheticStereo : public NodeBase<SyntheticStereo> {
  public:
+  using Pace = Pacing<SyntheticStereo>;
+  static inline const Param<int> kWidth{"width"}, kHeight{"height"}, kHue{"hue"}, kFramesPerCycle{"frames_per_cycle"},
+      kSeed{"seed"};
+  static inline const Param<double> kFocal{"focal"}, kBaseline{"baseline"}, kWallDepth{"wall_depth"},
+      kBallRadius{"ball_radius"}, kNear{"near"}, kFar{"far"};
   static constexpr Out<cv::Mat> kLeft{0, "left"};
   static constexpr Out<cv::Mat> kRight{1, "right"};
   static constexpr Out<Rig> kRig{2, "rig"};
@@ -318,40 +359,43 @@ class SyntheticStereo : public Node {
         .output(kRig, "rig", "the rig (rectified, no distortion)")
         .output(kTruth, "spheres3d", "the ball's true centre and radius")
         .output(kDisparity, "disparity", "true left disparity");
-    pacing_params(s, 120)
-        .param("width", ParamKind::Int, 640, "image width").range(64, 4096).unit("px")
-        .param("height", ParamKind::Int, 480, "image height").range(48, 4096).unit("px")
-        .param("focal", ParamKind::Float, 500.0, "focal length").range(10, 10000).unit("px")
-        .param("baseline", ParamKind::Float, 0.06, "distance between the cameras").range(0.001, 10).unit("m")
-        .param("wall_depth", ParamKind::Float, 2.0, "depth of the textured wall").range(0.1, 100).unit("m")
-        .param("ball_radius", ParamKind::Float, 0.07, "the ball's radius").range(0.001, 10).unit("m")
-        .param("near", ParamKind::Float, 0.7, "the ball's nearest depth").range(0.05, 100).unit("m")
-        .param("far", ParamKind::Float, 1.4, "the ball's farthest depth").range(0.05, 100).unit("m")
-        .param("hue", ParamKind::Int, 60, "the ball's hue (OpenCV scale)").range(0, 179)
-        .param("frames_per_cycle", ParamKind::Int, 120, "frames for one loop of the ball's path").range(1, 100000)
-        .param("seed", ParamKind::Int, 7, "texture seed").range(0, 1 << 30);
+    Pace::declare(s, 120)
+        .param(kWidth, 640, "image width").range(64, 4096).unit("px")
+        .param(kHeight, 480, "image height").range(48, 4096).unit("px")
+        .param(kFocal, 500.0, "focal length").range(10, 10000).unit("px")
+        .param(kBaseline, 0.06, "distance between the cameras").range(0.001, 10).unit("m")
+        .param(kWallDepth, 2.0, "depth of the textured wall").range(0.1, 100).unit("m")
+        .param(kBallRadius, 0.07, "the ball's radius").range(0.001, 10).unit("m")
+        .param(kNear, 0.7, "the ball's nearest depth").range(0.05, 100).unit("m")
+        .param(kFar, 1.4, "the ball's farthest depth").range(0.05, 100).unit("m")
+        .param(kHue, 60, "the ball's hue (OpenCV scale)").range(0, 179)
+        .param(kFramesPerCycle, 120, "frames for one loop of the ball's path").range(1, 100000)
+        .param(kSeed, 7, "texture seed").range(0, 1 << 30)
+        .rule(kFar, "near <= far", [](const Params& p) { return ordered(p, kNear, kFar); })
+        .rule(kWallDepth, "the ball stays in front of the wall", [](const Params& p) {
+          return p.get(kFar) + p.get(kBallRadius) < p.get(kWallDepth)
+                     ? std::string()
+                     : "must be beyond far + ball_radius (" + json(p.get(kFar) + p.get(kBallRadius)).dump() +
+                           " m), so the ball stays in front of the wall (got " + json(p.get(kWallDepth)).dump() + ")";
+        });
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
     SyntheticScene scene;
-    scene.size = {static_cast<int>(p.integer("width")), static_cast<int>(p.integer("height"))};
-    scene.focal = p.number("focal");
-    scene.baseline = p.number("baseline");
-    scene.wall_depth = p.number("wall_depth");
-    scene.ball_radius = p.number("ball_radius");
-    scene.near = p.number("near");
-    scene.far = p.number("far");
-    scene.hue = static_cast<int>(p.integer("hue"));
-    scene.frames_per_cycle = static_cast<int>(p.integer("frames_per_cycle"));
-    scene.seed = static_cast<unsigned>(p.integer("seed"));
-    if (scene.near > scene.far) throw Error("near (" + std::to_string(scene.near) + " m) is beyond far (" + std::to_string(scene.far) + " m)");
-    if (scene.far + scene.ball_radius >= scene.wall_depth)
-      throw Error("the ball (far " + std::to_string(scene.far) + " m + radius) must stay in front of the wall at " +
-                  std::to_string(scene.wall_depth) + " m");
+    scene.size = {p.get(kWidth), p.get(kHeight)};
+    scene.focal = p.get(kFocal);
+    scene.baseline = p.get(kBaseline);
+    scene.wall_depth = p.get(kWallDepth);
+    scene.ball_radius = p.get(kBallRadius);
+    scene.near = p.get(kNear);
+    scene.far = p.get(kFar);
+    scene.hue = p.get(kHue);
+    scene.frames_per_cycle = p.get(kFramesPerCycle);
+    scene.seed = static_cast<unsigned>(p.get(kSeed));
     renderer_.emplace(scene);
     rig_ = synthetic_rig(scene);
-    count_ = p.integer("count");
-    ctx.set_fps(p.number("fps"));
+    count_ = p.get(Pace::kCount);
+    ctx.set_fps(p.get(Pace::kFps));
     ctx.set_length(count_);
   }
   void process(Context& ctx) override {

@@ -4,17 +4,8 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
-#include "runtime/error.hpp"
 
 namespace mxr {
-
-TestPattern parse_test_pattern(const std::string& name) {
-  if (name == "bars") return TestPattern::Bars;
-  if (name == "checkerboard") return TestPattern::Checkerboard;
-  if (name == "ball") return TestPattern::Ball;
-  if (name == "noise") return TestPattern::Noise;
-  throw Error("unknown test pattern '" + name + "'");
-}
 
 cv::Point2d ball_centre(cv::Size size, std::int64_t n) {
   double t = static_cast<double>(n) / 60.0 * 2 * std::numbers::pi;

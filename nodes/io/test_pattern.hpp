@@ -9,7 +9,6 @@
 namespace mxr {
 
 enum class TestPattern { Bars, Checkerboard, Ball, Noise };
-TestPattern parse_test_pattern(const std::string& name);
 
 // Draws frame `n` into `out` (CV_8UC3, `size`), reusing its buffer when it fits.
 void draw_test_pattern(TestPattern pattern, cv::Size size, std::int64_t n, int square, cv::Mat& out);

@@ -36,10 +36,16 @@
 
 namespace mxr::marker {
 
-class AprilTagNode : public Node {
+class AprilTagNode : public NodeBase<AprilTagNode> {
  public:
+  using Pose = PoseParams<AprilTagNode>;
   static constexpr In<Packet> kImage{0, "image"};
   static constexpr Out<Markers> kMarkers{0, "markers"};
+  static inline const Param<std::string> kFamily{"family"};
+  static inline const Param<double> kDecimate{"decimate"}, kSigma{"sigma"}, kSharpening{"sharpening"},
+      kMinMargin{"min_margin"};
+  static inline const Param<int> kThreads{"threads"}, kMaxHamming{"max_hamming"};
+  static inline const Param<bool> kRefineEdges{"refine_edges"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;
@@ -47,9 +53,7 @@ class AprilTagNode : public Node {
 
  private:
   std::unique_ptr<AprilTagDetector> detector_;
-  std::optional<TagSizes> sizes_;
-  CameraIntrinsics camera_;
-  std::optional<PoseRefineConfig> refine_;
+  PoseRequest pose_;
   std::map<int, MarkerTemplate> templates_;
   std::unique_ptr<BandPool> refine_pool_;  // the detector's thread count
   cv::Mat gray_;

@@ -32,10 +32,12 @@
 
 namespace mxr::marker {
 
-class ArucoNode : public Node {
+class ArucoNode : public NodeBase<ArucoNode> {
  public:
+  using Pose = PoseParams<ArucoNode>;
   static constexpr In<Packet> kImage{0, "image"};
   static constexpr Out<Markers> kMarkers{0, "markers"};
+  static inline const Param<std::string> kDictionary{"dictionary"}, kCornerRefinement{"corner_refinement"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;
@@ -43,9 +45,7 @@ class ArucoNode : public Node {
 
  private:
   std::unique_ptr<ArucoDetector> detector_;
-  std::optional<TagSizes> sizes_;
-  CameraIntrinsics camera_;
-  std::optional<PoseRefineConfig> refine_;
+  PoseRequest pose_;
   std::map<int, MarkerTemplate> templates_;
   std::unique_ptr<BandPool> refine_pool_;  // as many threads as ArUco's own search
   cv::Mat gray_;

@@ -51,21 +51,20 @@ NodeSpec DrawNode::spec() {
   s.input(kImage, kAnyType, "image.gray8 or image.bgr8 the markers were found in")
       .input(kMarkers, "markers", "markers to draw")
       .output(kOut, "image.bgr8", "copy of the image with the markers drawn")
-      .param("axis_length", ParamKind::Float, 0.05, "length of the drawn pose axes (0 = none)")
+      .param(kAxisLength, 0.05, "length of the drawn pose axes (0 = none)")
       .range(0, std::nullopt)
       .unit("m")
-      .param("thickness", ParamKind::Int, 2, "line thickness")
+      .param(kThickness, 2, "line thickness")
       .range(1, 20)
       .unit("px");
-  add_intrinsics_params(s);
-  return s;
+  return Intrinsics::declare(s);
 }
 
 void DrawNode::open(const Params& params, OpenContext& ctx) {
   (void)ctx;
-  camera_ = read_intrinsics(params);
-  axis_length_ = params.number("axis_length");
-  thickness_ = static_cast<int>(params.integer("thickness"));
+  camera_ = Intrinsics::read(params);
+  axis_length_ = params.get(kAxisLength);
+  thickness_ = params.get(kThickness);
 }
 
 void DrawNode::process(Context& ctx) {

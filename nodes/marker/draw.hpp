@@ -24,11 +24,14 @@ namespace mxr::marker {
 void draw_markers(cv::Mat& bgr, const Markers& markers, const CameraIntrinsics* camera,
                   double axis_length, int thickness);
 
-class DrawNode : public Node {
+class DrawNode : public NodeBase<DrawNode> {
  public:
+  using Intrinsics = IntrinsicsParams<DrawNode>;
   static constexpr In<Packet> kImage{0, "image"};
   static constexpr In<Markers> kMarkers{1, "markers"};
   static constexpr Out<cv::Mat> kOut{0, "image"};
+  static inline const Param<double> kAxisLength{"axis_length"};
+  static inline const Param<int> kThickness{"thickness"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

@@ -105,14 +105,13 @@ NodeSpec MarkerDepthNode::spec() {
   s.input(kMarkers, "markers", "markers with pose; Z_M = translation z")
       .input(kDisparity, "disparity", "disparity image (CV_32FC1) sampled at the marker centre")
       .optional_input(kReference, "scalar", "true depth of the marker (m), for Table 5.3")
-      .param("out", ParamKind::String, json(), "JSON file written at the end: K1, K2, pairs, Table 5.3")
+      .required(kPath, "JSON file written at the end: K1, K2, pairs, Table 5.3")
       .check([](const json& v) { return v.get<std::string>().empty() ? "must name a file" : ""; })
-      .param("model", ParamKind::Enum, "pixels",
+      .param(kModel, DisparityModel::Pixels,
              "disparity encoding: pixels (Z = K1/d + K2) or thesis (8-bit, Z = K1/(255 - d) + K2)")
-      .choices({"pixels", "thesis"})
-      .param("marker_id", ParamKind::Int, -1, "marker to use (-1 = the first with a pose)")
+      .param(kMarkerId, -1, "marker to use (-1 = the first with a pose)")
       .range(-1, std::nullopt)
-      .param("window", ParamKind::Int, 5, "side of the box the disparity median is taken over")
+      .param(kWindow, 5, "side of the box the disparity median is taken over")
       .range(1, 101)
       .unit("px")
       .check([](const json& v) {
@@ -123,10 +122,10 @@ NodeSpec MarkerDepthNode::spec() {
 
 void MarkerDepthNode::open(const Params& params, OpenContext& ctx) {
   (void)ctx;
-  out_ = params.str("out");
-  model_ = params.str("model") == "thesis" ? DisparityModel::Thesis : DisparityModel::Pixels;
-  marker_id_ = static_cast<int>(params.integer("marker_id"));
-  window_ = static_cast<int>(params.integer("window"));
+  out_ = params.get(kPath);
+  model_ = params.get(kModel);
+  marker_id_ = params.get(kMarkerId);
+  window_ = params.get(kWindow);
   scratch_.reserve(static_cast<std::size_t>(window_ * window_));
   samples_.clear();
 }

@@ -67,11 +67,14 @@ DepthError depth_error(const std::vector<double>& estimate, const std::vector<do
 std::optional<double> sample_disparity(const cv::Mat& disparity, cv::Point2f at, int window,
                                        DisparityModel model);
 
-class MarkerDepthNode : public Node {
+class MarkerDepthNode : public NodeBase<MarkerDepthNode> {
  public:
   static constexpr In<Markers> kMarkers{0, "markers"};
   static constexpr In<cv::Mat> kDisparity{1, "disparity"};
   static constexpr In<double> kReference{2, "reference"};
+  static inline const Param<OutputPath> kPath{"path"};
+  static inline const Param<DisparityModel> kModel{"model", {{"pixels", DisparityModel::Pixels}, {"thesis", DisparityModel::Thesis}}};
+  static inline const Param<int> kMarkerId{"marker_id"}, kWindow{"window"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;

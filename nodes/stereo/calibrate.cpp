@@ -149,38 +149,37 @@ NodeSpec CalibrateNode::spec() {
       .input(kLeft, "image.bgr8", "left view of the chessboard")
       .input(kRight, "image.bgr8", "right view, same instant")
       .output(kRig, "rig", "the calibrated rig, at end of stream")
-      .param("board", ParamKind::IntArray, json::array({9, 6}),
-             "inner corners [per row, per column]")
+      .param(kBoard, {9, 6}, "inner corners [per row, per column]")
       .check([](const json& v) -> std::string {
         return v.size() == 2 && v[0].get<std::int64_t>() >= 2 && v[1].get<std::int64_t>() >= 2
                    ? ""
                    : "must be [cols, rows] with both >= 2";
       })
-      .param("square", ParamKind::Float, 0.025, "chessboard square edge")
+      .param(kSquare, 0.025, "chessboard square edge")
       .range(1e-6, std::nullopt)
       .unit("m")
-      .param("min_views", ParamKind::Int, 5, "fewest pairs with the board in both views")
+      .param(kMinViews, 5, "fewest pairs with the board in both views")
       .range(3, std::nullopt)
-      .param("max_view_error", ParamKind::Float, 1.0,
+      .param(kMaxViewError, 1.0,
              "views whose RMS error exceeds this are dropped and the rig solved again (0 = keep all)")
       .range(0, std::nullopt)
       .unit("px")
-      .param("alpha", ParamKind::Float, 0.0,
+      .param(kAlpha, 0.0,
              "rectification scaling: 0 = only valid pixels, 1 = all pixels, -1 = OpenCV default")
       .range(-1, 1)
-      .param("out", ParamKind::String, "", "rig file to write (.yml / .yaml / .xml; \"\" = none)")
-      .param("report", ParamKind::String, "", "JSON report: RMS, per-view errors, row alignment");
+      .param(kPath, "", "rig file to write (.yml / .yaml / .xml; \"\" = none)")
+      .param(kReport, "", "JSON report: RMS, per-view errors, row alignment");
 }
 
 void CalibrateNode::open(const Params& p, OpenContext&) {
-  const auto board = p.integers("board");
-  settings_.board = {static_cast<int>(board[0]), static_cast<int>(board[1])};
-  settings_.square = p.number("square");
-  settings_.min_views = static_cast<int>(p.integer("min_views"));
-  settings_.alpha = p.number("alpha");
-  settings_.max_view_error = p.number("max_view_error");
-  out_ = p.str("out");
-  report_ = p.str("report");
+  const std::vector<int> board = p.get(kBoard);
+  settings_.board = {board[0], board[1]};
+  settings_.square = p.get(kSquare);
+  settings_.min_views = p.get(kMinViews);
+  settings_.alpha = p.get(kAlpha);
+  settings_.max_view_error = p.get(kMaxViewError);
+  out_ = p.get(kPath);
+  report_ = p.get(kReport);
   views_ = ChessboardViews{};
 }
 

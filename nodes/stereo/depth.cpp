@@ -58,15 +58,15 @@ NodeSpec DepthNode::spec() {
       .latest_input(kRig, "rig", "the rig the disparity was computed in (stereo.rectify.rig)")
       .output(kDepth, "depth", "depth along z, metres, NaN = unknown")
       .output(kPoints, "points3d", "3D point per pixel, metres (only when points = true)")
-      .param("min_disparity", ParamKind::Float, 0.0,
+      .param(kMinDisparity, 0.0,
              "disparities at or below this give no depth (0: points at infinity)")
       .unit("px")
-      .param("points", ParamKind::Bool, false, "also emit the 3D points");
+      .param(kEmitPoints, false, "also emit the 3D points");
 }
 
 void DepthNode::open(const Params& p, OpenContext&) {
-  min_disparity_ = p.number("min_disparity");
-  points_ = p.flag("points");
+  min_disparity_ = p.get(kMinDisparity);
+  points_ = p.get(kEmitPoints);
 }
 
 void DepthNode::process(Context& ctx) {
@@ -96,19 +96,19 @@ NodeSpec ColorizeNode::spec() {
   return NodeSpec("stereo.colorize", "Disparity -> colour-mapped BGR image for viewing")
       .input(kDisparity, "disparity", "disparity, float px")
       .output(kImage, "image.bgr8", "colour view; black where the disparity is unknown")
-      .param("min_disparity", ParamKind::Float, 0.0, "disparity drawn with the map's first colour")
+      .param(kMin, 0.0, "disparity drawn with the map's first colour")
       .unit("px")
-      .param("max_disparity", ParamKind::Float, 0.0,
+      .param(kMax, 0.0,
              "disparity drawn with the map's last colour (<= min: each frame's largest)")
       .unit("px")
-      .param("colormap", ParamKind::Enum, "jet", "OpenCV colour map")
+      .param(kColormap, "jet", "OpenCV colour map")
       .choices(kColormaps);
 }
 
 void ColorizeNode::open(const Params& p, OpenContext&) {
-  min_ = p.number("min_disparity");
-  max_ = p.number("max_disparity");
-  const std::string name = p.str("colormap");
+  min_ = p.get(kMin);
+  max_ = p.get(kMax);
+  const std::string name = p.get(kColormap);
   colormap_ = name == "turbo"     ? cv::COLORMAP_TURBO
               : name == "bone"    ? cv::COLORMAP_BONE
               : name == "hot"     ? cv::COLORMAP_HOT

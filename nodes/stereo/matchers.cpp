@@ -21,52 +21,81 @@ std::string odd(const json& v) {
                                         : "must be odd (got " + std::to_string(v.get<std::int64_t>()) + ")";
 }
 
-// The search range, under the same names in every matcher.
-NodeSpec& range_params(NodeSpec& s) {
-  return s
-      .param("num_disparities", ParamKind::Int, 64, "disparities searched, from min_disparity up")
-      .range(16, 256)
-      .unit("px")
-      .check(multiple_of_16)
-      .param("min_disparity", ParamKind::Int, 0, "smallest disparity searched")
-      .range(-1024, 1024)
-      .unit("px");
-}
+// The search range, under the same names in every matcher of node class N.
+template <class N>
+struct RangeParams {
+  static inline const ParamHandle<N, int> kNumDisparities{"num_disparities"}, kMinDisparity{"min_disparity"};
+  static NodeSpec& declare(NodeSpec& s) {
+    return s.param(kNumDisparities, 64, "disparities searched, from min_disparity up")
+        .range(16, 256)
+        .unit("px")
+        .check(multiple_of_16)
+        .param(kMinDisparity, 0, "smallest disparity searched")
+        .range(-1024, 1024)
+        .unit("px");
+  }
+};
 
 // The postfilters every matcher has, with each matcher's defaults.
 struct PostfilterDefaults {
   int uniqueness_ratio = 15, speckle_window = 0, lr_check = -1;
 };
-NodeSpec& postfilter_params(NodeSpec& s, PostfilterDefaults d) {
-  return s
-      .param("uniqueness_ratio", ParamKind::Int, d.uniqueness_ratio,
-             "reject unless every other disparity (but the best +-1) costs this % more")
-      .range(0, 100)
-      .unit("%")
-      .param("speckle_window", ParamKind::Int, d.speckle_window,
-             "blobs of similar disparity up to this size are removed (0 = off)")
-      .range(0, std::nullopt)
-      .unit("px")
-      .param("speckle_range", ParamKind::Int, 2, "largest disparity step inside one blob")
-      .range(0, std::nullopt)
-      .unit("px")
-      .param("lr_check", ParamKind::Int, d.lr_check,
-             "left-right consistency: largest |dL - dR| kept (-1 = off)")
-      .range(-1, std::nullopt)
-      .unit("px");
-}
+template <class N>
+struct PostfilterParams {
+  static inline const ParamHandle<N, int> kUniquenessRatio{"uniqueness_ratio"}, kSpeckleWindow{"speckle_window"},
+      kSpeckleRange{"speckle_range"}, kLrCheck{"lr_check"};
+  static NodeSpec& declare(NodeSpec& s, PostfilterDefaults d) {
+    return s
+        .param(kUniquenessRatio, d.uniqueness_ratio, "reject unless every other disparity (but the best +-1) costs this % more")
+        .range(0, 100)
+        .unit("%")
+        .param(kSpeckleWindow, d.speckle_window, "blobs of similar disparity up to this size are removed (0 = off)")
+        .range(0, std::nullopt)
+        .unit("px")
+        .param(kSpeckleRange, 2, "largest disparity step inside one blob")
+        .range(0, std::nullopt)
+        .unit("px")
+        .param(kLrCheck, d.lr_check, "left-right consistency: largest |dL - dR| kept (-1 = off)")
+        .range(-1, std::nullopt)
+        .unit("px");
+  }
+};
 
 // The params the three window matchers share.
-NodeSpec& common_params(NodeSpec& s, int min_block, int default_block) {
-  range_params(s)
-      .param("block_size", ParamKind::Int, default_block, "matching window edge (odd)")
-      .range(min_block, 41)
-      .unit("px")
-      .check(odd)
-      .param("prefilter_cap", ParamKind::Int, 31, "prefiltered values are clamped to +-cap")
-      .range(1, 63);
-  return postfilter_params(s, {});
-}
+template <class N>
+struct WindowParams {
+  using Range = RangeParams<N>;
+  using Post = PostfilterParams<N>;
+  static inline const ParamHandle<N, int> kBlockSize{"block_size"}, kPrefilterCap{"prefilter_cap"};
+  static NodeSpec& declare(NodeSpec& s, int min_block, int default_block) {
+    Range::declare(s)
+        .param(kBlockSize, default_block, "matching window edge (odd)")
+        .range(min_block, 41)
+        .unit("px")
+        .check(odd)
+        .param(kPrefilterCap, 31, "prefiltered values are clamped to +-cap")
+        .range(1, 63);
+    return Post::declare(s, {});
+  }
+};
+
+// The prefilter and texture params of the block matchers (mxr's and StereoBM).
+template <class N>
+struct BlockPrefilterParams {
+  static inline const ParamHandle<N, int> kPrefilterSize{"prefilter_size"}, kTextureThreshold{"texture_threshold"};
+  static NodeSpec& declare(NodeSpec& s) {
+    return s.param(kPrefilterSize, 9, "normalized_response window (odd)")
+        .range(5, 255)
+        .check(odd)
+        .param(kTextureThreshold, 10, "windows whose summed texture is below this give no result")
+        .range(0, std::nullopt);
+  }
+};
+
+const std::vector<std::pair<std::string, Subpixel>> kSubpixelNames = {
+    {"equiangular", Subpixel::Equiangular}, {"parabola", Subpixel::Parabola}, {"none", Subpixel::None}};
+constexpr const char* kSubpixelDoc =
+    "refinement from the best cost's neighbours: equiangular (V), parabola, or none";
 
 void check_pair(const cv::Mat& left, const cv::Mat& right) {
   if (left.size() != right.size())
@@ -96,64 +125,70 @@ void fixed_to_float(const cv::Mat& fixed, int min_disparity, cv::Mat& out) {
   }
 }
 
-int integer(const Params& p, const char* name) { return static_cast<int>(p.integer(name)); }
-
-constexpr const char* kSubpixelDoc =
-    "refinement from the best cost's neighbours: equiangular (V), parabola, or none";
-Subpixel subpixel(const Params& p) {
-  const std::string sub = p.str("subpixel");
-  return sub == "parabola" ? Subpixel::Parabola : sub == "none" ? Subpixel::None : Subpixel::Equiangular;
-}
-
 }  // namespace
 
+// Node classes' own params, tagged by their class.
+struct BlockMatchOwn {
+  using N = BlockMatchNode;
+  using Window = WindowParams<N>;
+  using Filter = BlockPrefilterParams<N>;
+  static inline const ParamHandle<N, Prefilter> kPrefilter{
+      "prefilter", {{"normalized_response", Prefilter::NormalizedResponse}, {"xsobel", Prefilter::XSobel}, {"none", Prefilter::None}}};
+  static inline const ParamHandle<N, Subpixel> kSubpixel{"subpixel", kSubpixelNames};
+  static inline const ParamHandle<N, int> kThreads{"threads"};
+};
+
 NodeSpec BlockMatchNode::spec() {
+  using P = BlockMatchOwn;
   NodeSpec s("stereo.block_match",
              "mxr's SAD block matcher (thesis 4.3.1): prefilter, running-sum SAD, postfilters");
   s.input(kLeft, "image", "rectified left image (BGR or grey)")
       .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
-  common_params(s, 5, 9)
-      .param("prefilter", ParamKind::Enum, "normalized_response",
+  P::Window::declare(s, 5, 9)
+      .param(P::kPrefilter, Prefilter::NormalizedResponse,
              "normalized_response: the pixel, lightly smoothed, minus its local mean; xsobel: "
-             "horizontal Sobel; none: raw grey")
-      .choices({"normalized_response", "xsobel", "none"})
-      .param("prefilter_size", ParamKind::Int, 9, "normalized_response window (odd)")
-      .range(5, 255)
-      .check(odd)
-      .param("texture_threshold", ParamKind::Int, 10,
-             "windows whose summed texture is below this give no result")
-      .range(0, std::nullopt)
-      .param("subpixel", ParamKind::Enum, "equiangular", kSubpixelDoc)
-      .choices({"equiangular", "parabola", "none"})
-      .param("threads", ParamKind::Int, 1, "row bands matched in parallel")
+             "horizontal Sobel; none: raw grey");
+  P::Filter::declare(s)
+      .param(P::kSubpixel, Subpixel::Equiangular, kSubpixelDoc)
+      .param(P::kThreads, 1, "row bands matched in parallel")
       .range(1, 64);
   return s;
 }
 
 void BlockMatchNode::open(const Params& p, OpenContext&) {
+  using P = BlockMatchOwn;
+  using W = P::Window;
   BlockMatchParams b;
-  b.num_disparities = integer(p, "num_disparities");
-  b.min_disparity = integer(p, "min_disparity");
-  b.block_size = integer(p, "block_size");
-  const std::string pf = p.str("prefilter");
-  b.prefilter = pf == "xsobel" ? Prefilter::XSobel
-                : pf == "none" ? Prefilter::None
-                               : Prefilter::NormalizedResponse;
-  b.prefilter_size = integer(p, "prefilter_size");
-  b.prefilter_cap = integer(p, "prefilter_cap");
-  b.texture_threshold = integer(p, "texture_threshold");
-  b.uniqueness_ratio = integer(p, "uniqueness_ratio");
-  b.speckle_window = integer(p, "speckle_window");
-  b.speckle_range = integer(p, "speckle_range");
-  b.lr_check = integer(p, "lr_check");
-  b.subpixel = subpixel(p);
-  b.threads = integer(p, "threads");
+  b.num_disparities = p.get(W::Range::kNumDisparities);
+  b.min_disparity = p.get(W::Range::kMinDisparity);
+  b.block_size = p.get(W::kBlockSize);
+  b.prefilter = p.get(P::kPrefilter);
+  b.prefilter_size = p.get(P::Filter::kPrefilterSize);
+  b.prefilter_cap = p.get(W::kPrefilterCap);
+  b.texture_threshold = p.get(P::Filter::kTextureThreshold);
+  b.uniqueness_ratio = p.get(W::Post::kUniquenessRatio);
+  b.speckle_window = p.get(W::Post::kSpeckleWindow);
+  b.speckle_range = p.get(W::Post::kSpeckleRange);
+  b.lr_check = p.get(W::Post::kLrCheck);
+  b.subpixel = p.get(P::kSubpixel);
+  b.threads = p.get(P::kThreads);
   matcher_ = std::make_unique<BlockMatcher>(b);
 }
 
+struct SgmOwn {
+  using N = SgmNode;
+  using Range = RangeParams<N>;
+  using Post = PostfilterParams<N>;
+  static inline const ParamHandle<N, int> kP1{"p1"}, kP2{"p2"}, kP2Gradient{"p2_gradient"}, kPaths{"paths"},
+      kThreads{"threads"};
+  static inline const ParamHandle<N, HoleFill> kFill{"fill", {{"hirschmueller", HoleFill::Hirschmueller}, {"none", HoleFill::None}}};
+  static inline const ParamHandle<N, bool> kMedian{"median"};
+  static inline const ParamHandle<N, Subpixel> kSubpixel{"subpixel", kSubpixelNames};
+};
 
 NodeSpec SgmNode::spec() {
+  using P = SgmOwn;
   NodeSpec s("stereo.sgm",
              "mxr's semi-global matcher (Hirschmueller 2008): census cost, 8-path aggregation, "
              "left-right check, hole filling");
@@ -161,50 +196,49 @@ NodeSpec SgmNode::spec() {
       .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
   const SgmParams d;
-  range_params(s)
-      .param("p1", ParamKind::Int, d.p1, "penalty for a 1 px disparity step (census bits)")
+  P::Range::declare(s)
+      .param(P::kP1, d.p1, "penalty for a 1 px disparity step (census bits)")
       .range(0, 100)
-      .param("p2", ParamKind::Int, d.p2, "penalty for a larger step in flat image regions")
+      .param(P::kP2, d.p2, "penalty for a larger step in flat image regions")
       .range(1, 1000)
-      .param("p2_gradient", ParamKind::Int, d.p2_gradient,
-             "grey-level step between neighbours that halves p2 (0 = constant p2)")
+      .param(P::kP2Gradient, d.p2_gradient, "grey-level step between neighbours that halves p2 (0 = constant p2)")
       .range(0, 255)
-      .param("paths", ParamKind::Int, d.paths, "aggregation paths: 8, or 4 (no diagonals)")
+      .param(P::kPaths, d.paths, "aggregation paths: 8, or 4 (no diagonals)")
       .range(4, 8)
-      .check([](const json& v) {
-        return v == 4 || v == 8 ? "" : "must be 4 or 8 (got " + v.dump() + ")";
+      .check([](const json& v) { return v == 4 || v == 8 ? "" : "must be 4 or 8 (got " + v.dump() + ")"; })
+      .rule(P::kP2, "p2 > p1", [](const Params& p) {
+        return p.get(P::kP2) > p.get(P::kP1)
+                   ? std::string()
+                   : "must be larger than p1 (got " + std::to_string(p.get(P::kP2)) + ", p1 is " + std::to_string(p.get(P::kP1)) + ")";
       });
-  postfilter_params(s, {d.uniqueness_ratio, d.speckle_window, d.lr_check})
-      .param("fill", ParamKind::Enum, "hirschmueller",
+  P::Post::declare(s, {d.uniqueness_ratio, d.speckle_window, d.lr_check})
+      .param(P::kFill, HoleFill::Hirschmueller,
              "holes: hirschmueller (occlusions take the background, mismatches the median of 8 "
              "directions) or none (NaN)")
-      .choices({"hirschmueller", "none"})
-      .param("median", ParamKind::Bool, d.median, "3x3 median after filling")
-      .param("subpixel", ParamKind::Enum, "parabola", kSubpixelDoc)
-      .choices({"parabola", "equiangular", "none"})
-      .param("threads", ParamKind::Int, d.threads, "1, or 2: the two sweep directions at once")
+      .param(P::kMedian, d.median, "3x3 median after filling")
+      .param(P::kSubpixel, Subpixel::Parabola, kSubpixelDoc)
+      .param(P::kThreads, d.threads, "1, or 2: the two sweep directions at once")
       .range(1, 2);
   return s;
 }
 
 void SgmNode::open(const Params& p, OpenContext&) {
+  using P = SgmOwn;
   SgmParams m;
-  m.num_disparities = integer(p, "num_disparities");
-  m.min_disparity = integer(p, "min_disparity");
-  m.p1 = integer(p, "p1");
-  m.p2 = integer(p, "p2");
-  if (m.p2 <= m.p1)
-    throw Error("p2 (" + std::to_string(m.p2) + ") must be larger than p1 (" + std::to_string(m.p1) + ")");
-  m.p2_gradient = integer(p, "p2_gradient");
-  m.paths = integer(p, "paths");
-  m.uniqueness_ratio = integer(p, "uniqueness_ratio");
-  m.speckle_window = integer(p, "speckle_window");
-  m.speckle_range = integer(p, "speckle_range");
-  m.lr_check = integer(p, "lr_check");
-  m.fill = p.str("fill") == "none" ? HoleFill::None : HoleFill::Hirschmueller;
-  m.median = p.flag("median");
-  m.subpixel = subpixel(p);
-  m.threads = integer(p, "threads");
+  m.num_disparities = p.get(P::Range::kNumDisparities);
+  m.min_disparity = p.get(P::Range::kMinDisparity);
+  m.p1 = p.get(P::kP1);
+  m.p2 = p.get(P::kP2);
+  m.p2_gradient = p.get(P::kP2Gradient);
+  m.paths = p.get(P::kPaths);
+  m.uniqueness_ratio = p.get(P::Post::kUniquenessRatio);
+  m.speckle_window = p.get(P::Post::kSpeckleWindow);
+  m.speckle_range = p.get(P::Post::kSpeckleRange);
+  m.lr_check = p.get(P::Post::kLrCheck);
+  m.fill = p.get(P::kFill);
+  m.median = p.get(P::kMedian);
+  m.subpixel = p.get(P::kSubpixel);
+  m.threads = p.get(P::kThreads);
   matcher_ = std::make_unique<SemiGlobalMatcher>(m);
 }
 
@@ -219,37 +253,40 @@ void GreyMatcherNode<Matcher>::process(Context& ctx) {
 template class GreyMatcherNode<BlockMatcher>;
 template class GreyMatcherNode<SemiGlobalMatcher>;
 
+struct OpenCvBmOwn {
+  using N = OpenCvBmNode;
+  using Window = WindowParams<N>;
+  using Filter = BlockPrefilterParams<N>;
+  static inline const ParamHandle<N, Prefilter> kPrefilter{
+      "prefilter", {{"normalized_response", Prefilter::NormalizedResponse}, {"xsobel", Prefilter::XSobel}}};
+};
+
 NodeSpec OpenCvBmNode::spec() {
+  using P = OpenCvBmOwn;
   NodeSpec s("stereo.opencv_bm", "cv::StereoBM block matcher, for comparison");
   s.input(kLeft, "image", "rectified left image (BGR or grey)")
       .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
-  common_params(s, 5, 9)
-      .param("prefilter", ParamKind::Enum, "normalized_response",
-             "normalized_response or xsobel (StereoBM has no 'none')")
-      .choices({"normalized_response", "xsobel"})
-      .param("prefilter_size", ParamKind::Int, 9, "normalized_response window (odd)")
-      .range(5, 255)
-      .check(odd)
-      .param("texture_threshold", ParamKind::Int, 10,
-             "windows whose summed texture is below this give no result")
-      .range(0, std::nullopt);
-  return s;
+  P::Window::declare(s, 5, 9)
+      .param(P::kPrefilter, Prefilter::NormalizedResponse, "normalized_response or xsobel (StereoBM has no 'none')");
+  return P::Filter::declare(s);
 }
 
 void OpenCvBmNode::open(const Params& p, OpenContext&) {
-  bm_ = cv::StereoBM::create(integer(p, "num_disparities"), integer(p, "block_size"));
-  bm_->setMinDisparity(integer(p, "min_disparity"));
-  bm_->setPreFilterType(p.str("prefilter") == "xsobel" ? cv::StereoBM::PREFILTER_XSOBEL
-                                                       : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
-  bm_->setPreFilterSize(integer(p, "prefilter_size"));
-  bm_->setPreFilterCap(integer(p, "prefilter_cap"));
-  bm_->setTextureThreshold(integer(p, "texture_threshold"));
-  bm_->setUniquenessRatio(integer(p, "uniqueness_ratio"));
-  bm_->setSpeckleWindowSize(integer(p, "speckle_window"));
+  using P = OpenCvBmOwn;
+  using W = P::Window;
+  bm_ = cv::StereoBM::create(p.get(W::Range::kNumDisparities), p.get(W::kBlockSize));
+  bm_->setMinDisparity(p.get(W::Range::kMinDisparity));
+  bm_->setPreFilterType(p.get(P::kPrefilter) == Prefilter::XSobel ? cv::StereoBM::PREFILTER_XSOBEL
+                                                                   : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
+  bm_->setPreFilterSize(p.get(P::Filter::kPrefilterSize));
+  bm_->setPreFilterCap(p.get(W::kPrefilterCap));
+  bm_->setTextureThreshold(p.get(P::Filter::kTextureThreshold));
+  bm_->setUniquenessRatio(p.get(W::Post::kUniquenessRatio));
+  bm_->setSpeckleWindowSize(p.get(W::Post::kSpeckleWindow));
   // StereoBM compares speckle disparities in its 1/16 px units.
-  bm_->setSpeckleRange(integer(p, "speckle_range") * 16);
-  bm_->setDisp12MaxDiff(integer(p, "lr_check"));
+  bm_->setSpeckleRange(p.get(W::Post::kSpeckleRange) * 16);
+  bm_->setDisp12MaxDiff(p.get(W::Post::kLrCheck));
 }
 
 void OpenCvBmNode::process(Context& ctx) {
@@ -261,37 +298,53 @@ void OpenCvBmNode::process(Context& ctx) {
   ctx.emit(kDisparity, std::move(disparity));
 }
 
+enum class SgbmMode : int {
+  Sgbm = cv::StereoSGBM::MODE_SGBM,
+  HH = cv::StereoSGBM::MODE_HH,
+  Sgbm3Way = cv::StereoSGBM::MODE_SGBM_3WAY,
+  HH4 = cv::StereoSGBM::MODE_HH4,
+};
+
+struct OpenCvSgbmOwn {
+  using N = OpenCvSgbmNode;
+  using Window = WindowParams<N>;
+  static inline const ParamHandle<N, int> kP1{"p1"}, kP2{"p2"};
+  static inline const ParamHandle<N, SgbmMode> kMode{
+      "mode", {{"sgbm", SgbmMode::Sgbm}, {"hh", SgbmMode::HH}, {"sgbm_3way", SgbmMode::Sgbm3Way}, {"hh4", SgbmMode::HH4}}};
+  // The penalties are scaled for 3 channels: the node matches the BGR images.
+  static int p1(const Params& p) { return p.get(kP1) ? p.get(kP1) : 8 * 3 * block2(p); }
+  static int p2(const Params& p) { return p.get(kP2) ? p.get(kP2) : 32 * 3 * block2(p); }
+  static int block2(const Params& p) { return p.get(Window::kBlockSize) * p.get(Window::kBlockSize); }
+};
+
 NodeSpec OpenCvSgbmNode::spec() {
+  using P = OpenCvSgbmOwn;
   NodeSpec s("stereo.opencv_sgbm", "cv::StereoSGBM semi-global matcher, for comparison");
   s.input(kLeft, "image", "rectified left image (BGR or grey)")
       .input(kRight, "image", "rectified right image, same size")
       .output(kDisparity, "disparity", "left-view disparity, float px, NaN = none");
-  common_params(s, 1, 5)
-      .param("p1", ParamKind::Int, 0, "penalty for a 1 px disparity step (0 = 8 * channels * block^2)")
+  P::Window::declare(s, 1, 5)
+      .param(P::kP1, 0, "penalty for a 1 px disparity step (0 = 8 * channels * block^2)")
       .range(0, std::nullopt)
-      .param("p2", ParamKind::Int, 0, "penalty for larger steps (0 = 32 * channels * block^2)")
+      .param(P::kP2, 0, "penalty for larger steps (0 = 32 * channels * block^2)")
       .range(0, std::nullopt)
-      .param("mode", ParamKind::Enum, "sgbm", "sgbm (5 paths), hh (8 paths), sgbm_3way, hh4")
-      .choices({"sgbm", "hh", "sgbm_3way", "hh4"});
+      .param(P::kMode, SgbmMode::Sgbm, "sgbm (5 paths), hh (8 paths), sgbm_3way, hh4")
+      .rule(P::kP2, "p2 > p1 (after the defaults)", [](const Params& p) {
+        return P::p2(p) > P::p1(p) ? std::string()
+                                   : "must be larger than p1 (got " + std::to_string(P::p2(p)) + ", p1 is " +
+                                         std::to_string(P::p1(p)) + ")";
+      });
   return s;
 }
 
 void OpenCvSgbmNode::open(const Params& p, OpenContext&) {
-  const int block = integer(p, "block_size");
-  const std::string mode = p.str("mode");
-  // The penalties are scaled for 3 channels: the node matches the BGR images.
-  const int p1 = integer(p, "p1") ? integer(p, "p1") : 8 * 3 * block * block;
-  const int p2 = integer(p, "p2") ? integer(p, "p2") : 32 * 3 * block * block;
-  if (p2 <= p1)
-    throw Error("p2 (" + std::to_string(p2) + ") must be larger than p1 (" + std::to_string(p1) + ")");
-  sgbm_ = cv::StereoSGBM::create(
-      integer(p, "min_disparity"), integer(p, "num_disparities"), block, p1, p2,
-      integer(p, "lr_check"), integer(p, "prefilter_cap"), integer(p, "uniqueness_ratio"),
-      integer(p, "speckle_window"), integer(p, "speckle_range"),
-      mode == "hh"          ? cv::StereoSGBM::MODE_HH
-      : mode == "sgbm_3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
-      : mode == "hh4"       ? cv::StereoSGBM::MODE_HH4
-                            : cv::StereoSGBM::MODE_SGBM);
+  using P = OpenCvSgbmOwn;
+  using W = P::Window;
+  sgbm_ = cv::StereoSGBM::create(p.get(W::Range::kMinDisparity), p.get(W::Range::kNumDisparities),
+                                 p.get(W::kBlockSize), P::p1(p), P::p2(p), p.get(W::Post::kLrCheck),
+                                 p.get(W::kPrefilterCap), p.get(W::Post::kUniquenessRatio),
+                                 p.get(W::Post::kSpeckleWindow), p.get(W::Post::kSpeckleRange),
+                                 static_cast<int>(p.get(P::kMode)));
 }
 
 void OpenCvSgbmNode::process(Context& ctx) {

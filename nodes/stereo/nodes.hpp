@@ -95,8 +95,12 @@ class OpenCvSgbmNode : public Node {
 //   inputs  left, right  image.bgr8 (the rig's image size)
 //   outputs left, right  image.bgr8 rectified; rig  rig
 //   params  rig (YAML / XML file from stereo.calibrate), interpolation (linear | nearest)
-class RectifyNode : public Node {
+class RectifyNode : public NodeBase<RectifyNode> {
  public:
+  enum class Interpolation { Linear = cv::INTER_LINEAR, Nearest = cv::INTER_NEAREST };
+  static inline const Param<InputPath> kRigFile{"rig"};
+  static inline const Param<Interpolation> kInterpolation{
+      "interpolation", {{"linear", Interpolation::Linear}, {"nearest", Interpolation::Nearest}}};
   static constexpr In<cv::Mat> kLeft{0, "left"};
   static constexpr In<cv::Mat> kRight{1, "right"};
   static constexpr Out<cv::Mat> kLeftOut{0, "left"};
@@ -118,10 +122,14 @@ class RectifyNode : public Node {
 //   params  board [cols, rows] inner corners, square (m), min_views, max_view_error (px:
 //           views fitting worse are dropped and the rig solved again), alpha (stereoRectify
 //           free scaling: 0 = only valid pixels, 1 = all source pixels, -1 = OpenCV's
-//           default), out (rig file, .yml / .yaml / .xml), report (JSON: RMS, per-view
+//           default), path (rig file, .yml / .yaml / .xml), report (JSON: RMS, per-view
 //           errors, row alignment; "" = none)
-class CalibrateNode : public Node {
+class CalibrateNode : public NodeBase<CalibrateNode> {
  public:
+  static inline const Param<std::vector<int>> kBoard{"board"};
+  static inline const Param<double> kSquare{"square"}, kMaxViewError{"max_view_error"}, kAlpha{"alpha"};
+  static inline const Param<int> kMinViews{"min_views"};
+  static inline const Param<OutputPath> kPath{"path"}, kReport{"report"};
   static constexpr In<cv::Mat> kLeft{0, "left"};
   static constexpr In<cv::Mat> kRight{1, "right"};
   static constexpr Out<Rig> kRig{0, "rig"};
@@ -143,8 +151,10 @@ class CalibrateNode : public Node {
 //   inputs  disparity; rig (latest)
 //   outputs depth  depth (NaN where the disparity is NaN or <= min_disparity);
 //           points points3d (only when `points` is true)
-class DepthNode : public Node {
+class DepthNode : public NodeBase<DepthNode> {
  public:
+  static inline const Param<double> kMinDisparity{"min_disparity"};
+  static inline const Param<bool> kEmitPoints{"points"};
   static constexpr In<cv::Mat> kDisparity{0, "disparity"};
   static constexpr In<Rig> kRig{1, "rig"};
   static constexpr Out<cv::Mat> kDepth{0, "depth"};
@@ -162,8 +172,10 @@ class DepthNode : public Node {
 
 // stereo.colorize: disparity -> colour-mapped BGR image for viewing; NaN is black.
 //   params  min_disparity, max_disparity (0 = this frame's largest), colormap
-class ColorizeNode : public Node {
+class ColorizeNode : public NodeBase<ColorizeNode> {
  public:
+  static inline const Param<double> kMin{"min_disparity"}, kMax{"max_disparity"};
+  static inline const Param<std::string> kColormap{"colormap"};
   static constexpr In<cv::Mat> kDisparity{0, "disparity"};
   static constexpr Out<cv::Mat> kImage{0, "image"};
   static NodeSpec spec();

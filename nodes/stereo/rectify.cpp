@@ -13,14 +13,13 @@ NodeSpec RectifyNode::spec() {
       .output(kLeftOut, "image.bgr8", "rectified left image")
       .output(kRightOut, "image.bgr8", "rectified right image, rows aligned with the left")
       .output(kRig, "rig", "the rig, for stereo.depth and 3D picking")
-      .param("rig", ParamKind::String, json(), "rig file written by stereo.calibrate (.yml / .xml)")
-      .param("interpolation", ParamKind::Enum, "linear", "remap interpolation")
-      .choices({"linear", "nearest"});
+      .required(kRigFile, "rig file written by stereo.calibrate (.yml / .xml)")
+      .param(kInterpolation, Interpolation::Linear, "remap interpolation");
 }
 
 void RectifyNode::open(const Params& p, OpenContext&) {
-  rig_ = load_rig(p.str("rig"));
-  interpolation_ = p.str("interpolation") == "nearest" ? cv::INTER_NEAREST : cv::INTER_LINEAR;
+  rig_ = load_rig(p.get(kRigFile));
+  interpolation_ = static_cast<int>(p.get(kInterpolation));
 }
 
 void RectifyNode::process(Context& ctx) {

@@ -19,18 +19,19 @@ class Passthrough : public Node {
 
 // util.delay: the packet of frame n comes out as frame n + frames, so a node can meet
 // the previous frame's result. The one node a cycle may pass through.
-class Delay : public Node {
+class Delay : public NodeBase<Delay> {
  public:
   static constexpr In<Packet> kIn{0, "in"};
   static constexpr Out<Packet> kOut{0, "out"};
+  static inline const Param<std::int64_t> kFrames{"frames"};
   static NodeSpec spec() {
     return NodeSpec("util.delay", "Re-stamps packets `frames` frames later; may close a cycle")
         .input(kIn, kAnyType, "anything")
         .output(kOut, kAnyType, "the same values, seq + frames")
-        .param("frames", ParamKind::Int, 1, "how many frames later").range(1, 1000)
+        .param(kFrames, 1, "how many frames later").range(1, 1000)
         .is_delay();
   }
-  void open(const Params& p, OpenContext&) override { frames_ = p.integer("frames"); }
+  void open(const Params& p, OpenContext&) override { frames_ = p.get(kFrames); }
   void process(Context& ctx) override {
     const Packet& p = *ctx.get(kIn);
     ctx.emit(kOut, p.restamped(p.seq() + frames_, p.capture()));

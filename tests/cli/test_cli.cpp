@@ -40,10 +40,15 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
-// Runs graphrun with `args`, stdout and stderr to files.
-Result graphrun(const std::vector<std::string>& args) {
+// Runs graphrun with `args`, stdout and stderr to files; a leading "--env", "K=V" pair
+// sets one environment variable for it.
+Result graphrun(std::vector<std::string> args) {
   fs::path out = scratch() / "stdout", err = scratch() / "stderr";
   std::string cmd = GRAPHRUN;
+  if (args.size() >= 2 && args[0] == "--env") {
+    cmd = "env '" + args[1] + "' " + cmd;
+    args.erase(args.begin(), args.begin() + 2);
+  }
   for (const auto& a : args) cmd += " '" + a + "'";
   cmd += " >" + out.string() + " 2>" + err.string();
   int status = std::system(cmd.c_str());
@@ -79,6 +84,64 @@ TEST_CASE("validate: a file with five mistakes gets all five, with file:line:col
   CHECK(r.err.find(p + ":4:10: /nodes/1/id: node 'cam' (sink.null): duplicate node id (first at " + p + ":3:10)") != std::string::npos);
   CHECK(r.err.find(p + ":5:76: /nodes/2/params/num_disparities: node 'bm' (stereo.block_match): must be a multiple of 16 (got 60)") != std::string::npos);
   CHECK(r.err.find(p + ":6:25: /nodes/3/type: node 'out': unknown node type 'sink.nul' (did you mean 'sink.null'?)") != std::string::npos);
+}
+
+TEST_CASE("validate: rules across params (sgm p2 > p1, colour s_min <= s_max) are load errors, exit 2" * doctest::timeout(60)) {
+  fs::path f = write("rules.json", R"({"format": "mxr.graph", "version": 1,
+"nodes": [
+  {"id": "cam", "type": "source.synthetic_stereo"},
+  {"id": "sgm", "type": "stereo.sgm", "params": {"p1": 50, "p2": 40}},
+  {"id": "col", "type": "extract.colour", "params": {"s_min": 200, "s_max": 100}}
+],
+"edges": [{"from": "cam.left", "to": "sgm.left"}, {"from": "cam.right", "to": "sgm.right"},
+          {"from": "cam.left", "to": "col.image"}]})");
+  Result r = graphrun({"validate", f.string()});
+  CHECK(r.code == 2);
+  INFO(r.err);
+  std::string p = f.string();
+  CHECK(r.err == p + ":4:66: /nodes/1/params/p2: node 'sgm' (stereo.sgm): must be larger than p1 (got 40, p1 is 50)\n" +
+                     p + ":5:77: /nodes/2/params/s_max: node 'col' (extract.colour): must be >= s_min (got 100, s_min is 200)\n");
+}
+
+TEST_CASE("run: an input path in a graph file resolves against the file's folder, from any working directory" * doctest::timeout(60)) {
+  // A graph in a folder of its own reads a picture next to it; run from elsewhere.
+  fs::path dir = scratch() / "elsewhere";
+  fs::create_directories(dir / "pics");
+  {
+    Result made = graphrun({"run", "graphs/test_pattern.json", "--set", "video.path=" + (dir / "v.avi").string(),
+                            "--set", "src.count=1", "--quiet"});
+    REQUIRE(made.code == 0);
+  }
+  fs::path g = dir / "g.json";
+  std::ofstream(g) << R"({"format": "mxr.graph", "version": 1,
+"nodes": [{"id": "src", "type": "source.video", "params": {"path": "v.avi"}},
+          {"id": "out", "type": "sink.jsonl", "params": {"path": ")" + (dir / "seen.jsonl").string() + R"("}}],
+"edges": [{"from": "src.image", "to": "out.in"}]})";
+  Result r = graphrun({"run", g.string(), "--quiet"});
+  INFO(r.err);
+  CHECK(r.code == 0);
+  CHECK(count_lines(slurp(dir / "seen.jsonl")) == 1);
+}
+
+TEST_CASE("run: --log-level, MXR_LOG_LEVEL, --quiet and --log-file" * doctest::timeout(60)) {
+  // A node that logs at info: the camera source's 'stopped' warning needs hardware, so use
+  // an input path that is fine and look for the runtime's own info line at start.
+  fs::path log = scratch() / "run.log";
+  Result r = graphrun({"run", "graphs/test_pattern.json", "--set", "video.path=" + (scratch() / "v.avi").string(),
+                       "--set", "src.count=2", "--log-level", "debug", "--log-file", log.string()});
+  CHECK(r.code == 0);
+  INFO(r.err);
+  CHECK(r.err.find("debug [mxr] opened 2 nodes") != std::string::npos);
+  CHECK(slurp(log).find("[debug] [mxr] opened 2 nodes") != std::string::npos);
+  r = graphrun({"run", "graphs/test_pattern.json", "--set", "video.path=" + (scratch() / "v.avi").string(),
+                "--set", "src.count=2", "--quiet"});
+  CHECK(r.code == 0);
+  CHECK(r.err.empty());
+  r = graphrun({"run", "graphs/test_pattern.json", "--log-level", "loud"});
+  CHECK(r.code == 2);
+  Result env = graphrun({"--env", "MXR_LOG_LEVEL=debug", "run", "graphs/test_pattern.json", "--set",
+                         "video.path=" + (scratch() / "v.avi").string(), "--set", "src.count=2"});
+  CHECK(env.err.find("debug [mxr] opened 2 nodes") != std::string::npos);
 }
 
 TEST_CASE("validate: shipped graphs are fine, exit 0" * doctest::timeout(60)) {
@@ -121,7 +184,9 @@ TEST_CASE("run: an invalid --set is exit 2, a node failing to open is exit 1 nam
 "edges": [{"from": "frames.image", "to": "out.in"}]})");
   Result missing = graphrun({"run", f.string()});
   CHECK(missing.code == 1);
-  CHECK(missing.err == f.string() + ": node 'frames' (source.images): no files match 'no/such/*.png'\n");
+  // The pattern is relative to the graph file's folder.
+  CHECK(missing.err == f.string() + ": node 'frames' (source.images): no files match '" +
+                           (f.parent_path() / "no/such/*.png").string() + "'\n");
   Result usage = graphrun({"run"});
   CHECK(usage.code == 2);
   Result none = graphrun({"run", "no/such.json"});

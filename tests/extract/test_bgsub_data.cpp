@@ -37,8 +37,8 @@ TEST_CASE("CDnet highway: median background, ForegroundExtractor1 (any), open + 
   cv::Mat background;
   mxr::median_background(learning, background);
 
-  const cv::Mat open_k = mxr::structuring_element("rect", 3);
-  const cv::Mat close_k = mxr::structuring_element("ellipse", 7);
+  const cv::Mat open_k = mxr::structuring_element(mxr::ElementShape::Rect, 3);
+  const cv::Mat close_k = mxr::structuring_element(mxr::ElementShape::Ellipse, 7);
   mxr::MaskCounts total;
   cv::Mat mask, opened, closed;
   int frames = 0;

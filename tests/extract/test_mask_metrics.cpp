@@ -89,7 +89,7 @@ TEST_CASE("eval.mask node: per-frame outputs and the JSON summary at close") {
   const auto out = std::filesystem::temp_directory_path() / "mxr_test_eval_mask" / "summary.json";
   std::filesystem::remove(out);
   Case c;
-  mxr::NodeRunner r(reg, "eval.mask", {{"out", out.string()}, {"name", "case"}, {"per_frame", true}});
+  mxr::NodeRunner r(reg, "eval.mask", {{"path", out.string()}, {"name", "case"}, {"per_frame", true}});
   r.push("mask", c.mask, 1);
   r.push("truth", c.truth, 1);
   r.push("blobs", mxr::Blobs2d{mxr::Blob2d{cv::Rect(2, 2, 4, 4), {}, {}, 9}}, 1);
@@ -117,7 +117,7 @@ TEST_CASE("eval.mask node: per-frame outputs and the JSON summary at close") {
 
 TEST_CASE("eval.mask node: a summary that cannot be written is a load error") {
   const mxr::Registry reg = eval_registry();
-  CHECK_THROWS_AS(mxr::NodeRunner(reg, "eval.mask", {{"out", "/proc/no/such/dir/x.json"}}),
+  CHECK_THROWS_AS(mxr::NodeRunner(reg, "eval.mask", {{"path", "/proc/no/such/dir/x.json"}}),
                   mxr::Error);
   CHECK_THROWS_AS(mxr::NodeRunner(reg, "eval.mask", {{"truth_encoding", "coco"}}), mxr::Error);
 }

@@ -34,14 +34,14 @@ TEST_CASE("opening removes isolated pixels and keeps a 9x9 square") {
   cv::Mat square;
   const cv::Mat noisy = square_with_noise(&square);
   cv::Mat out;
-  mxr::morph(noisy, mxr::MorphOp::Open, mxr::structuring_element("rect", 3), 1, out);
+  mxr::morph(noisy, mxr::MorphOp::Open, mxr::structuring_element(mxr::ElementShape::Rect, 3), 1, out);
   CHECK(same(out, square));
 }
 
 TEST_CASE("erosion, dilation and closing of a square by a 3x3 box") {
   cv::Mat square;
   square_with_noise(&square);
-  const cv::Mat k = mxr::structuring_element("rect", 3);
+  const cv::Mat k = mxr::structuring_element(mxr::ElementShape::Rect, 3);
   cv::Mat out, expected = cv::Mat::zeros(square.size(), CV_8UC1);
   mxr::morph(square, mxr::MorphOp::Erode, k, 1, out);
   expected(cv::Rect(11, 13, 7, 7)).setTo(255);
@@ -61,14 +61,13 @@ TEST_CASE("erosion, dilation and closing of a square by a 3x3 box") {
 }
 
 TEST_CASE("structuring elements") {
-  const cv::Mat cross = mxr::structuring_element("cross", 3);
+  const cv::Mat cross = mxr::structuring_element(mxr::ElementShape::Cross, 3);
   const cv::Mat expected = (cv::Mat_<std::uint8_t>(3, 3) << 0, 1, 0, 1, 1, 1, 0, 1, 0);
   CHECK(same(cross, expected));
-  CHECK(cv::countNonZero(mxr::structuring_element("rect", 5)) == 25);
-  const cv::Mat ellipse = mxr::structuring_element("ellipse", 5);
+  CHECK(cv::countNonZero(mxr::structuring_element(mxr::ElementShape::Rect, 5)) == 25);
+  const cv::Mat ellipse = mxr::structuring_element(mxr::ElementShape::Ellipse, 5);
   CHECK(ellipse.at<std::uint8_t>(0, 0) == 0);
   CHECK(ellipse.at<std::uint8_t>(2, 2) == 1);
-  CHECK_THROWS_AS(mxr::structuring_element("star", 3), mxr::Error);
 }
 
 TEST_CASE("morph.* nodes") {

@@ -93,7 +93,7 @@ TEST_CASE("sink.image then source.images: 8-bit PNGs round-trip exactly") {
   fs::path dir = scratch("png");
   NodeRunner src(io_registry(), "source.test_pattern", {{"pattern", "noise"}, {"width", 32}, {"height", 24}});
   src.run(3);
-  NodeRunner sink(io_registry(), "sink.image", {{"pattern", (dir / "f_%03d.png").string()}});
+  NodeRunner sink(io_registry(), "sink.image", {{"path", (dir / "f_%03d.png").string()}});
   for (const Packet& p : src.outputs("image")) sink.push("image", p);
   sink.run();
   CHECK(fs::exists(dir / "f_002.png"));

@@ -89,10 +89,10 @@ TEST_CASE("Table 5.3 figures: deviation about the reference and mean relative er
 
 TEST_CASE("calib.marker_depth: bad params are load errors") {
   mxr::Registry registry = marker_registry();
-  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth"), doctest::Contains("out"), mxr::Error);
-  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth", {{"out", "x.json"}, {"window", 4}}),
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth"), doctest::Contains("path"), mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth", {{"path", "x.json"}, {"window", 4}}),
                        doctest::Contains("odd"), mxr::Error);
-  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth", {{"out", "x.json"}, {"model", "linear"}}),
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth", {{"path", "x.json"}, {"model", "linear"}}),
                        doctest::Contains("thesis"), mxr::Error);
 }
 
@@ -106,7 +106,7 @@ TEST_CASE("thesis 5.2.3 on a synthetic scene: marker moved 0.5 m to 1.5 m in 100
   mxr::NodeRunner tags(registry, "marker.apriltag",
                        {{"refine_edges", true}, {"tag_size", 0.16}, {"fx", f}, {"fy", f}, {"cx", 319.5}, {"cy", 239.5}});
   std::string out = temp_file("mxr_marker_depth.json");
-  mxr::NodeRunner fit(registry, "calib.marker_depth", {{"out", out}});
+  mxr::NodeRunner fit(registry, "calib.marker_depth", {{"path", out}});
   cv::RNG rng(11);
   int seq = 0;
   for (double z = 0.5; z < 1.5 + 1e-9; z += 0.1, ++seq) {
@@ -151,7 +151,7 @@ TEST_CASE("thesis 5.2.3 on a synthetic scene: marker moved 0.5 m to 1.5 m in 100
 TEST_CASE("calib.marker_depth: frames without a posed marker or valid disparity add no pair") {
   mxr::Registry registry = marker_registry();
   std::string out = temp_file("mxr_marker_depth_skip.json");
-  mxr::NodeRunner fit(registry, "calib.marker_depth", {{"out", out}, {"marker_id", 4}});
+  mxr::NodeRunner fit(registry, "calib.marker_depth", {{"path", out}, {"marker_id", 4}});
   auto marker = [](int id, double z) {
     mxr::Marker m;
     m.id = id;

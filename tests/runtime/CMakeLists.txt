@@ -1,5 +1,6 @@
 mxr_add_test(test_runtime
   test_nodes.cpp
   test_loader.cpp
+  test_params.cpp
   test_scheduler.cpp
   LIBS mxr_io mxr_util)

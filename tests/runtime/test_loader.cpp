@@ -45,8 +45,8 @@ std::string counter_graph(const std::string& params) {
 TEST_CASE("a valid graph loads, with defaults filled in") {
   Graph g = load_graph_text(counter_graph(R"("count": 3)"), "g.json", test_registry());
   REQUIRE(g.nodes.size() == 2);
-  CHECK(g.nodes[0].params.integer("count") == 3);
-  CHECK(g.nodes[0].params.number("fps") == 0.0);
+  CHECK(g.nodes[0].params.raw("count").get<int>() == 3);
+  CHECK(g.nodes[0].params.raw("fps").get<double>() == 0.0);
   CHECK(g.edges[0].type == "int");
 }
 
@@ -85,7 +85,7 @@ TEST_CASE("unknown params, bad values, ranges and enums name node, pointer, expe
 TEST_CASE("missing required params are errors") {
   CHECK(one_problem(R"({"format": "mxr.graph", "version": 1, "nodes": [
   {"id": "v", "type": "source.video"}]})") ==
-        "g.json:2:3: /nodes/0/params: node 'v' (source.video): missing required param 'path' (string)");
+        "g.json:2:3: /nodes/0/params: node 'v' (source.video): missing required param 'path' (input path)");
 }
 
 TEST_CASE("duplicate ids, unknown types and unknown partitions") {
@@ -181,8 +181,8 @@ TEST_CASE("five mistakes in one file: all five reported, in file order") {
 
 TEST_CASE("--set overrides go through the same checks and say where they came from") {
   Graph g = load_graph_text(counter_graph(R"("count": 3)"), "g.json", test_registry(), {"src.count=7", "src.fps=2.5"});
-  CHECK(g.nodes[0].params.integer("count") == 7);
-  CHECK(g.nodes[0].params.number("fps") == 2.5);
+  CHECK(g.nodes[0].params.raw("count").get<int>() == 7);
+  CHECK(g.nodes[0].params.raw("fps").get<double>() == 2.5);
   auto p = problems(counter_graph(""), {"src.count=lots", "ghost.fps=1", "nodot"});
   REQUIRE(p.size() == 3);
   CHECK(p[0] == "--set ghost.fps=1: no node 'ghost' in the graph");

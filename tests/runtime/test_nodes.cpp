@@ -33,18 +33,19 @@ namespace {
 using Int = std::int64_t;
 
 // test.burst: each firing emits `burst` packets with consecutive seqs, `firings` times.
-class Burst : public Node {
+class Burst : public NodeBase<Burst> {
  public:
   static constexpr Out<Int> kOut{0, "out"};
+  static inline const Param<Int> kBurst{"burst"}, kFirings{"firings"};
   static NodeSpec spec() {
     return NodeSpec("test.burst", "emits bursts of ints with consecutive seqs")
         .output(kOut, "int", "values = seqs")
-        .param("burst", ParamKind::Int, 1, "packets per firing")
-        .param("firings", ParamKind::Int, 1, "firings before end of stream");
+        .param(kBurst, 1, "packets per firing")
+        .param(kFirings, 1, "firings before end of stream");
   }
   void open(const Params& p, OpenContext&) override {
-    burst_ = p.integer("burst");
-    firings_ = p.integer("firings");
+    burst_ = p.get(kBurst);
+    firings_ = p.get(kFirings);
   }
   void process(Context& ctx) override {
     if (fired_ == firings_) return ctx.end_of_stream();
@@ -142,20 +143,21 @@ class Add : public Node {
 };
 
 // test.filter: drops the packets whose seq is a multiple of `every`; may sleep.
-class Filter : public Node {
+class Filter : public NodeBase<Filter> {
  public:
   static constexpr In<Int> kIn{0, "in"};
   static constexpr Out<Int> kOut{0, "out"};
+  static inline const Param<Int> kEvery{"every"}, kSleepUs{"sleep_us"};
   static NodeSpec spec() {
     return NodeSpec("test.filter", "passes ints except every n-th; optionally slow")
         .input(kIn, "int", "in")
         .output(kOut, "int", "out")
-        .param("every", ParamKind::Int, 0, "drop seqs that are multiples of this; 0 = none")
-        .param("sleep_us", ParamKind::Int, 0, "sleep per firing");
+        .param(kEvery, 0, "drop seqs that are multiples of this; 0 = none")
+        .param(kSleepUs, 0, "sleep per firing");
   }
   void open(const Params& p, OpenContext&) override {
-    every_ = p.integer("every");
-    sleep_ = p.integer("sleep_us");
+    every_ = p.get(kEvery);
+    sleep_ = p.get(kSleepUs);
   }
   void process(Context& ctx) override {
     if (sleep_ > 0) std::this_thread::sleep_for(std::chrono::microseconds(sleep_));
@@ -168,17 +170,18 @@ class Filter : public Node {
 };
 
 // test.throw: throws at seq `at`.
-class Throw : public Node {
+class Throw : public NodeBase<Throw> {
  public:
   static constexpr In<Int> kIn{0, "in"};
   static constexpr Out<Int> kOut{0, "out"};
+  static inline const Param<Int> kAt{"at"};
   static NodeSpec spec() {
     return NodeSpec("test.throw", "fails at one seq")
         .input(kIn, "int", "in")
         .output(kOut, "int", "out")
-        .param("at", ParamKind::Int, 3, "the seq to fail at");
+        .param(kAt, 3, "the seq to fail at");
   }
-  void open(const Params& p, OpenContext&) override { at_ = p.integer("at"); }
+  void open(const Params& p, OpenContext&) override { at_ = p.get(kAt); }
   void process(Context& ctx) override {
     if (ctx.seq() == at_) throw Error("bad frame");
     ctx.emit(kOut, ctx.in(kIn));
@@ -189,16 +192,17 @@ class Throw : public Node {
 };
 
 // test.stopper: a sink that asks for the end of the run at seq `at` (as a closed window does).
-class Stopper : public Node {
+class Stopper : public NodeBase<Stopper> {
  public:
   static constexpr In<Int> kIn{0, "in"};
+  static inline const Param<Int> kAt{"at"};
   static NodeSpec spec() {
     return NodeSpec("test.stopper", "ends the run at one seq")
         .input(kIn, "int", "in")
-        .param("at", ParamKind::Int, 5, "the seq at which to end the run");
+        .param(kAt, 5, "the seq at which to end the run");
   }
   void open(const Params& p, OpenContext& ctx) override {
-    at_ = p.integer("at");
+    at_ = p.get(kAt);
     id_ = ctx.node_id();
   }
   void process(Context& ctx) override {

@@ -83,7 +83,7 @@ TEST_CASE("eval.disparity node: per-frame bad-2 and the pooled JSON summary") {
   const auto dir = std::filesystem::temp_directory_path() / "mxr_test_stereo";
   const std::string out = (dir / "eval_disparity.json").string();
   std::filesystem::remove(out);
-  mxr::NodeRunner r(registry(), "eval.disparity", {{"out", out}, {"name", "test"}});
+  mxr::NodeRunner r(registry(), "eval.disparity", {{"path", out}, {"name", "test"}});
   cv::Mat truth(4, 4, CV_32FC1, cv::Scalar(8)), est = truth.clone();
   est.row(0).setTo(12);  // 4 of 16 off by 4
   cv::Mat mask = cv::Mat::zeros(4, 4, CV_8UC1);

@@ -92,7 +92,7 @@ TEST_CASE("stereo matchers: bad params are load-time errors naming the param") {
   CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.sgm", {{"paths", 6}}); })
             .find("must be 4 or 8 (got 6)") != std::string::npos);
   CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.sgm", {{"p1", 20}, {"p2", 10}}); }) ==
-        "p2 (10) must be larger than p1 (20)");
+        "stereo.sgm: /params/p2: must be larger than p1 (got 10, p1 is 20)");
 }
 
 TEST_CASE("stereo matchers: different sizes and non-8-bit input are errors, not crashes") {
@@ -247,7 +247,7 @@ TEST_CASE("stereo.calibrate + stereo.rectify: synthetic views recover focal leng
                                {0.07, -0.05}, {0, 0.06},    {0, -0.06},   {0.05, 0}};
   const std::string out = temp_path("synthetic_rig.yml");
   mxr::NodeRunner cal(registry(), "stereo.calibrate",
-                      {{"board", {9, 6}}, {"square", square}, {"out", out}, {"min_views", 6}});
+                      {{"board", {9, 6}}, {"square", square}, {"path", out}, {"min_views", 6}});
   std::vector<cv::Mat> lefts, rights;
   for (int v = 0; v < 8; ++v) {
     cv::Mat rb;

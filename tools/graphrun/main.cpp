@@ -21,6 +21,7 @@
 #include "nodes/register_all.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
+#include "runtime/log.hpp"
 #include "runtime/scheduler.hpp"
 #include "runtime/schema.hpp"
 #include "tools/graphrun/serve.hpp"
@@ -102,10 +103,26 @@ struct RunArgs {
   std::vector<std::string> sets;
   std::int64_t frames = -1;
   bool stats = false, quiet = false;
-  std::string stats_json, trace;
+  std::string stats_json, trace, log_level, log_file;
 };
 
+// --quiet keeps errors only; --log-level wins over MXR_LOG_LEVEL, which wins over info.
+mxr::LogConfig log_config(const RunArgs& a) {
+  mxr::LogConfig c;
+  c.level = mxr::log_level_from_env().value_or(spdlog::level::info);
+  if (a.quiet) c.level = spdlog::level::err;
+  if (!a.log_level.empty()) c.level = *mxr::parse_log_level(a.log_level);
+  c.file = a.log_file;
+  return c;
+}
+
 int run(const RunArgs& a) {
+  try {
+    mxr::configure_logging(log_config(a));
+  } catch (const std::exception& e) {
+    std::cerr << "graphrun: " << e.what() << '\n';
+    return kInvalid;
+  }
   const mxr::Registry& registry = mxr::builtin_registry();
   mxr::Graph graph;
   try {
@@ -295,7 +312,10 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--stats", r.stats, "print per-node and per-edge statistics");
   run_cmd->add_option("--stats-json", r.stats_json, "write statistics as JSON to FILE");
   run_cmd->add_option("--trace", r.trace, "write a Chrome trace-event JSON to FILE (Perfetto)");
-  run_cmd->add_flag("--quiet", r.quiet, "no progress or summary on stderr");
+  run_cmd->add_flag("--quiet", r.quiet, "no progress or summary on stderr; log errors only");
+  run_cmd->add_option("--log-level", r.log_level, "trace, debug, info, warn, error or off (default: MXR_LOG_LEVEL, else info)")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  run_cmd->add_option("--log-file", r.log_file, "also write the log to FILE");
 
   std::vector<std::string> files;
   auto* validate_cmd = app.add_subcommand("validate", "check graph files without running them");
