@@ -185,7 +185,7 @@ std::string read_all(std::istream& in) {
 
 // Rewrites each file in the canonical layout (runtime/graph_format.hpp); "-" formats
 // stdin to stdout. With `check`, writes nothing and names the files not in it (exit 1).
-int fmt(const std::vector<std::string>& files, bool check) {
+int format_files(const std::vector<std::string>& files, bool check) {
   int code = kOk;
   for (const auto& f : files) {
     std::string text;
@@ -365,7 +365,7 @@ int main(int argc, char** argv) {
   try {
     if (*run_cmd) return run(r);
     if (*validate_cmd) return validate(files);
-    if (*fmt_cmd) return fmt(fmt_files, fmt_check);
+    if (*fmt_cmd) return format_files(fmt_files, fmt_check);
     if (*serve_cmd) return mxr::serve::serve(so, mxr::builtin_registry(), g_interrupts);
     if (*nodes_cmd) return list_nodes(as_json);
     if (*describe_cmd) return describe(type, as_json);
