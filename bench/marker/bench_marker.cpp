@@ -99,6 +99,34 @@ void BM_AprilTag_mxr_refined(benchmark::State& state) {
   counters(state, markers.size(), c.threads == 2 ? 8.0 : 0.0);
 }
 
+// The photometric refinement alone, from the corner poses of the frame's tags: what
+// refine_pose: photometric adds to detection. args: tags, threads
+void BM_PoseRefine(benchmark::State& state) {
+  int tags = static_cast<int>(state.range(0));
+  cv::Mat image = scene(tags, false);
+  AprilTagConfig c;
+  c.decimate = 2;
+  c.refine_edges = true;
+  AprilTagDetector detector(c);
+  TagSizes sizes(tags == 1 ? 0.16 : 0.09);
+  std::map<int, MarkerTemplate> templates;
+  const auto template_of = [&](int id) -> const MarkerTemplate& {
+    auto [it, added] = templates.try_emplace(id);
+    if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
+    return it->second;
+  };
+  mxr::Markers detected, markers;
+  detector.detect(image, detected);
+  set_marker_poses(detected, sizes, kCamera);
+  mxr::BandPool pool(static_cast<int>(state.range(1)));
+  for (auto _ : state) {
+    markers = detected;
+    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of, pool);
+    benchmark::DoNotOptimize(markers.data());
+  }
+  counters(state, markers.size(), 0);
+}
+
 // The library alone, same settings: what the wrapper and the pose cost on top.
 void BM_AprilTag_library(benchmark::State& state) {
   cv::Mat image = scene(static_cast<int>(state.range(0)), false);
@@ -155,6 +183,8 @@ void BM_Aruco_opencv(benchmark::State& state) {
 BENCHMARK(BM_AprilTag_mxr)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_AprilTag_mxr_refined)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_PoseRefine)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();

@@ -9,10 +9,9 @@ namespace mxr::marker {
 
 namespace {
 
-// The standard normal's density and distribution, tabulated: building the samples needs
-// millions of them per frame, and erfc / exp were most of the refinement's time. The pdf
-// is interpolated linearly (within 3e-6), the cdf by cubic Hermite with the pdf as its
-// slope (within 1e-9).
+// The standard normal's distribution and density, tabulated: building the samples needs
+// hundreds of thousands of them per frame. The density is interpolated linearly (within
+// 3e-6), the distribution by cubic Hermite with the density as its slope (within 1e-9).
 class NormalTable {
  public:
   NormalTable() {
@@ -22,133 +21,250 @@ class NormalTable {
       cdf_[k] = 0.5 * std::erfc(-x / std::sqrt(2.0));
     }
   }
-  double pdf(double x) const {
-    double f;
-    const int k = locate(x, f);
-    if (k < 0) return 0;
-    return pdf_[k] + f * (pdf_[k + 1] - pdf_[k]);
-  }
-  double cdf(double x) const {
-    double f;
-    const int k = locate(x, f);
-    if (k < 0) return x < 0 ? 0 : 1;
-    const double f2 = f * f, f3 = f2 * f;
-    return (2 * f3 - 3 * f2 + 1) * cdf_[k] + (f3 - 2 * f2 + f) * kStep * pdf_[k] +
-           (-2 * f3 + 3 * f2) * cdf_[k + 1] + (f3 - f2) * kStep * pdf_[k + 1];
+  // Both at x.
+  void at(double x, double& cdf, double& pdf) const {
+    const double t = (x + kRange) / kStep;
+    if (!(t >= 0 && t < kSteps)) {
+      cdf = x < 0 ? 0 : 1;
+      pdf = 0;
+      return;
+    }
+    const int k = static_cast<int>(t);
+    const double f = t - k, f2 = f * f, f3 = f2 * f;
+    pdf = pdf_[k] + f * (pdf_[k + 1] - pdf_[k]);
+    cdf = (2 * f3 - 3 * f2 + 1) * cdf_[k] + (f3 - 2 * f2 + f) * kStep * pdf_[k] +
+          (-2 * f3 + 3 * f2) * cdf_[k + 1] + (f3 - f2) * kStep * pdf_[k + 1];
   }
 
  private:
   static constexpr double kRange = 8, kStep = 1.0 / 128;
   static constexpr int kSteps = static_cast<int>(2 * kRange / kStep);
-  // Index of the interval holding x and the fraction into it; -1 outside the table.
-  static int locate(double x, double& f) {
-    const double t = (x + kRange) / kStep;
-    if (!(t >= 0 && t < kSteps)) return -1;
-    const int k = static_cast<int>(t);
-    f = t - k;
-    return k;
-  }
   double pdf_[kSteps + 1], cdf_[kSteps + 1];
 };
 
-const NormalTable& normal() {
+// floor() without a libm call (x86-64's baseline has no SSE4.1 rounding instruction).
+inline int floor_int(double x) {
+  const int i = static_cast<int>(x);
+  return i - (x < i);
+}
+
+const NormalTable& normal_table() {
   static const NormalTable table;
   return table;
 }
-double normal_cdf(double x) { return normal().cdf(x); }
-double normal_pdf(double x) { return normal().pdf(x); }
 
-// One template sample: its point on the marker plane and, there, the blurred template and
-// the blurred weight of what lies outside it (the tag's surroundings).
-struct Sample {
-  cv::Point3d point;  // marker frame, metres
-  double value;       // blurred template, grey levels
-  cv::Vec2d grad;     // d value / d (u, v), grey levels per module
-  double outside;     // weight of the surroundings, 0..1
+// The template blurred by a Gaussian at a point, and the blurred weight of what lies
+// outside it (the tag's surroundings), with their gradients in template units.
+struct Blurred {
+  double value = 0;  // grey levels
+  cv::Vec2d grad;    // per module
+  double outside = 0;
   cv::Vec2d outside_grad;
 };
 
-// The template blurred by a Gaussian of sigma (su, sv) modules at (u, v) in pixel-edge
-// units, exactly: each module is a box, so its blurred weight is a difference of normal
-// CDFs per axis.
-void blurred_separable(const cv::Mat& t, double u, double v, double su, double sv, Sample& s) {
-  int i0 = std::max(0, static_cast<int>(std::floor(u - 4 * su)));
-  int i1 = std::min(t.cols - 1, static_cast<int>(std::floor(u + 4 * su)));
-  int j0 = std::max(0, static_cast<int>(std::floor(v - 4 * sv)));
-  int j1 = std::min(t.rows - 1, static_cast<int>(std::floor(v + 4 * sv)));
-  // Per-column weights once, not once per row: the CDFs are most of the cost.
-  thread_local std::vector<double> wx, dx;
-  wx.resize(std::max(0, i1 - i0 + 1));
-  dx.resize(wx.size());
-  double sum_x = 0, dsum_x = 0, sum_y = 0, dsum_y = 0;
-  for (int i = i0; i <= i1; ++i) {
-    wx[i - i0] = normal_cdf((i + 1 - u) / su) - normal_cdf((i - u) / su);
-    dx[i - i0] = (normal_pdf((i - u) / su) - normal_pdf((i + 1 - u) / su)) / su;
-    sum_x += wx[i - i0];
-    dsum_x += dx[i - i0];
-  }
-  s.value = 0;
-  s.grad = {0, 0};
-  for (int j = j0; j <= j1; ++j) {
-    double wy = normal_cdf((j + 1 - v) / sv) - normal_cdf((j - v) / sv);
-    double dy = (normal_pdf((j - v) / sv) - normal_pdf((j + 1 - v) / sv)) / sv;
-    sum_y += wy;
-    dsum_y += dy;
-    const uint8_t* row = t.ptr<uint8_t>(j);
-    double value = 0, grad_x = 0;
-    for (int i = i0; i <= i1; ++i) {
-      value += row[i] * wx[i - i0];
-      grad_x += row[i] * dx[i - i0];
-    }
-    s.value += value * wy;
-    s.grad[0] += grad_x * wy;
-    s.grad[1] += value * dy;
-  }
-  s.outside = 1 - sum_x * sum_y;
-  s.outside_grad = {-dsum_x * sum_y, -sum_x * dsum_y};
-}
+constexpr int kMaxModules = 16;  // template edge (ArUco 7x7 with border and quiet zone: 11)
+constexpr int kMaxTerms = 12;    // of the correlation series below
 
-// The template blurred by a Gaussian of covariance `c` (modules^2): the image's round blur
-// seen on a tilted plane is an ellipse whose axes need not follow the modules'. Split as
-// diag(a, b) (1 - rho) + a 1-D Gaussian along (sqrt a, +-sqrt b), rho = |c01| / sqrt(ab):
-// the first part exactly as above, the second by quadrature; rho = 0 needs no quadrature.
-void blurred_template(const cv::Mat& t, double u, double v, const cv::Matx22d& c, Sample& s) {
-  double a = c(0, 0), b = c(1, 1), rho = std::min(std::abs(c(0, 1)) / std::sqrt(a * b), 0.99);
-  double su = std::sqrt(a * (1 - rho)), sv = std::sqrt(b * (1 - rho));
-  double sd = std::sqrt(rho * (a + b));
-  // A 1-D part under a quarter of the separable one changes the blur by under 2 %: fold it
-  // in (near head-on tags, whose blur is round on the marker too, skip the quadrature).
-  if (sd < 0.25 * std::min(su, sv)) return blurred_separable(t, u, v, std::sqrt(a), std::sqrt(b), s);
-  cv::Vec2d dir(std::sqrt(a), c(0, 1) < 0 ? -std::sqrt(b) : std::sqrt(b));
-  dir *= sd / cv::norm(dir);
-  // Trapezoid rule over z ~ N(0, 1), nodes at most half the separable part's sigma apart.
-  double h = std::min(1.0, 0.5 * std::min(su, sv) / std::max(sd, 1e-12));
-  int n = static_cast<int>(std::ceil(4 / h));
-  h = 4.0 / n;
-  Sample sum = s, part = s;
-  sum.value = sum.outside = 0;
-  sum.grad = sum.outside_grad = {0, 0};
-  double total = 0;
-  for (int k = -n; k <= n; ++k) {
-    double z = k * h, w = std::exp(-0.5 * z * z);
-    blurred_separable(t, u + z * dir[0], v + z * dir[1], su, sv, part);
-    sum.value += w * part.value;
-    sum.grad += w * part.grad;
-    sum.outside += w * part.outside;
-    sum.outside_grad += w * part.outside_grad;
-    total += w;
+// One axis of the blur at one position x (pixel-edge units, modules) with sigma s: the
+// modules within 4 sigma, their weights (differences of the normal CDF at the module
+// boundaries) and derivatives along x, and at each boundary b the Hermite functions
+// phi(X) He_k(X), X = (b - x) / s, k = 0..terms, for the correlation.
+struct Axis {
+  int first = 0, count = 0;  // modules [first, first + count)
+  double sigma = 1;
+  double clearance = 0;      // distance to the nearest module boundary, in sigmas
+  double sum = 0, dsum = 0;  // the weights' sum and its derivative
+  std::array<double, kMaxModules> w, dw;
+  std::array<std::array<double, kMaxTerms + 1>, kMaxModules + 1> hermite;  // per boundary first..first+count
+
+  void set(const NormalTable& table, double x, double s, int n, int terms) {
+    first = std::max(0, floor_int(x - 4 * s));
+    count = std::max(0, std::min(n - 1, floor_int(x + 4 * s)) - first + 1);
+    sigma = s;
+    sum = dsum = 0;
+    const double inv_s = 1 / s;
+    const double f = x - floor_int(x);
+    clearance = std::min(f, 1 - f) * inv_s;
+    double cdf0, pdf0;
+    boundary(table, (first - x) * inv_s, terms, 0, cdf0, pdf0);
+    for (int k = 0; k < count; ++k) {
+      double cdf1, pdf1;
+      boundary(table, (first + k + 1 - x) * inv_s, terms, k + 1, cdf1, pdf1);
+      w[k] = cdf1 - cdf0;
+      dw[k] = (pdf0 - pdf1) * inv_s;
+      sum += w[k];
+      dsum += dw[k];
+      cdf0 = cdf1;
+      pdf0 = pdf1;
+    }
   }
-  s.value = sum.value / total;
-  s.grad = sum.grad / total;
-  s.outside = sum.outside / total;
-  s.outside_grad = sum.outside_grad / total;
-}
+
+ private:
+  void boundary(const NormalTable& table, double X, int terms, int index, double& cdf, double& pdf) {
+    table.at(X, cdf, pdf);
+    std::array<double, kMaxTerms + 1>& h = hermite[index];
+    if (terms == 0) return;
+    // He_0 = 1, He_1 = X, He_k+1 = X He_k - k He_k-1, times the density.
+    double prev = pdf, cur = X * pdf;
+    h[0] = prev;
+    h[1] = cur;
+    for (int k = 1; k < terms; ++k) {
+      const double next = X * cur - k * prev;
+      prev = cur;
+      cur = next;
+      h[k + 1] = cur;
+    }
+  }
+};
+
+// The template of one tag blurred by Gaussians, exactly: each module is a box, so under
+// a Gaussian its blurred weight is a difference of normal CDFs per axis (the separable
+// part), plus, where the Gaussian's axes do not follow the modules' (a tilted plane sees
+// the image's round blur as a slanted ellipse), a correction at each module corner. By
+// Mehler's expansion of the bivariate normal CDF with correlation rho,
+//   Phi2(X, Y; rho) = Phi(X) Phi(Y) + sum_k>=1 rho^k / k! phi(X) He_k-1(X) phi(Y) He_k-1(Y),
+// and the template is a sum of quadrants at its corners, weighted by the mixed second
+// difference of the module values there (zero along straight edges). The series
+// converges fast for |rho| <= 0.6 (within 2.4e-5 of the contrast with 12 terms,
+// measured against quadrature); tags tilted beyond, near grazing, use quadrature.
+class TemplateBlur {
+ public:
+  explicit TemplateBlur(const cv::Mat& tag)
+      : tag_(tag),
+        table_(normal_table()),
+        corner_(tag.rows + 1, tag.cols + 1, CV_64F),
+        inside_corner_(tag.rows + 1, tag.cols + 1, CV_64F) {
+    const auto at = [&](int i, int j, bool inside) -> double {
+      if (i < 0 || j < 0 || i >= tag.cols || j >= tag.rows) return 0;
+      return inside ? 1 : tag.at<std::uint8_t>(j, i);
+    };
+    for (int c = 0; c <= tag.rows; ++c)
+      for (int b = 0; b <= tag.cols; ++b)
+        for (bool inside : {false, true})
+          (inside ? inside_corner_ : corner_).at<double>(c, b) =
+              at(b - 1, c - 1, inside) - at(b, c - 1, inside) - at(b - 1, c, inside) + at(b, c, inside);
+  }
+
+  const NormalTable& table() const { return table_; }
+
+  // Correlation series terms for a correlation rho: until |rho|^k / sqrt(k!) < 1e-6; -1
+  // when the series is not used (|rho| > 0.6).
+  static int terms_for(double rho) {
+    const double r = std::abs(rho);
+    if (r > 0.6) return -1;
+    double bound = 1;
+    for (int k = 1; k <= kMaxTerms; ++k) {
+      bound *= r / std::sqrt(k);
+      if (bound < 1e-6) return k;
+    }
+    return kMaxTerms;
+  }
+
+  // A module corner where the template is not a straight edge: its mixed second
+  // differences of the values and of the insideness.
+  struct Corner {
+    int b, c;  // boundary indices along u and v
+    double value, inside;
+  };
+  // The corners in the box of half-width r (modules) around (u, v): only near them does
+  // the correlation change the blurred template.
+  void corners_near(double u, double v, double r, std::vector<Corner>& out) const {
+    out.clear();
+    const int b0 = std::max(0, floor_int(u - r) + 1), b1 = std::min(tag_.cols, floor_int(u + r));
+    const int c0 = std::max(0, floor_int(v - r) + 1), c1 = std::min(tag_.rows, floor_int(v + r));
+    for (int c = c0; c <= c1; ++c)
+      for (int b = b0; b <= b1; ++b) {
+        const double d = corner_.at<double>(c, b), di = inside_corner_.at<double>(c, b);
+        if (d != 0 || di != 0) out.push_back({b, c, d, di});
+      }
+  }
+
+  // The blurred template at the position whose axes are `x`, `y` (set with `terms`
+  // Hermite terms), correlation rho: the separable part, and the series at `corners`.
+  // coeff[k] = rho^k / k!.
+  Blurred at(const Axis& x, const Axis& y, const std::vector<Corner>& corners, const double* coeff,
+             int terms) const {
+    Blurred b = separable(x, y);
+    for (const Corner& k : corners) {
+      const int ib = k.b - x.first, jb = k.c - y.first;
+      if (ib < 0 || ib > x.count || jb < 0 || jb > y.count) continue;  // beyond 4 sigma
+      const std::array<double, kMaxTerms + 1>& hx = x.hermite[ib];
+      const std::array<double, kMaxTerms + 1>& hy = y.hermite[jb];
+      double s = 0, su = 0, sv = 0;
+      for (int n = 1; n <= terms; ++n) {
+        s += coeff[n] * hx[n - 1] * hy[n - 1];
+        su += coeff[n] * hx[n] * hy[n - 1];
+        sv += coeff[n] * hx[n - 1] * hy[n];
+      }
+      su /= x.sigma;
+      sv /= y.sigma;
+      b.value += k.value * s;
+      b.grad += k.value * cv::Vec2d(su, sv);
+      b.outside -= k.inside * s;
+      b.outside_grad -= k.inside * cv::Vec2d(su, sv);
+    }
+    return b;
+  }
+
+  // At (u, v) under covariance `c` (modules^2) with |rho| > 0.6: c is split as
+  // diag(a, b) (1 - rho) + a 1-D Gaussian along (sqrt a, +-sqrt b), the first part
+  // exactly, the second by the trapezoid rule, nodes at most half the first's sigma apart.
+  Blurred by_quadrature(double u, double v, const cv::Matx22d& c) {
+    const double a = c(0, 0), d = c(1, 1), rho = std::min(std::abs(c(0, 1)) / std::sqrt(a * d), 0.99);
+    const double su = std::sqrt(a * (1 - rho)), sv = std::sqrt(d * (1 - rho)), sd = std::sqrt(rho * (a + d));
+    cv::Vec2d dir(std::sqrt(a), c(0, 1) < 0 ? -std::sqrt(d) : std::sqrt(d));
+    dir *= sd / cv::norm(dir);
+    const int n = static_cast<int>(std::ceil(8 * sd / std::min(su, sv)));
+    Blurred sum;
+    double total = 0;
+    for (int k = -n; k <= n; ++k) {
+      const double z = k * 4.0 / n, w = std::exp(-0.5 * z * z);
+      x_.set(table_, u + z * dir[0], su, tag_.cols, 0);
+      y_.set(table_, v + z * dir[1], sv, tag_.rows, 0);
+      const Blurred part = separable(x_, y_);
+      sum.value += w * part.value;
+      sum.grad += w * part.grad;
+      sum.outside += w * part.outside;
+      sum.outside_grad += w * part.outside_grad;
+      total += w;
+    }
+    sum.value /= total;
+    sum.grad /= total;
+    sum.outside /= total;
+    sum.outside_grad /= total;
+    return sum;
+  }
+
+ private:
+  Blurred separable(const Axis& x, const Axis& y) const {
+    Blurred b;
+    for (int j = 0; j < y.count; ++j) {
+      const std::uint8_t* row = tag_.ptr<std::uint8_t>(y.first + j) + x.first;
+      double value = 0, grad_u = 0;
+      for (int i = 0; i < x.count; ++i) {
+        value += row[i] * x.w[i];
+        grad_u += row[i] * x.dw[i];
+      }
+      b.value += value * y.w[j];
+      b.grad[0] += grad_u * y.w[j];
+      b.grad[1] += value * y.dw[j];
+    }
+    b.outside = 1 - x.sum * y.sum;
+    b.outside_grad = {-x.dsum * y.sum, -x.sum * y.dsum};
+    return b;
+  }
+
+  const cv::Mat& tag_;
+  const NormalTable& table_;
+  cv::Mat corner_, inside_corner_;  // mixed second differences at module corners: values, insideness
+  Axis x_, y_;                      // scratch of by_quadrature
+};
 
 // True when the template is one grey over the box of half-width r (modules) around (u, v)
 // and the box lies inside it: the blurred template is flat there, no sample is needed.
 bool flat_around(const cv::Mat& t, double u, double v, double r) {
-  int i0 = static_cast<int>(std::floor(u - r)), i1 = static_cast<int>(std::floor(u + r));
-  int j0 = static_cast<int>(std::floor(v - r)), j1 = static_cast<int>(std::floor(v + r));
+  const int i0 = floor_int(u - r), i1 = floor_int(u + r);
+  const int j0 = floor_int(v - r), j1 = floor_int(v + r);
   if (i0 < 0 || j0 < 0 || i1 >= t.cols || j1 >= t.rows) return false;
   const std::uint8_t first = t.at<std::uint8_t>(j0, i0);
   for (int j = j0; j <= j1; ++j) {
@@ -159,24 +275,31 @@ bool flat_around(const cv::Mat& t, double u, double v, double r) {
   return true;
 }
 
-bool sample_bilinear(const cv::Mat& gray, const cv::Point2d& p, double& out) {
-  double fx = std::floor(p.x), fy = std::floor(p.y);
-  int x = static_cast<int>(fx), y = static_cast<int>(fy);
-  if (!(p.x >= 0 && p.y >= 0) || x + 1 >= gray.cols || y + 1 >= gray.rows) return false;
-  double ax = p.x - fx, ay = p.y - fy;
-  const uint8_t* r0 = gray.ptr<uint8_t>(y);
-  const uint8_t* r1 = gray.ptr<uint8_t>(y + 1);
-  out = (1 - ay) * ((1 - ax) * r0[x] + ax * r0[x + 1]) + ay * ((1 - ax) * r1[x] + ax * r1[x + 1]);
+inline bool sample_bilinear(const cv::Mat& gray, double px, double py, double& out) {
+  if (!(px >= 0 && py >= 0)) return false;
+  const int x = static_cast<int>(px), y = static_cast<int>(py);  // floor, as px, py >= 0
+  if (x + 1 >= gray.cols || y + 1 >= gray.rows) return false;
+  const double ax = px - x, ay = py - y;
+  const std::uint8_t* r0 = gray.ptr<std::uint8_t>(y) + x;
+  const std::uint8_t* r1 = r0 + gray.step[0];
+  out = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
   return true;
 }
 
-cv::Matx33d skew(const cv::Vec3d& a) { return {0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0}; }
-
-// d pixel / d camera point, pinhole (the Jacobian ignores distortion; the residuals do not).
-cv::Matx23d pinhole_jacobian(const cv::Vec3d& q, const cv::Matx33d& K) {
-  double iz = 1 / q[2];
-  return {K(0, 0) * iz, 0, -K(0, 0) * q[0] * iz * iz, 0, K(1, 1) * iz, -K(1, 1) * q[1] * iz * iz};
-}
+// One template sample: its point on the marker plane, the model's basis there, and how
+// the pixel it lands on moves with the pose.
+struct Sample {
+  double x, y;         // marker frame, metres (z = 0)
+  double value;        // blurred template, grey levels
+  double outside;      // weight of the surroundings, 0..1
+  cv::Vec2d grad, outside_grad;  // per module
+  // The lens, linearised at the start pose: pixel = offset + lens * (x / z, y / z) of the
+  // camera point. Exact without distortion; with it, second order: 1e-3 px after 1 px of
+  // motion at the corners of OpenCV's sample ArUco camera (k1 0.1, k2 -0.2).
+  cv::Vec2d offset;
+  cv::Matx22d lens;
+  cv::Vec6d jacobian;  // d model intensity / d (rotation increment, translation), at the start
+};
 
 struct State {
   cv::Matx33d rotation;
@@ -185,71 +308,105 @@ struct State {
   double surround = 0;  // the surroundings' grey above bias: unknown, rarely the white border's
 };
 
-// Residuals image - (bias + gain * template) at `s`, and their Gauss-Newton normal
-// equations over (rotation as a left increment, translation, bias, gain, surround).
 using Vec9 = cv::Matx<double, 9, 1>;
-struct Normal {
-  cv::Matx<double, 9, 9> H = cv::Matx<double, 9, 9>::zeros();
-  Vec9 g = Vec9::zeros();
-  double cost = 0;  // mean squared residual
-  int count = 0;
+using Mat9 = cv::Matx<double, 9, 9>;
+
+// The residuals image - (bias + gain * template + surround * outside) at a state.
+struct Residuals {
+  Vec9 g = Vec9::zeros();  // J^T r
+  double cost = 0;         // mean squared residual
+  int count = 0;           // samples inside the image
 };
 
+// Sum of J J^T over rows J of 9: kept as columns of a chunk of rows and summed as dot
+// products, which vectorise (45 running sums in memory, one per row, do not).
+class NormalMatrix {
+ public:
+  void add(const std::array<double, 9>& j) {
+    for (int r = 0; r < 9; ++r) columns_[r][n_] = j[r];
+    if (++n_ == kChunk) flush();
+  }
+  Mat9 sum() {
+    flush();
+    Mat9 h;
+    for (int r = 0; r < 9; ++r)
+      for (int c = 0; c < 9; ++c) h(r, c) = r <= c ? h_[r][c] : h_[c][r];
+    return h;
+  }
+
+ private:
+  static constexpr int kChunk = 64;
+  void flush() {
+    for (int k = n_; k < kChunk; ++k)
+      for (int r = 0; r < 9; ++r) columns_[r][k] = 0;
+    for (int r = 0; r < 9; ++r)
+      for (int c = r; c < 9; ++c) {
+        double s[4] = {0, 0, 0, 0};
+        for (int k = 0; k < kChunk; k += 4)
+          for (int l = 0; l < 4; ++l) s[l] += columns_[r][k + l] * columns_[c][k + l];
+        h_[r][c] += (s[0] + s[1]) + (s[2] + s[3]);
+      }
+    n_ = 0;
+  }
+  double columns_[9][kChunk];
+  double h_[9][9] = {};
+  int n_ = 0;
+};
+
+// Gauss-Newton over (rotation as a left increment, translation, bias, gain, surround)
+// with the Jacobian and normal matrix of the start pose, linearised again only after a
+// step that moved a corner by over a quarter pixel: near the corner pose J changes by a
+// percent or so, the iterations converge nearly as fast, and each costs one pass of
+// residuals instead of a new J and normal matrix.
 class Alignment {
  public:
-  Alignment(const cv::Mat& gray, const CameraIntrinsics& camera, double scale)
-      : gray_(gray), camera_(camera), scale_(scale) {}
+  Alignment(const cv::Mat& gray, std::vector<Sample>& samples) : gray_(gray), samples_(samples) {}
 
-  void add(const Sample& s) {
-    samples_.push_back(s);
-    points_.push_back(s.point);
-  }
-  std::size_t size() const { return samples_.size(); }
-
-  Normal normal_equations(const State& s) {
-    project(s);
-    Normal n;
-    cv::Vec3d du = scale_ * cv::Vec3d(s.rotation(0, 0), s.rotation(1, 0), s.rotation(2, 0));
-    cv::Vec3d dv = scale_ * cv::Vec3d(s.rotation(0, 1), s.rotation(1, 1), s.rotation(2, 1));
-    for (std::size_t k = 0; k < samples_.size(); ++k) {
-      double intensity;
-      cv::Vec3d rp = s.rotation * cv::Vec3d(samples_[k].point);
-      cv::Vec3d q = rp + s.translation;
-      if (q[2] <= 0 || !sample_bilinear(gray_, projected_[k], intensity)) continue;
-      const Sample& m = samples_[k];
-      double r = intensity - model(s, m);
-      cv::Matx23d dx_dq = pinhole_jacobian(q, camera_.K);
-      // Template gradient in image pixels: through the inverse of d pixel / d (u, v).
-      cv::Vec2d cu = dx_dq * du, cv_ = dx_dq * dv;
-      cv::Matx22d a(cu[0], cv_[0], cu[1], cv_[1]);
-      cv::Vec2d grad = a.inv().t() * (s.gain * m.grad + s.surround * m.outside_grad);
-      cv::Matx23d dx_dw = dx_dq * (-skew(rp));
-      Vec9 j;
-      for (int c = 0; c < 3; ++c) {
-        j(c) = grad[0] * dx_dw(0, c) + grad[1] * dx_dw(1, c);
-        j(3 + c) = grad[0] * dx_dq(0, c) + grad[1] * dx_dq(1, c);
+  // The lens at each sample's start pixel (CameraIntrinsics' K and D).
+  void linearise_lens(const State& s, const CameraIntrinsics& camera) {
+    const bool distorted = !camera.D.empty() && cv::countNonZero(camera.D) > 0;
+    if (!distorted) {
+      for (Sample& m : samples_) {
+        m.offset = {camera.K(0, 2), camera.K(1, 2)};
+        m.lens = cv::Matx22d(camera.K(0, 0), camera.K(0, 1), 0, camera.K(1, 1));
       }
-      j(6) = -1;
-      j(7) = -m.value;
-      j(8) = -m.outside;
-      n.H += j * j.t();
-      n.g += j * r;
-      n.cost += r * r;
-      ++n.count;
+      return;
     }
-    if (n.count) n.cost /= n.count;
-    return n;
+    // d pixel / d translation of a point at depth 1 is d pixel / d normalised point.
+    constexpr std::size_t kChunk = 256;
+    std::vector<cv::Point3d> points;
+    std::vector<cv::Point2d> pixels;
+    cv::Mat jacobian;
+    for (std::size_t begin = 0; begin < samples_.size(); begin += kChunk) {
+      const std::size_t end = std::min(samples_.size(), begin + kChunk);
+      points.clear();
+      for (std::size_t k = begin; k < end; ++k) {
+        const cv::Vec3d q = camera_point(s, samples_[k]);
+        points.emplace_back(q[0] / q[2], q[1] / q[2], 1);
+      }
+      cv::projectPoints(points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(camera.K), camera.D, pixels,
+                        jacobian);
+      for (std::size_t k = begin; k < end; ++k) {
+        const int row = 2 * static_cast<int>(k - begin);
+        cv::Matx22d lens(jacobian.at<double>(row, 3), jacobian.at<double>(row, 4),
+                         jacobian.at<double>(row + 1, 3), jacobian.at<double>(row + 1, 4));
+        const cv::Point3d& n = points[k - begin];
+        samples_[k].lens = lens;
+        samples_[k].offset = cv::Vec2d(pixels[k - begin].x, pixels[k - begin].y) - lens * cv::Vec2d(n.x, n.y);
+      }
+    }
   }
 
-  // bias, gain and surround by linear least squares at the pose of `s`.
-  void fit_photometry(State& s) {
-    project(s);
+  // bias, gain and surround by linear least squares at the pose of `s`, over every 8th
+  // sample: they only scale the Jacobian (the iterations refine them), a percent is enough.
+  void fit_photometry(State& s) const {
     cv::Matx33d h = cv::Matx33d::zeros();
     cv::Vec3d b(0, 0, 0);
-    for (std::size_t k = 0; k < samples_.size(); ++k) {
+    for (std::size_t k = 0; k < samples_.size(); k += 8) {
+      const Sample& m = samples_[k];
       double intensity;
-      if (!sample_bilinear(gray_, projected_[k], intensity)) continue;
-      cv::Vec3d j(1, samples_[k].value, samples_[k].outside);
+      if (!sample_at(s, m, intensity)) continue;
+      const cv::Vec3d j(1, m.value, m.outside);
       h += j * j.t();
       b += j * intensity;
     }
@@ -257,24 +414,97 @@ class Alignment {
     if (cv::solve(h, b, x, cv::DECOMP_CHOLESKY)) s.bias = x[0], s.gain = x[1], s.surround = x[2];
   }
 
- private:
-  static double model(const State& s, const Sample& m) {
-    return s.bias + s.gain * m.value + s.surround * m.outside;
+  // Each sample's pose Jacobian at `s`, the normal matrix over the samples inside the
+  // image, and the residuals at `s` (in the same pass); false when the matrix is singular.
+  bool linearise(const State& s, double scale, Residuals& out) {
+    out = Residuals();
+    const cv::Matx33d& R = s.rotation;
+    const cv::Vec3d du = scale * cv::Vec3d(R(0, 0), R(1, 0), R(2, 0));
+    const cv::Vec3d dv = scale * cv::Vec3d(R(0, 1), R(1, 1), R(2, 1));
+    NormalMatrix normal;
+    for (Sample& m : samples_) {
+      const cv::Vec3d rp(R(0, 0) * m.x + R(0, 1) * m.y, R(1, 0) * m.x + R(1, 1) * m.y, R(2, 0) * m.x + R(2, 1) * m.y);
+      const cv::Vec3d q = rp + s.translation;
+      m.jacobian = cv::Vec6d::all(0);
+      if (q[2] <= 0) continue;
+      const double iz = 1 / q[2], nx = q[0] * iz, ny = q[1] * iz;
+      // d pixel / d camera point: the lens times d (x / z, y / z) / d q.
+      const cv::Matx22d& L = m.lens;
+      const double a0 = L(0, 0) * iz, a1 = L(0, 1) * iz, a2 = -(L(0, 0) * nx + L(0, 1) * ny) * iz;
+      const double b0 = L(1, 0) * iz, b1 = L(1, 1) * iz, b2 = -(L(1, 0) * nx + L(1, 1) * ny) * iz;
+      // d pixel / d (u, v), and the template's gradient in image pixels through its inverse.
+      const double pu = a0 * du[0] + a1 * du[1] + a2 * du[2], qu = b0 * du[0] + b1 * du[1] + b2 * du[2];
+      const double pv = a0 * dv[0] + a1 * dv[1] + a2 * dv[2], qv = b0 * dv[0] + b1 * dv[1] + b2 * dv[2];
+      const double gu = s.gain * m.grad[0] + s.surround * m.outside_grad[0];
+      const double gv = s.gain * m.grad[1] + s.surround * m.outside_grad[1];
+      const double det = pu * qv - pv * qu;
+      const double gx = (qv * gu - qu * gv) / det, gy = (pu * gv - pv * gu) / det;
+      const cv::Vec3d jt(gx * a0 + gy * b0, gx * a1 + gy * b1, gx * a2 + gy * b2);  // d intensity / d translation
+      const cv::Vec3d jw = rp.cross(jt);                                          // d intensity / d rotation
+      m.jacobian = {jw[0], jw[1], jw[2], jt[0], jt[1], jt[2]};
+      double intensity;
+      if (!sample_bilinear(gray_, m.offset[0] + L(0, 0) * nx + L(0, 1) * ny, m.offset[1] + L(1, 0) * nx + L(1, 1) * ny,
+                           intensity))
+        continue;
+      normal.add({jw[0], jw[1], jw[2], jt[0], jt[1], jt[2], -1, -m.value, -m.outside});
+      add_residual(s, m, intensity, out);
+    }
+    if (out.count) out.cost /= out.count;
+    return cv::invert(normal.sum(), h_inverse_, cv::DECOMP_CHOLESKY) != 0;
   }
 
-  void project(const State& s) {
-    cv::Vec3d rvec;
-    cv::Rodrigues(s.rotation, rvec);
-    cv::projectPoints(points_, rvec, s.translation, cv::Mat(camera_.K), camera_.D, projected_);
+  Residuals residuals(const State& s) const {
+    Residuals out;
+    for (const Sample& m : samples_) {
+      double intensity;
+      if (sample_at(s, m, intensity)) add_residual(s, m, intensity, out);
+    }
+    if (out.count) out.cost /= out.count;
+    return out;
+  }
+
+  Vec9 step(const Residuals& r) const { return -(h_inverse_ * r.g); }
+
+ private:
+  static cv::Vec3d camera_point(const State& s, const Sample& m) {
+    const cv::Matx33d& R = s.rotation;
+    return {R(0, 0) * m.x + R(0, 1) * m.y + s.translation[0], R(1, 0) * m.x + R(1, 1) * m.y + s.translation[1],
+            R(2, 0) * m.x + R(2, 1) * m.y + s.translation[2]};
+  }
+  bool sample_at(const State& s, const Sample& m, double& intensity) const {
+    const cv::Vec3d q = camera_point(s, m);
+    if (q[2] <= 0) return false;
+    const double nx = q[0] / q[2], ny = q[1] / q[2];
+    return sample_bilinear(gray_, m.offset[0] + m.lens(0, 0) * nx + m.lens(0, 1) * ny,
+                           m.offset[1] + m.lens(1, 0) * nx + m.lens(1, 1) * ny, intensity);
+  }
+  static void add_residual(const State& s, const Sample& m, double intensity, Residuals& out) {
+    const double r = intensity - (s.bias + s.gain * m.value + s.surround * m.outside);
+    for (int c = 0; c < 6; ++c) out.g(c) += m.jacobian[c] * r;
+    out.g(6) -= r;
+    out.g(7) -= m.value * r;
+    out.g(8) -= m.outside * r;
+    out.cost += r * r;
+    ++out.count;
   }
 
   const cv::Mat& gray_;
-  const CameraIntrinsics& camera_;
-  double scale_;
-  std::vector<Sample> samples_;
-  std::vector<cv::Point3d> points_;
-  std::vector<cv::Point2d> projected_;
+  std::vector<Sample>& samples_;
+  Mat9 h_inverse_;
 };
+
+// How far (px) a step moves the tag's corners, to first order through a pinhole: the
+// iterations stop when no corner would move measurably.
+double step_shift(const State& s, const Vec9& d, const std::array<cv::Point3d, 4>& corners, double focal) {
+  const cv::Vec3d w(d(0), d(1), d(2)), t(d(3), d(4), d(5));
+  double worst = 0;
+  for (const cv::Point3d& c : corners) {
+    const cv::Vec3d rp = s.rotation * cv::Vec3d(c), q = rp + s.translation;
+    const cv::Vec3d moved = w.cross(rp) + t;
+    worst = std::max(worst, focal * std::hypot(moved[0], moved[1]) / q[2]);
+  }
+  return worst;
+}
 
 double max_corner_shift(const std::array<cv::Point2f, 4>& a, const std::array<cv::Point2f, 4>& b) {
   double worst = 0;
@@ -297,58 +527,110 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   double mid = (tag.black_lo + tag.black_hi) / 2;
   // Pixel area and bilinear sampling add about 1/12 + 1/6 px^2 to the blur's variance.
   double sigma = std::sqrt(config.blur * config.blur + 0.25);
-  // A sample with a gradient under 2% of a black-to-white edge's peak tells nothing of pose.
-  double min_grad = 0.02 * 255 / (std::sqrt(2 * CV_PI) * sigma);
+  // A sample with a gradient under 10% of a black-to-white edge's peak, over 2.1 sigma
+  // from it, carries 0.24% of the edge's information (erfc(2.15)): not worth its cost.
+  double min_grad = 0.10 * 255 / (std::sqrt(2 * CV_PI) * sigma);
 
-  Alignment align(gray, camera, scale);
-  // Up to the template's outer edge: beyond it the tag's surroundings, of unknown grey.
-  double step = modules / edge, lo = step / 2, hi = tag.image.cols;
-  for (double v = lo; v <= hi; v += step)
-    for (double u = lo; u <= hi; u += step) {
-      cv::Vec3d p(scale * (u - mid), scale * (v - mid), 0);
-      cv::Vec3d q = start.rotation * p + start.translation;
+  if (tag.image.cols > kMaxModules || tag.image.rows > kMaxModules) return start;
+  std::vector<Sample> samples;
+  TemplateBlur blurred(tag.image);
+  const cv::Vec3d du = scale * cv::Vec3d(start.rotation(0, 0), start.rotation(1, 0), start.rotation(2, 0));
+  const cv::Vec3d dv = scale * cv::Vec3d(start.rotation(0, 1), start.rotation(1, 1), start.rotation(2, 1));
+  // One sample per image pixel (step template units apart), up to the template's outer
+  // edge: beyond it the tag's surroundings, of unknown grey. Module by module: the blur
+  // pulled back onto the marker plane is taken at the module's centre (it changes by a
+  // few percent across a module at most), so each grid column's and row's weights serve
+  // the whole module.
+  const double step = modules / edge, lo = step / 2;
+  const int points = static_cast<int>(std::floor((tag.image.cols - lo) / step)) + 1;
+  std::vector<Axis> columns, rows;
+  std::vector<TemplateBlur::Corner> module_corners;
+  double coeff[kMaxTerms + 1];
+  for (int j = 0; j < tag.image.rows; ++j)
+    for (int i = 0; i < tag.image.cols; ++i) {
+      const double uc = i + 0.5, vc = j + 0.5;
+      const cv::Vec3d q = start.rotation * cv::Vec3d(scale * (uc - mid), scale * (vc - mid), 0) + start.translation;
       if (q[2] <= 0) continue;
-      cv::Matx23d dx_dq = pinhole_jacobian(q, camera.K);
-      cv::Vec2d cu = dx_dq * (scale * cv::Vec3d(start.rotation(0, 0), start.rotation(1, 0), start.rotation(2, 0)));
-      cv::Vec2d cv_ = dx_dq * (scale * cv::Vec3d(start.rotation(0, 1), start.rotation(1, 1), start.rotation(2, 1)));
-      cv::Matx22d inv = cv::Matx22d(cu[0], cv_[0], cu[1], cv_[1]).inv();
-      // The image blur pulled back onto the marker plane.
+      const double iz = 1 / q[2];
+      const cv::Matx23d dx_dq(camera.K(0, 0) * iz, 0, -camera.K(0, 0) * q[0] * iz * iz, 0, camera.K(1, 1) * iz,
+                              -camera.K(1, 1) * q[1] * iz * iz);
+      const cv::Vec2d cu = dx_dq * du, cv_ = dx_dq * dv;
+      const cv::Matx22d inv = cv::Matx22d(cu[0], cv_[0], cu[1], cv_[1]).inv();
       const cv::Matx22d blur = sigma * sigma * inv * inv.t();
-      if (flat_around(tag.image, u, v, 4 * std::sqrt(std::max(blur(0, 0), blur(1, 1)) + std::abs(blur(0, 1)))))
-        continue;
-      Sample s{cv::Point3d(p), 0, {0, 0}, 0, {0, 0}};
-      blurred_template(tag.image, u, v, blur, s);
-      if (cv::norm(inv.t() * s.grad) < min_grad) continue;
-      align.add(s);
+      const double su = std::sqrt(blur(0, 0)), sv = std::sqrt(blur(1, 1)), rho = blur(0, 1) / (su * sv);
+      int terms = TemplateBlur::terms_for(rho);
+      const double reach = 0.5 + 4 * std::max(su, sv) * (terms < 0 ? std::sqrt(2.0) : 1.0);
+      if (flat_around(tag.image, uc, vc, reach)) continue;
+      if (terms > 0) {
+        blurred.corners_near(uc, vc, reach, module_corners);
+        if (module_corners.empty()) terms = 0;  // straight edges only: exact without the series
+        coeff[0] = 1;
+        for (int k = 1; k <= terms; ++k) coeff[k] = coeff[k - 1] * rho / k;
+      }
+      // Template gradient -> image gradient: inv^T.
+      const double g00 = inv(0, 0), g01 = inv(1, 0), g10 = inv(0, 1), g11 = inv(1, 1);
+      // The grid points in this module: u = lo + k step in [i, i + 1).
+      const int k0 = std::max(0, static_cast<int>(std::ceil((i - lo) / step)));
+      const int k1 = std::min(points - 1, static_cast<int>(std::ceil((i + 1 - lo) / step)) - 1);
+      const int l0 = std::max(0, static_cast<int>(std::ceil((j - lo) / step)));
+      const int l1 = std::min(points - 1, static_cast<int>(std::ceil((j + 1 - lo) / step)) - 1);
+      if (k1 < k0 || l1 < l0) continue;
+      if (terms >= 0) {
+        columns.resize(k1 - k0 + 1);
+        rows.resize(l1 - l0 + 1);
+        for (int k = k0; k <= k1; ++k) columns[k - k0].set(blurred.table(), lo + k * step, su, tag.image.cols, terms);
+        for (int l = l0; l <= l1; ++l) rows[l - l0].set(blurred.table(), lo + l * step, sv, tag.image.rows, terms);
+      }
+      for (int l = l0; l <= l1; ++l)
+        for (int k = k0; k <= k1; ++k) {
+          const double u = lo + k * step, v = lo + l * step;
+          // Over 2.5 sigma from every module boundary both ways: a gradient under 5 % of an
+          // edge's peak per boundary, below min_grad.
+          if (terms >= 0 && columns[k - k0].clearance > 2.5 && rows[l - l0].clearance > 2.5) continue;
+          const Blurred b = terms >= 0 ? blurred.at(columns[k - k0], rows[l - l0], module_corners, coeff, terms)
+                                       : blurred.by_quadrature(u, v, blur);
+          const double gx = g00 * b.grad[0] + g01 * b.grad[1], gy = g10 * b.grad[0] + g11 * b.grad[1];
+          if (gx * gx + gy * gy < min_grad * min_grad) continue;
+          samples.push_back(
+              {scale * (u - mid), scale * (v - mid), b.value, b.outside, b.grad, b.outside_grad, {}, {}, {}});
+        }
     }
-  if (align.size() < 64) return start;
+  if (samples.size() < 64) return start;
 
   State s{start.rotation, start.translation};
+  Alignment align(gray, samples);
+  align.linearise_lens(s, camera);
   align.fit_photometry(s);
-  Normal cur = align.normal_equations(s);
-  int needed = static_cast<int>(align.size() * 0.9);
+  Residuals cur;
+  if (!align.linearise(s, scale, cur)) return start;
+  const int needed = static_cast<int>(samples.size() * 0.9);
   if (cur.count < needed) return start;  // the tag is cut by the image border
+  const std::array<cv::Point3d, 4> object = marker_object_points(size);
   for (int it = 0; it < config.max_iterations; ++it) {
-    Vec9 delta;
-    if (!cv::solve(cur.H, -cur.g, delta, cv::DECOMP_CHOLESKY)) break;
+    const Vec9 delta = align.step(cur);
+    const double shift = step_shift(s, delta, object, camera.K(0, 0));
     // Converged: a step this small moves no pixel measurably, so it is not even tried.
-    double w = std::sqrt(delta(0) * delta(0) + delta(1) * delta(1) + delta(2) * delta(2));
-    double t = std::sqrt(delta(3) * delta(3) + delta(4) * delta(4) + delta(5) * delta(5));
-    if (w < 1e-6 && t < 1e-6 * cv::norm(s.translation)) break;
-    bool accepted = false;
-    for (double f = 1; f >= 0.125 && !accepted; f /= 2) {
+    if (shift < 1e-3) break;
+    double taken = 0;
+    for (double f = 1; f >= 0.125; f /= 2) {
       cv::Matx33d rot;
       cv::Rodrigues(cv::Vec3d(f * delta(0), f * delta(1), f * delta(2)), rot);
       State next{rot * s.rotation, s.translation + f * cv::Vec3d(delta(3), delta(4), delta(5)),
                  s.bias + f * delta(6), s.gain + f * delta(7), s.surround + f * delta(8)};
-      Normal n = align.normal_equations(next);
+      const Residuals n = align.residuals(next);
       if (n.count >= needed && n.cost <= cur.cost) {
         s = next;
         cur = n;
-        accepted = true;
+        taken = f * shift;
+        break;
       }
+      // A step of a few hundredths of a pixel that does not lower the cost: the cost's
+      // noise floor (bilinear sampling), no better pose to find along it.
+      if (f * shift < 0.05) break;
     }
-    if (!accepted) break;
+    if (taken == 0) break;
+    // After a step of a quarter pixel the start's Jacobian no longer holds.
+    if (taken > 0.25 && !align.linearise(s, scale, cur)) break;
   }
 
   MarkerPose out = start;

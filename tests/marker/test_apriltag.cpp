@@ -183,6 +183,49 @@ TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
           << " deg; worst translation " << worst_t_corner << " -> " << worst_t << " % of distance");
 }
 
+TEST_CASE("pose refinement through a distorted lens, near the image corner") {
+  // OpenCV's sample ArUco camera (k1 0.10, k2 -0.21, p1, p2): the tag is drawn through a
+  // pinhole, then the image is warped by the distortion, so every pixel is where the
+  // distorted camera puts it.
+  const CameraIntrinsics lens = make_intrinsics(628.158, 628.156, 324.099, 260.908,
+                                                {0.0995485, -0.206384, 0.00754589, 0.00336531, 0});
+  const CameraIntrinsics pinhole = make_intrinsics(628.158, 628.156, 324.099, 260.908);
+  cv::Mat ideal = blank();
+  const cv::Matx33d r = synth::rotation_deg(25, -20, 10);
+  const cv::Vec3d t(0.22, 0.16, 0.9);
+  synth::draw(ideal, synth::apriltag(7, 0.12, r, t), pinhole);
+  // map(distorted pixel) = the pinhole pixel it shows.
+  std::vector<cv::Point2f> grid, undistorted;
+  for (int y = 0; y < ideal.rows; ++y)
+    for (int x = 0; x < ideal.cols; ++x) grid.emplace_back(static_cast<float>(x), static_cast<float>(y));
+  cv::undistortPoints(grid, undistorted, cv::Mat(lens.K), lens.D, cv::noArray(), cv::Mat(lens.K));
+  cv::Mat map(ideal.size(), CV_32FC2, undistorted.data()), image;
+  cv::remap(ideal, image, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  synth::degrade(image, 0.7, 2.0, 21);
+
+  AprilTagConfig c;
+  c.decimate = 2;
+  c.refine_edges = true;
+  AprilTagDetector detector(c);
+  mxr::Markers found;
+  detector.detect(image, found);
+  REQUIRE(found.size() == 1);
+  MarkerPose corner = estimate_marker_pose(found[0].corners, 0.12, lens);
+  MarkerTemplate tag;
+  tag.image = apriltag_image("tag36h11", 7, &tag.black_lo, &tag.black_hi);
+  MarkerPose refined = refine_marker_pose(image, tag, 0.12, lens, corner);
+  MarkerPose as_pinhole = refine_marker_pose(image, tag, 0.12, pinhole, estimate_marker_pose(found[0].corners, 0.12, pinhole));
+  const double r_corner = synth::rotation_error_deg(corner.rotation, r), r_refined = synth::rotation_error_deg(refined.rotation, r);
+  const double t_refined = cv::norm(refined.translation - t) / cv::norm(t) * 100;
+  MESSAGE("distorted lens, tag near the corner: rotation error corners " << r_corner << " deg, refined " << r_refined
+          << " deg (the same image taken as a pinhole: " << synth::rotation_error_deg(as_pinhole.rotation, r)
+          << " deg), translation " << t_refined << " %");
+  CHECK(r_refined < 0.1);
+  CHECK(t_refined < 0.1);
+  CHECK(r_refined < r_corner);
+  CHECK(synth::rotation_error_deg(as_pinhole.rotation, r) > 10 * r_refined);  // the lens matters here
+}
+
 TEST_CASE("a tag cut by the image border is never reported with a wrong id or wrong corners") {
   AprilTagDetector detector(AprilTagConfig{});
   int seen = 0, total = 0;
