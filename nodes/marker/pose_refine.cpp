@@ -286,21 +286,6 @@ inline bool sample_bilinear(const cv::Mat& gray, double px, double py, double& o
   return true;
 }
 
-// One template sample: its point on the marker plane, the model's basis there, and how
-// the pixel it lands on moves with the pose.
-struct Sample {
-  double x, y;         // marker frame, metres (z = 0)
-  double value;        // blurred template, grey levels
-  double outside;      // weight of the surroundings, 0..1
-  cv::Vec2d grad, outside_grad;  // per module
-  // The lens, linearised at the start pose: pixel = offset + lens * (x / z, y / z) of the
-  // camera point. Exact without distortion; with it, second order: 1e-3 px after 1 px of
-  // motion at the corners of OpenCV's sample ArUco camera (k1 0.1, k2 -0.2).
-  cv::Vec2d offset;
-  cv::Matx22d lens;
-  cv::Vec6d jacobian;  // d model intensity / d (rotation increment, translation), at the start
-};
-
 struct State {
   cv::Matx33d rotation;
   cv::Vec3d translation;
@@ -318,58 +303,223 @@ struct Residuals {
   int count = 0;           // samples inside the image
 };
 
-// Sum of J J^T over rows J of 9: kept as columns of a chunk of rows and summed as dot
-// products, which vectorise (45 running sums in memory, one per row, do not).
-class NormalMatrix {
- public:
-  void add(const std::array<double, 9>& j) {
-    for (int r = 0; r < 9; ++r) columns_[r][n_] = j[r];
-    if (++n_ == kChunk) flush();
-  }
-  Mat9 sum() {
-    flush();
-    Mat9 h;
-    for (int r = 0; r < 9; ++r)
-      for (int c = 0; c < 9; ++c) h(r, c) = r <= c ? h_[r][c] : h_[c][r];
-    return h;
-  }
+// The template samples as columns, one array per quantity, so that the passes over them
+// vectorise (all but the bilinear lookups).
+struct Samples {
+  // Constant over the alignment. The point on the marker plane (metres, z = 0); the
+  // model's basis there: blurred template (grey levels), weight of the surroundings and
+  // their gradients per module; the lens, linearised at the start pose: pixel = offset +
+  // lens (x / z, y / z) of the camera point, exact without distortion, with it second
+  // order: 1e-3 px after 1 px of motion at the corners of OpenCV's sample ArUco camera.
+  std::vector<double> x, y, value, outside, grad_u, grad_v, outside_grad_u, outside_grad_v;
+  std::vector<double> offset_x, offset_y, lens00, lens01, lens10, lens11;
+  // d model intensity / d (rotation increment, translation) at the last linearisation.
+  std::array<std::vector<double>, 6> jacobian;
+  // Per pass: where each sample lands, the image there, and 1 / 0 for inside / outside.
+  std::vector<double> px, py, intensity, inside;
 
- private:
-  static constexpr int kChunk = 64;
-  void flush() {
-    for (int k = n_; k < kChunk; ++k)
-      for (int r = 0; r < 9; ++r) columns_[r][k] = 0;
+  double x_min = 0, x_max = 0, y_min = 0, y_max = 0;  // the points' bounding box
+
+  std::size_t size() const { return x.size(); }
+  void add(double sx, double sy, const Blurred& b) {
+    if (x.empty()) x_min = x_max = sx, y_min = y_max = sy;
+    x_min = std::min(x_min, sx), x_max = std::max(x_max, sx);
+    y_min = std::min(y_min, sy), y_max = std::max(y_max, sy);
+    x.push_back(sx);
+    y.push_back(sy);
+    value.push_back(b.value);
+    outside.push_back(b.outside);
+    grad_u.push_back(b.grad[0]);
+    grad_v.push_back(b.grad[1]);
+    outside_grad_u.push_back(b.outside_grad[0]);
+    outside_grad_v.push_back(b.outside_grad[1]);
+  }
+  void allocate() {
+    const std::size_t n = size();
+    for (std::vector<double>* v : {&offset_x, &offset_y, &lens00, &lens01, &lens10, &lens11, &px, &py, &intensity, &inside})
+      v->assign(n, 0);
+    for (std::vector<double>& v : jacobian) v.assign(n, 0);
+  }
+};
+
+// The kernels: plain loops over the columns, compiled for AVX2 beside the baseline (picked
+// at load time). The columns are distinct arrays (ivdep: no aliasing to check for); sums
+// are kept in 4 running lanes, so they vectorise without reordering what the compiler
+// may not.
+#define MXR_REFINE_CLONES __attribute__((target_clones("avx2", "default")))
+constexpr int kLanes = 4;
+
+// px, py of every sample at the pose (R, t), all in front of the camera (in_front).
+MXR_REFINE_CLONES
+void project(Samples& m, const cv::Matx33d& R, const cv::Vec3d& t) {
+  const std::size_t n = m.size();
+  const double* x = m.x.data();
+  const double* y = m.y.data();
+  const double *ox = m.offset_x.data(), *oy = m.offset_y.data();
+  const double *l00 = m.lens00.data(), *l01 = m.lens01.data();
+  const double *l10 = m.lens10.data(), *l11 = m.lens11.data();
+  double *px = m.px.data(), *py = m.py.data();
+  const double r00 = R(0, 0), r01 = R(0, 1), r10 = R(1, 0), r11 = R(1, 1), r20 = R(2, 0), r21 = R(2, 1);
+  const double t0 = t[0], t1 = t[1], t2 = t[2];
+#pragma GCC ivdep
+  for (std::size_t k = 0; k < n; ++k) {
+    const double q0 = r00 * x[k] + r01 * y[k] + t0, q1 = r10 * x[k] + r11 * y[k] + t1;
+    const double q2 = r20 * x[k] + r21 * y[k] + t2;
+    const double iz = 1 / q2, nx = q0 * iz, ny = q1 * iz;
+    px[k] = ox[k] + l00[k] * nx + l01[k] * ny;
+    py[k] = oy[k] + l10[k] * nx + l11[k] * ny;
+  }
+}
+
+// intensity and inside of every sample from px, py (bilinear; off the image: inside 0).
+void sample(Samples& m, const cv::Mat& gray) {
+  const std::size_t n = m.size();
+  const int cols = gray.cols, rows = gray.rows;
+  const std::size_t stride = gray.step[0];
+  for (std::size_t k = 0; k < n; ++k) {
+    const double px = m.px[k], py = m.py[k];
+    m.inside[k] = 0;
+    m.intensity[k] = 0;
+    if (!(px >= 0 && py >= 0)) continue;
+    const int x = static_cast<int>(px), y = static_cast<int>(py);  // floor, as px, py >= 0
+    if (x + 1 >= cols || y + 1 >= rows) continue;
+    const double ax = px - x, ay = py - y;
+    const std::uint8_t* r0 = gray.ptr<std::uint8_t>(y) + x;
+    const std::uint8_t* r1 = r0 + stride;
+    m.intensity[k] = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+    m.inside[k] = 1;
+  }
+}
+
+// J^T r, the sum of r^2 and the count over the samples inside, at the photometry of `s`.
+MXR_REFINE_CLONES
+Residuals accumulate(const Samples& m, double bias, double gain, double surround) {
+  const std::size_t n = m.size();
+  const double *in = m.inside.data(), *im = m.intensity.data();
+  const double *v = m.value.data(), *o = m.outside.data();
+  const double *j0 = m.jacobian[0].data(), *j1 = m.jacobian[1].data();
+  const double *j2 = m.jacobian[2].data(), *j3 = m.jacobian[3].data();
+  const double *j4 = m.jacobian[4].data(), *j5 = m.jacobian[5].data();
+  double sum[11][kLanes] = {};
+  std::size_t k = 0;
+  const auto add = [&](std::size_t i, int l) {
+    const double r = in[i] * (im[i] - (bias + gain * v[i] + surround * o[i]));
+    sum[0][l] += j0[i] * r;
+    sum[1][l] += j1[i] * r;
+    sum[2][l] += j2[i] * r;
+    sum[3][l] += j3[i] * r;
+    sum[4][l] += j4[i] * r;
+    sum[5][l] += j5[i] * r;
+    sum[6][l] -= r;
+    sum[7][l] -= v[i] * r;
+    sum[8][l] -= o[i] * r;
+    sum[9][l] += r * r;
+    sum[10][l] += in[i];
+  };
+  for (; k + kLanes <= n; k += kLanes)
+    for (int l = 0; l < kLanes; ++l) add(k + l, l);
+  for (; k < n; ++k) add(k, 0);
+  Residuals out;
+  for (int c = 0; c < 9; ++c) out.g(c) = (sum[c][0] + sum[c][1]) + (sum[c][2] + sum[c][3]);
+  out.count = static_cast<int>((sum[10][0] + sum[10][1]) + (sum[10][2] + sum[10][3]));
+  if (out.count) out.cost = ((sum[9][0] + sum[9][1]) + (sum[9][2] + sum[9][3])) / out.count;
+  return out;
+}
+
+// Each sample's pose Jacobian at `s`, all in front of the camera (du, dv: the marker's u
+// and v axes in the camera frame, metres per module).
+MXR_REFINE_CLONES
+void jacobians(Samples& m, const State& s, const cv::Vec3d& du, const cv::Vec3d& dv) {
+  const std::size_t n = m.size();
+  const double *x = m.x.data(), *y = m.y.data();
+  const double *gu_ = m.grad_u.data(), *gv_ = m.grad_v.data();
+  const double *ogu = m.outside_grad_u.data(), *ogv = m.outside_grad_v.data();
+  const double *l00 = m.lens00.data(), *l01 = m.lens01.data();
+  const double *l10 = m.lens10.data(), *l11 = m.lens11.data();
+  double *j0 = m.jacobian[0].data(), *j1 = m.jacobian[1].data();
+  double *j2 = m.jacobian[2].data(), *j3 = m.jacobian[3].data();
+  double *j4 = m.jacobian[4].data(), *j5 = m.jacobian[5].data();
+  const cv::Matx33d& R = s.rotation;
+  const double r00 = R(0, 0), r01 = R(0, 1), r10 = R(1, 0), r11 = R(1, 1), r20 = R(2, 0), r21 = R(2, 1);
+  const double t0 = s.translation[0], t1 = s.translation[1], t2 = s.translation[2];
+  const double gain = s.gain, surround = s.surround;
+#pragma GCC ivdep
+  for (std::size_t k = 0; k < n; ++k) {
+    const double rp0 = r00 * x[k] + r01 * y[k], rp1 = r10 * x[k] + r11 * y[k], rp2 = r20 * x[k] + r21 * y[k];
+    const double q2 = rp2 + t2, iz = 1 / q2, nx = (rp0 + t0) * iz, ny = (rp1 + t1) * iz;
+    // d pixel / d camera point: the lens times d (x / z, y / z) / d q.
+    const double a0 = l00[k] * iz, a1 = l01[k] * iz, a2 = -(l00[k] * nx + l01[k] * ny) * iz;
+    const double b0 = l10[k] * iz, b1 = l11[k] * iz, b2 = -(l10[k] * nx + l11[k] * ny) * iz;
+    // d pixel / d (u, v), and the template's gradient in image pixels through its inverse.
+    const double pu = a0 * du[0] + a1 * du[1] + a2 * du[2], qu = b0 * du[0] + b1 * du[1] + b2 * du[2];
+    const double pv = a0 * dv[0] + a1 * dv[1] + a2 * dv[2], qv = b0 * dv[0] + b1 * dv[1] + b2 * dv[2];
+    const double gu = gain * gu_[k] + surround * ogu[k], gv = gain * gv_[k] + surround * ogv[k];
+    const double idet = 1 / (pu * qv - pv * qu);
+    const double gx = (qv * gu - qu * gv) * idet, gy = (pu * gv - pv * gu) * idet;
+    // d intensity / d translation, and / d rotation increment = rp x that.
+    const double jt0 = gx * a0 + gy * b0, jt1 = gx * a1 + gy * b1, jt2 = gx * a2 + gy * b2;
+    j0[k] = rp1 * jt2 - rp2 * jt1;
+    j1[k] = rp2 * jt0 - rp0 * jt2;
+    j2[k] = rp0 * jt1 - rp1 * jt0;
+    j3[k] = jt0;
+    j4[k] = jt1;
+    j5[k] = jt2;
+  }
+}
+
+// Sum of J J^T over the samples inside, J = (jacobian, -1, -value, -outside), a chunk of
+// samples at a time, so the 45 products of columns stay in the L1 cache.
+MXR_REFINE_CLONES
+Mat9 normal_matrix(const Samples& m) {
+  constexpr std::size_t kChunk = 64;
+  const std::size_t n = m.size();
+  const double* col[9] = {m.jacobian[0].data(), m.jacobian[1].data(), m.jacobian[2].data(),
+                          m.jacobian[3].data(), m.jacobian[4].data(), m.jacobian[5].data(),
+                          m.inside.data(),      m.value.data(),       m.outside.data()};
+  const double* in = m.inside.data();
+  double h[9][9] = {};
+  double chunk[9][kChunk];
+  for (std::size_t begin = 0; begin < n; begin += kChunk) {
+    const std::size_t len = std::min(kChunk, n - begin);
+    // The columns masked by `inside` (0 / 1), with the photometric ones' sign.
+    for (int r = 0; r < 9; ++r) {
+      const double sign = r < 6 ? 1 : -1;
+      for (std::size_t k = 0; k < kChunk; ++k) chunk[r][k] = k < len ? sign * in[begin + k] * col[r][begin + k] : 0;
+    }
     for (int r = 0; r < 9; ++r)
       for (int c = r; c < 9; ++c) {
-        double s[4] = {0, 0, 0, 0};
-        for (int k = 0; k < kChunk; k += 4)
-          for (int l = 0; l < 4; ++l) s[l] += columns_[r][k + l] * columns_[c][k + l];
-        h_[r][c] += (s[0] + s[1]) + (s[2] + s[3]);
+        double sum[kLanes] = {};
+        for (std::size_t k = 0; k < kChunk; k += kLanes)
+          for (int l = 0; l < kLanes; ++l) sum[l] += chunk[r][k + l] * chunk[c][k + l];
+        h[r][c] += (sum[0] + sum[1]) + (sum[2] + sum[3]);
       }
-    n_ = 0;
   }
-  double columns_[9][kChunk];
-  double h_[9][9] = {};
-  int n_ = 0;
-};
+  Mat9 out;
+  for (int r = 0; r < 9; ++r)
+    for (int c = 0; c < 9; ++c) out(r, c) = r <= c ? h[r][c] : h[c][r];
+  return out;
+}
 
 // Gauss-Newton over (rotation as a left increment, translation, bias, gain, surround)
 // with the Jacobian and normal matrix of the start pose, linearised again only after a
-// step that moved a corner by over a quarter pixel: near the corner pose J changes by a
-// percent or so, the iterations converge nearly as fast, and each costs one pass of
-// residuals instead of a new J and normal matrix.
+// step that turned the tag by half a degree or moved a corner by a quarter pixel: near
+// the corner pose J changes by a percent or so, the iterations converge nearly as fast,
+// and each costs one pass of residuals instead of a new J and normal matrix.
 class Alignment {
  public:
-  Alignment(const cv::Mat& gray, std::vector<Sample>& samples) : gray_(gray), samples_(samples) {}
+  Alignment(const cv::Mat& gray, Samples& samples) : gray_(gray), m_(samples) { m_.allocate(); }
 
   // The lens at each sample's start pixel (CameraIntrinsics' K and D).
   void linearise_lens(const State& s, const CameraIntrinsics& camera) {
+    const std::size_t n = m_.size();
     const bool distorted = !camera.D.empty() && cv::countNonZero(camera.D) > 0;
     if (!distorted) {
-      for (Sample& m : samples_) {
-        m.offset = {camera.K(0, 2), camera.K(1, 2)};
-        m.lens = cv::Matx22d(camera.K(0, 0), camera.K(0, 1), 0, camera.K(1, 1));
-      }
+      m_.offset_x.assign(n, camera.K(0, 2));
+      m_.offset_y.assign(n, camera.K(1, 2));
+      m_.lens00.assign(n, camera.K(0, 0));
+      m_.lens01.assign(n, camera.K(0, 1));
+      m_.lens10.assign(n, 0);
+      m_.lens11.assign(n, camera.K(1, 1));
       return;
     }
     // d pixel / d translation of a point at depth 1 is d pixel / d normalised point.
@@ -377,36 +527,39 @@ class Alignment {
     std::vector<cv::Point3d> points;
     std::vector<cv::Point2d> pixels;
     cv::Mat jacobian;
-    for (std::size_t begin = 0; begin < samples_.size(); begin += kChunk) {
-      const std::size_t end = std::min(samples_.size(), begin + kChunk);
+    for (std::size_t begin = 0; begin < n; begin += kChunk) {
+      const std::size_t end = std::min(n, begin + kChunk);
       points.clear();
       for (std::size_t k = begin; k < end; ++k) {
-        const cv::Vec3d q = camera_point(s, samples_[k]);
+        const cv::Vec3d q = s.rotation * cv::Vec3d(m_.x[k], m_.y[k], 0) + s.translation;
         points.emplace_back(q[0] / q[2], q[1] / q[2], 1);
       }
       cv::projectPoints(points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(camera.K), camera.D, pixels,
                         jacobian);
       for (std::size_t k = begin; k < end; ++k) {
         const int row = 2 * static_cast<int>(k - begin);
-        cv::Matx22d lens(jacobian.at<double>(row, 3), jacobian.at<double>(row, 4),
-                         jacobian.at<double>(row + 1, 3), jacobian.at<double>(row + 1, 4));
-        const cv::Point3d& n = points[k - begin];
-        samples_[k].lens = lens;
-        samples_[k].offset = cv::Vec2d(pixels[k - begin].x, pixels[k - begin].y) - lens * cv::Vec2d(n.x, n.y);
+        m_.lens00[k] = jacobian.at<double>(row, 3);
+        m_.lens01[k] = jacobian.at<double>(row, 4);
+        m_.lens10[k] = jacobian.at<double>(row + 1, 3);
+        m_.lens11[k] = jacobian.at<double>(row + 1, 4);
+        const cv::Point3d& p = points[k - begin];
+        m_.offset_x[k] = pixels[k - begin].x - m_.lens00[k] * p.x - m_.lens01[k] * p.y;
+        m_.offset_y[k] = pixels[k - begin].y - m_.lens10[k] * p.x - m_.lens11[k] * p.y;
       }
     }
   }
 
   // bias, gain and surround by linear least squares at the pose of `s`, over every 8th
   // sample: they only scale the Jacobian (the iterations refine them), a percent is enough.
-  void fit_photometry(State& s) const {
+  void fit_photometry(State& s) {
+    if (!in_front(s)) return;
+    project(m_, s.rotation, s.translation);
     cv::Matx33d h = cv::Matx33d::zeros();
     cv::Vec3d b(0, 0, 0);
-    for (std::size_t k = 0; k < samples_.size(); k += 8) {
-      const Sample& m = samples_[k];
+    for (std::size_t k = 0; k < m_.size(); k += 8) {
       double intensity;
-      if (!sample_at(s, m, intensity)) continue;
-      const cv::Vec3d j(1, m.value, m.outside);
+      if (!sample_bilinear(gray_, m_.px[k], m_.py[k], intensity)) continue;
+      const cv::Vec3d j(1, m_.value[k], m_.outside[k]);
       h += j * j.t();
       b += j * intensity;
     }
@@ -417,81 +570,51 @@ class Alignment {
   // Each sample's pose Jacobian at `s`, the normal matrix over the samples inside the
   // image, and the residuals at `s` (in the same pass); false when the matrix is singular.
   bool linearise(const State& s, double scale, Residuals& out) {
-    out = Residuals();
     const cv::Matx33d& R = s.rotation;
-    const cv::Vec3d du = scale * cv::Vec3d(R(0, 0), R(1, 0), R(2, 0));
-    const cv::Vec3d dv = scale * cv::Vec3d(R(0, 1), R(1, 1), R(2, 1));
-    NormalMatrix normal;
-    for (Sample& m : samples_) {
-      const cv::Vec3d rp(R(0, 0) * m.x + R(0, 1) * m.y, R(1, 0) * m.x + R(1, 1) * m.y, R(2, 0) * m.x + R(2, 1) * m.y);
-      const cv::Vec3d q = rp + s.translation;
-      m.jacobian = cv::Vec6d::all(0);
-      if (q[2] <= 0) continue;
-      const double iz = 1 / q[2], nx = q[0] * iz, ny = q[1] * iz;
-      // d pixel / d camera point: the lens times d (x / z, y / z) / d q.
-      const cv::Matx22d& L = m.lens;
-      const double a0 = L(0, 0) * iz, a1 = L(0, 1) * iz, a2 = -(L(0, 0) * nx + L(0, 1) * ny) * iz;
-      const double b0 = L(1, 0) * iz, b1 = L(1, 1) * iz, b2 = -(L(1, 0) * nx + L(1, 1) * ny) * iz;
-      // d pixel / d (u, v), and the template's gradient in image pixels through its inverse.
-      const double pu = a0 * du[0] + a1 * du[1] + a2 * du[2], qu = b0 * du[0] + b1 * du[1] + b2 * du[2];
-      const double pv = a0 * dv[0] + a1 * dv[1] + a2 * dv[2], qv = b0 * dv[0] + b1 * dv[1] + b2 * dv[2];
-      const double gu = s.gain * m.grad[0] + s.surround * m.outside_grad[0];
-      const double gv = s.gain * m.grad[1] + s.surround * m.outside_grad[1];
-      const double det = pu * qv - pv * qu;
-      const double gx = (qv * gu - qu * gv) / det, gy = (pu * gv - pv * gu) / det;
-      const cv::Vec3d jt(gx * a0 + gy * b0, gx * a1 + gy * b1, gx * a2 + gy * b2);  // d intensity / d translation
-      const cv::Vec3d jw = rp.cross(jt);                                          // d intensity / d rotation
-      m.jacobian = {jw[0], jw[1], jw[2], jt[0], jt[1], jt[2]};
-      double intensity;
-      if (!sample_bilinear(gray_, m.offset[0] + L(0, 0) * nx + L(0, 1) * ny, m.offset[1] + L(1, 0) * nx + L(1, 1) * ny,
-                           intensity))
-        continue;
-      normal.add({jw[0], jw[1], jw[2], jt[0], jt[1], jt[2], -1, -m.value, -m.outside});
-      add_residual(s, m, intensity, out);
-    }
-    if (out.count) out.cost /= out.count;
-    return cv::invert(normal.sum(), h_inverse_, cv::DECOMP_CHOLESKY) != 0;
+    if (!in_front(s)) return false;
+    project(m_, R, s.translation);
+    sample(m_, gray_);
+    jacobians(m_, s, scale * cv::Vec3d(R(0, 0), R(1, 0), R(2, 0)), scale * cv::Vec3d(R(0, 1), R(1, 1), R(2, 1)));
+    out = accumulate(m_, s.bias, s.gain, s.surround);
+    h_ = normal_matrix(m_);
+    return cv::invert(h_, h_inverse_, cv::DECOMP_CHOLESKY) != 0;
   }
 
-  Residuals residuals(const State& s) const {
-    Residuals out;
-    for (const Sample& m : samples_) {
-      double intensity;
-      if (sample_at(s, m, intensity)) add_residual(s, m, intensity, out);
-    }
-    if (out.count) out.cost /= out.count;
-    return out;
+  Residuals residuals(const State& s) {
+    if (!in_front(s)) return {};
+    project(m_, s.rotation, s.translation);
+    sample(m_, gray_);
+    return accumulate(m_, s.bias, s.gain, s.surround);
   }
 
   Vec9 step(const Residuals& r) const { return -(h_inverse_ * r.g); }
 
+  // A step's length in standard deviations of the estimate, squared: the estimate's
+  // covariance is sigma^2 H^-1, sigma^2 the residuals' mean square.
+  double significance(const Vec9& d, const Residuals& r) const { return (d.t() * h_ * d)(0) / r.cost; }
+
  private:
-  static cv::Vec3d camera_point(const State& s, const Sample& m) {
-    const cv::Matx33d& R = s.rotation;
-    return {R(0, 0) * m.x + R(0, 1) * m.y + s.translation[0], R(1, 0) * m.x + R(1, 1) * m.y + s.translation[1],
-            R(2, 0) * m.x + R(2, 1) * m.y + s.translation[2]};
-  }
-  bool sample_at(const State& s, const Sample& m, double& intensity) const {
-    const cv::Vec3d q = camera_point(s, m);
-    if (q[2] <= 0) return false;
-    const double nx = q[0] / q[2], ny = q[1] / q[2];
-    return sample_bilinear(gray_, m.offset[0] + m.lens(0, 0) * nx + m.lens(0, 1) * ny,
-                           m.offset[1] + m.lens(1, 0) * nx + m.lens(1, 1) * ny, intensity);
-  }
-  static void add_residual(const State& s, const Sample& m, double intensity, Residuals& out) {
-    const double r = intensity - (s.bias + s.gain * m.value + s.surround * m.outside);
-    for (int c = 0; c < 6; ++c) out.g(c) += m.jacobian[c] * r;
-    out.g(6) -= r;
-    out.g(7) -= m.value * r;
-    out.g(8) -= m.outside * r;
-    out.cost += r * r;
-    ++out.count;
+  // True when every sample is in front of the camera at `s`: depth is affine over the
+  // marker plane, so the corners of the samples' bounding box decide.
+  bool in_front(const State& s) const {
+    for (double x : {m_.x_min, m_.x_max})
+      for (double y : {m_.y_min, m_.y_max})
+        if (!((s.rotation * cv::Vec3d(x, y, 0) + s.translation)[2] > 0)) return false;
+    return true;
   }
 
   const cv::Mat& gray_;
-  std::vector<Sample>& samples_;
-  Mat9 h_inverse_;
+  Samples& m_;
+  Mat9 h_, h_inverse_;
 };
+
+// `s` after the step f * d.
+State moved(const State& s, const Vec9& d, double f) {
+  cv::Matx33d rot;
+  cv::Rodrigues(cv::Vec3d(f * d(0), f * d(1), f * d(2)), rot);
+  return {rot * s.rotation, s.translation + f * cv::Vec3d(d(3), d(4), d(5)), s.bias + f * d(6), s.gain + f * d(7),
+          s.surround + f * d(8)};
+}
 
 // How far (px) a step moves the tag's corners, to first order through a pinhole: the
 // iterations stop when no corner would move measurably.
@@ -532,7 +655,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   double min_grad = 0.10 * 255 / (std::sqrt(2 * CV_PI) * sigma);
 
   if (tag.image.cols > kMaxModules || tag.image.rows > kMaxModules) return start;
-  std::vector<Sample> samples;
+  Samples samples;
   TemplateBlur blurred(tag.image);
   const cv::Vec3d du = scale * cv::Vec3d(start.rotation(0, 0), start.rotation(1, 0), start.rotation(2, 0));
   const cv::Vec3d dv = scale * cv::Vec3d(start.rotation(0, 1), start.rotation(1, 1), start.rotation(2, 1));
@@ -591,8 +714,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
                                        : blurred.by_quadrature(u, v, blur);
           const double gx = g00 * b.grad[0] + g01 * b.grad[1], gy = g10 * b.grad[0] + g11 * b.grad[1];
           if (gx * gx + gy * gy < min_grad * min_grad) continue;
-          samples.push_back(
-              {scale * (u - mid), scale * (v - mid), b.value, b.outside, b.grad, b.outside_grad, {}, {}, {}});
+          samples.add(scale * (u - mid), scale * (v - mid), b);
         }
     }
   if (samples.size() < 64) return start;
@@ -608,29 +730,35 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   const std::array<cv::Point3d, 4> object = marker_object_points(size);
   for (int it = 0; it < config.max_iterations; ++it) {
     const Vec9 delta = align.step(cur);
-    const double shift = step_shift(s, delta, object, camera.K(0, 0));
-    // Converged: a step this small moves no pixel measurably, so it is not even tried.
-    if (shift < 1e-3) break;
+    const double sd2 = align.significance(delta, cur);
+    // Converged: a step under a tenth of the estimate's standard deviation changes nothing
+    // that matters, and is taken without the pass that would check it. (A pixel measure
+    // would not do: near head-on, degrees of tilt move the corners by hundredths.)
+    if (sd2 < 0.01) {
+      s = moved(s, delta, 1);
+      break;
+    }
     double taken = 0;
     for (double f = 1; f >= 0.125; f /= 2) {
-      cv::Matx33d rot;
-      cv::Rodrigues(cv::Vec3d(f * delta(0), f * delta(1), f * delta(2)), rot);
-      State next{rot * s.rotation, s.translation + f * cv::Vec3d(delta(3), delta(4), delta(5)),
-                 s.bias + f * delta(6), s.gain + f * delta(7), s.surround + f * delta(8)};
+      const State next = moved(s, delta, f);
       const Residuals n = align.residuals(next);
       if (n.count >= needed && n.cost <= cur.cost) {
         s = next;
         cur = n;
-        taken = f * shift;
+        taken = f;
         break;
       }
-      // A step of a few hundredths of a pixel that does not lower the cost: the cost's
-      // noise floor (bilinear sampling), no better pose to find along it.
-      if (f * shift < 0.05) break;
+      // Under half a standard deviation and still no lower cost: the cost's noise floor
+      // (bilinear sampling), nothing better to find along it.
+      if (f * f * sd2 < 0.25) break;
     }
     if (taken == 0) break;
-    // After a step of a quarter pixel the start's Jacobian no longer holds.
-    if (taken > 0.25 && !align.linearise(s, scale, cur)) break;
+    // After a turn of half a degree or a quarter pixel of motion the start's Jacobian no
+    // longer holds.
+    const double turn = taken * std::sqrt(delta(0) * delta(0) + delta(1) * delta(1) + delta(2) * delta(2));
+    if ((turn > 0.5 * CV_PI / 180 || taken * step_shift(s, delta, object, camera.K(0, 0)) > 0.25) &&
+        !align.linearise(s, scale, cur))
+      break;
   }
 
   MarkerPose out = start;
