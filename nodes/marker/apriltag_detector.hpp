@@ -22,13 +22,16 @@ namespace mxr::marker {
 
 struct AprilTagConfig {
   std::string family = "tag36h11";
-  // Defaults are those of AprilTag's own regression references (test_detection.c):
-  // libapriltag's decimate 2 misses small tags (9 of 12 and 18 of 25 in the shared photos),
-  // and its refine_edges moves corners up to 0.8 px off those references.
-  double decimate = 1.0;      // quad_decimate: quads are found on an image this much smaller
+  // Defaults are libapriltag's own (decimate 2, refine_edges on): a quarter of the pixels
+  // for quad finding, corners snapped back to full-resolution edges. Its regression
+  // references (test_detection.c) use decimate 1 without refine_edges: decimate 2 misses
+  // some small tags (3 of 12 of 28-31 px and 7 of 25 of 13-18 px in the shared photos), and
+  // refine_edges moves corners up to 0.8 px off those references (towards the truth on
+  // synthetic tags: ~0.4 -> ~0.15 px for small tags).
+  double decimate = 2.0;      // quad_decimate: quads are found on an image this much smaller
   double sigma = 0.0;         // quad_sigma: Gaussian blur (px) before quad finding
   int threads = 1;
-  bool refine_edges = false;  // snap quad edges to strong gradients (full resolution)
+  bool refine_edges = true;   // snap quad edges to strong gradients (full resolution)
   double sharpening = 0.25;   // decode_sharpening
   double min_margin = 0.0;    // drop detections with a lower decision margin
   int max_hamming = 2;        // bits corrected when decoding (0..3)

@@ -15,14 +15,16 @@
 //   {"id": "tags", "type": "marker.apriltag",
 //    "params": {"family": "tag36h11", "tag_size": 0.16, "camera": "calib/left.yml"}}
 //
-// Defaults are AprilTag's regression-reference settings (decimate 1, no edge refinement),
-// which reproduce its reference corners; for pose, set refine_edges: true (corners of
-// small tags move from ~0.4 px to ~0.15 px of the truth), and for speed decimate: 2 with it.
+// Defaults are libapriltag's (decimate 2, refine_edges on). decimate: 1 finds more small
+// tags (in the shared photos 12 of 12 instead of 9, 25 of 25 instead of 18, 13-31 px) at
+// about four times the cost (bench_marker, VGA); with refine_edges: false it reproduces
+// AprilTag's regression references.
 // Pose: planar IPPE, the lower-reprojection-error solution of the two (pose.hpp), then
 // aligned photometrically over the whole tag (pose_refine.hpp): on synthetic 40 px tags
 // (blur 0.8 px, noise 2 grey levels) the worst rotation error near head-on drops from
-// 3.4 to 0.3 deg, at 20..60 deg of tilt from 0.39 to 0.06 deg. Each id's template is made
-// once, on its first sighting.
+// 4.1 to 0.35 deg, at 20..60 deg of tilt from 0.41 to 0.06 deg, for under half the
+// detection's time (ten 60 px tags; a tenth for one 128 px tag). Each id's template is
+// made once, on its first sighting.
 // A fresh Markers vector is emitted per frame (a few hundred bytes); the grey conversion
 // buffer is reused.
 #pragma once

@@ -133,11 +133,9 @@ TEST_CASE("pose accuracy from 0.3 m to 3 m for tags of 40 px and more") {
   // 16 cm tag, f = 800 px: 43 px at 3 m; a 5 cm tag at 0.3 m (133 px) so it fits the frame.
   // Out-of-plane rotation of a near head-on square is fixed only by the tiny perspective
   // difference between its edges (0.02 px for 0.5 deg at 43 px, 3 m): from the four
-  // corners (IPPE) it is off by up to 3.4 deg; the photometric refinement over the whole
-  // tag reaches 0.3 deg. Edge refinement on: it gives IPPE its best corners.
-  AprilTagConfig c;
-  c.refine_edges = true;
-  AprilTagDetector detector(c);
+  // corners (IPPE) it is off by up to 4.1 deg; the photometric refinement over the whole
+  // tag reaches 0.35 deg. The detector's defaults (decimate 2, edge refinement).
+  AprilTagDetector detector(AprilTagConfig{});
   std::vector<double> headon_corner, headon, tilted_corner, tilted;
   double worst_t_corner = 0, worst_t = 0;
   for (double tilt : {0.0, 10.0, 20.0, 30.0, 45.0, 60.0})
@@ -300,9 +298,9 @@ TEST_CASE("real photos: every reference detection found, same id, corners within
       return;
     }
     CAPTURE(stem);
-    // Through the node with its defaults (the references' own settings).
+    // Through the node with the references' own settings.
     mxr::Registry registry = marker_registry();
-    mxr::NodeRunner node(registry, "marker.apriltag");
+    mxr::NodeRunner node(registry, "marker.apriltag", {{"decimate", 1}, {"refine_edges", false}});
     node.push("image", mxr::Packet::make<cv::Mat>(image, 1, 1));
     node.run();
     const mxr::Markers& found = node.output<mxr::Markers>("markers", 0);
