@@ -55,13 +55,20 @@ void AprilTagNode::process(Context& ctx) {
   Markers markers;
   detector_->detect(*gray, markers);
   if (pose_.sizes) set_marker_poses(markers, *pose_.sizes, pose_.camera);
-  if (pose_.sizes && pose_.refine)
-    refine_marker_poses(markers, *gray, *pose_.sizes, pose_.camera, *pose_.refine, [this](int id) -> const MarkerTemplate& {
-      auto [it, added] = templates_.try_emplace(id);
-      if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);
-      return it->second;
-    }, *refine_pool_);
+  if (pose_.sizes && pose_.refine) {
+    const auto kept = refine_marker_poses(
+        markers, *gray, *pose_.sizes, pose_.camera, *pose_.refine,
+        [this](int id) -> const MarkerTemplate& {
+          auto [it, added] = templates_.try_emplace(id);
+          if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);
+          return it->second;
+        },
+        *refine_pool_);
+    for (const auto& [id, why] : kept) refine_fallback_(ctx.log(), "tag {}: {}", id, describe(why));
+  }
   ctx.emit(kMarkers, std::move(markers));
 }
+
+void AprilTagNode::close(Context& ctx) { refine_fallback_.summary(ctx.log()); }
 
 }  // namespace mxr::marker

@@ -35,6 +35,7 @@
 
 #include "nodes/marker/apriltag_detector.hpp"
 #include "nodes/marker/pose_params.hpp"
+#include "runtime/log.hpp"
 
 namespace mxr::marker {
 
@@ -52,11 +53,13 @@ class AprilTagNode : public NodeBase<AprilTagNode> {
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;
+  void close(Context& ctx) override;
 
  private:
   std::unique_ptr<AprilTagDetector> detector_;
   PoseRequest pose_;
   std::map<int, MarkerTemplate> templates_;
+  WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // the detector's thread count
   cv::Mat gray_;
 };

@@ -38,13 +38,19 @@ void ArucoNode::process(Context& ctx) {
       cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
       gray = &gray_;
     }
-    refine_marker_poses(markers, *gray, *pose_.sizes, pose_.camera, *pose_.refine, [this](int id) -> const MarkerTemplate& {
-      auto [it, added] = templates_.try_emplace(id);
-      if (added) it->second = detector_->marker_template(id);
-      return it->second;
-    }, *refine_pool_);
+    const auto kept = refine_marker_poses(
+        markers, *gray, *pose_.sizes, pose_.camera, *pose_.refine,
+        [this](int id) -> const MarkerTemplate& {
+          auto [it, added] = templates_.try_emplace(id);
+          if (added) it->second = detector_->marker_template(id);
+          return it->second;
+        },
+        *refine_pool_);
+    for (const auto& [id, why] : kept) refine_fallback_(ctx.log(), "tag {}: {}", id, describe(why));
   }
   ctx.emit(kMarkers, std::move(markers));
 }
+
+void ArucoNode::close(Context& ctx) { refine_fallback_.summary(ctx.log()); }
 
 }  // namespace mxr::marker

@@ -29,6 +29,7 @@
 
 #include "nodes/marker/aruco_detector.hpp"
 #include "nodes/marker/pose_params.hpp"
+#include "runtime/log.hpp"
 
 namespace mxr::marker {
 
@@ -42,11 +43,13 @@ class ArucoNode : public NodeBase<ArucoNode> {
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;
+  void close(Context& ctx) override;
 
  private:
   std::unique_ptr<ArucoDetector> detector_;
   PoseRequest pose_;
   std::map<int, MarkerTemplate> templates_;
+  WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // as many threads as ArUco's own search
   cv::Mat gray_;
 };

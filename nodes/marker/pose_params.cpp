@@ -79,10 +79,10 @@ double TagSizes::of(int id) const {
   return it != by_id_.end() ? it->second : default_;
 }
 
-void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
-                         const CameraIntrinsics& camera, const PoseRefineConfig& config,
-                         const std::function<const MarkerTemplate&(int id)>& template_of,
-                         BandPool& pool) {
+std::vector<std::pair<int, RefineFallback>> refine_marker_poses(
+    Markers& markers, const cv::Mat& gray, const TagSizes& sizes, const CameraIntrinsics& camera,
+    const PoseRefineConfig& config, const std::function<const MarkerTemplate&(int id)>& template_of,
+    BandPool& pool) {
   std::vector<std::size_t> posed;
   std::vector<const MarkerTemplate*> templates;
   for (std::size_t i = 0; i < markers.size(); ++i)
@@ -90,21 +90,26 @@ void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& 
       posed.push_back(i);
       templates.push_back(&template_of(markers[i].id));
     }
+  std::vector<RefineFallback> why(posed.size(), RefineFallback::None);
   const auto refine = [&](std::size_t k) {
     Marker& m = markers[posed[k]];
     const double size = sizes.of(m.id);
     MarkerPose start{m.rotation, m.translation, m.reprojection_error};
-    MarkerPose p = refine_marker_pose(gray, *templates[k], size, camera, start, config);
+    MarkerPose p = refine_marker_pose(gray, *templates[k], size, camera, start, config, &why[k]);
     m.rotation = p.rotation;
     m.translation = p.translation;
     m.reprojection_error = corner_reprojection_error(m.corners, size, p.rotation, p.translation, camera);
   };
-  if (posed.empty()) return;
+  std::vector<std::pair<int, RefineFallback>> kept;
+  if (posed.empty()) return kept;
   // Every tag is refined on its own: band w takes tags w, w + n, ...
   const std::size_t n = static_cast<std::size_t>(pool.size());
   pool.run([&](int w) {
     for (std::size_t k = static_cast<std::size_t>(w); k < posed.size(); k += n) refine(k);
   });
+  for (std::size_t k = 0; k < posed.size(); ++k)
+    if (why[k] != RefineFallback::None) kept.emplace_back(markers[posed[k]].id, why[k]);
+  return kept;
 }
 
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera) {

@@ -11,6 +11,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nodes/band_pool.hpp"
@@ -130,8 +131,8 @@ void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntri
 // Refines the poses of the markers that have one (pose_refine.hpp) against `gray`, the
 // frame they were found in; `template_of` gives a marker id's own image (a reference that
 // stays valid; it is called on this thread only). The markers are shared among the
-// pool's threads.
-void refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
+// pool's threads. Returns the markers that kept their corner pose, by id, and why.
+std::vector<std::pair<int, RefineFallback>> refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
                          const CameraIntrinsics& camera, const PoseRefineConfig& config,
                          const std::function<const MarkerTemplate&(int id)>& template_of,
                          BandPool& pool);

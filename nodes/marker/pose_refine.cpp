@@ -637,14 +637,31 @@ double max_corner_shift(const std::array<cv::Point2f, 4>& a, const std::array<cv
 
 }  // namespace
 
+const char* describe(RefineFallback why) {
+  switch (why) {
+    case RefineFallback::None: return "refined";
+    case RefineFallback::TooSmall: return "the tag is too small (under 8 px or 64 edge samples)";
+    case RefineFallback::OutOfImage: return "over a tenth of the tag's samples are outside the image";
+    case RefineFallback::Degenerate: return "the alignment is degenerate (tag behind the camera or singular normal equations)";
+    case RefineFallback::RanAway: return "the alignment ran away from the detected corners";
+  }
+  return "unknown";
+}
+
 MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, double size,
                               const CameraIntrinsics& camera, const MarkerPose& start,
-                              const PoseRefineConfig& config) {
+                              const PoseRefineConfig& config, RefineFallback* fallback) {
+  const auto keep_start = [&](RefineFallback why) {
+    if (fallback) *fallback = why;
+    return start;
+  };
+  if (fallback) *fallback = RefineFallback::None;
   std::array<cv::Point2f, 4> corners = project_marker(size, start.rotation, start.translation, camera);
   double edge = 0;
   for (int i = 0; i < 4; ++i) edge = std::max(edge, double(cv::norm(corners[i] - corners[(i + 1) % 4])));
   double modules = tag.black_hi - tag.black_lo;
-  if (edge < 8 || modules <= 0) return start;
+  if (edge < 8) return keep_start(RefineFallback::TooSmall);
+  if (modules <= 0) return keep_start(RefineFallback::Degenerate);
 
   double scale = size / modules;  // metres per module
   double mid = (tag.black_lo + tag.black_hi) / 2;
@@ -654,7 +671,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   // from it, carries 0.24% of the edge's information (erfc(2.15)): not worth its cost.
   double min_grad = 0.10 * 255 / (std::sqrt(2 * CV_PI) * sigma);
 
-  if (tag.image.cols > kMaxModules || tag.image.rows > kMaxModules) return start;
+  if (tag.image.cols > kMaxModules || tag.image.rows > kMaxModules) return keep_start(RefineFallback::Degenerate);
   Samples samples;
   TemplateBlur blurred(tag.image);
   const cv::Vec3d du = scale * cv::Vec3d(start.rotation(0, 0), start.rotation(1, 0), start.rotation(2, 0));
@@ -717,16 +734,16 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
           samples.add(scale * (u - mid), scale * (v - mid), b);
         }
     }
-  if (samples.size() < 64) return start;
+  if (samples.size() < 64) return keep_start(RefineFallback::TooSmall);
 
   State s{start.rotation, start.translation};
   Alignment align(gray, samples);
   align.linearise_lens(s, camera);
   align.fit_photometry(s);
   Residuals cur;
-  if (!align.linearise(s, scale, cur)) return start;
+  if (!align.linearise(s, scale, cur)) return keep_start(RefineFallback::Degenerate);
   const int needed = static_cast<int>(samples.size() * 0.9);
-  if (cur.count < needed) return start;  // the tag is cut by the image border
+  if (cur.count < needed) return keep_start(RefineFallback::OutOfImage);  // cut by the image border
   const std::array<cv::Point3d, 4> object = marker_object_points(size);
   for (int it = 0; it < config.max_iterations; ++it) {
     const Vec9 delta = align.step(cur);
@@ -765,7 +782,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   out.rotation = s.rotation;
   out.translation = s.translation;
   if (max_corner_shift(project_marker(size, s.rotation, s.translation, camera), corners) > config.max_shift)
-    return start;
+    return keep_start(RefineFallback::RanAway);
   return out;
 }
 

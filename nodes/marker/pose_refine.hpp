@@ -29,11 +29,17 @@ struct PoseRefineConfig {
   double max_shift = 2.0;  // px: a refined corner further than this from the start is not trusted
 };
 
+// Why a refinement kept the start pose.
+enum class RefineFallback { None, TooSmall, OutOfImage, Degenerate, RanAway };
+// "the tag is under 8 px", ...: what a user reads in the node's warning.
+const char* describe(RefineFallback why);
+
 // `gray` is CV_8UC1. Returns `start` unchanged when the tag is too small (under 8 px), too
-// little of it is inside the image, or the alignment runs away from the start. The result's
-// reprojection_error is left as in `start` (it is about the detected corners).
+// little of it is inside the image, its normal equations are singular, or the alignment
+// runs away from the start; `fallback`, when given, receives which (None when refined).
+// The result's reprojection_error is left as in `start` (it is about the detected corners).
 MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, double size,
                               const CameraIntrinsics& camera, const MarkerPose& start,
-                              const PoseRefineConfig& config = {});
+                              const PoseRefineConfig& config = {}, RefineFallback* fallback = nullptr);
 
 }  // namespace mxr::marker

@@ -14,6 +14,7 @@
 #include "nodes/marker/pose.hpp"
 #include "nodes/marker/pose_refine.hpp"
 #include "nodes/register_all.hpp"
+#include "runtime/log.hpp"
 #include "runtime/node_runner.hpp"
 #include "tests/marker/reference.hpp"
 #include "tests/marker/synth.hpp"
@@ -422,4 +423,50 @@ TEST_CASE("node: an image of another type is an error naming what arrived") {
   mxr::NodeRunner node(registry, "marker.apriltag");
   node.push("image", mxr::Packet::make<cv::Mat>(cv::Mat(48, 64, CV_32FC1, cv::Scalar(0)), 1, 1));
   CHECK_THROWS_WITH_AS(node.run(), doctest::Contains("CV_8UC1"), mxr::Error);
+}
+
+TEST_CASE("node: a refinement that falls back keeps the corner pose, warns once and counts at close") {
+  mxr::Registry registry = marker_registry();
+  // A 120 px tag head-on whose black square has a black bar 6 px wide against its left
+  // edge: the detector's quad takes the bar in, the tag's bits say it is 6 px narrower, and
+  // the alignment moves the left corners beyond max_shift.
+  cv::Mat clean = blank();
+  synth::draw(clean, synth::apriltag(3, 0.12, synth::rotation_deg(0, 0, 0), cv::Vec3d(0, 0, 0.8)), kCamera);
+  cv::Mat barred = clean.clone();
+  cv::rectangle(barred, cv::Rect(254, 180, 6, 120), cv::Scalar(0), cv::FILLED);
+  synth::degrade(clean, 0.8, 2.0, 7);
+  synth::degrade(barred, 0.8, 2.0, 7);
+  const mxr::json params = {{"tag_size", 0.12}, {"fx", 800}, {"fy", 800}, {"cx", 319.5}, {"cy", 239.5}};
+  mxr::json corner_params = params;
+  corner_params["refine_pose"] = "none";
+  mxr::NodeRunner corners(registry, "marker.apriltag", corner_params);
+  corners.push("image", mxr::Packet::make<cv::Mat>(barred, 0, 0));
+  corners.run();
+
+  const std::string path = (std::filesystem::temp_directory_path() / "mxr_marker_fallback.log").string();
+  mxr::configure_logging({spdlog::level::warn, path});
+  {
+    mxr::NodeRunner node(registry, "marker.apriltag", params);
+    for (int seq = 0; seq < 4; ++seq) node.push("image", mxr::Packet::make<cv::Mat>(seq == 2 ? clean : barred, seq, seq));
+    node.run();
+    node.close();
+    REQUIRE(node.outputs("markers").size() == 4);
+    const mxr::Marker& fell_back = node.output<mxr::Markers>("markers", 0).at(0);
+    const mxr::Marker& corner = corners.output<mxr::Markers>("markers", 0).at(0);
+    CHECK(fell_back.rotation == corner.rotation);
+    CHECK(fell_back.translation == corner.translation);
+    const mxr::Marker& refined = node.output<mxr::Markers>("markers", 2).at(0);
+    CHECK(cv::norm(refined.translation - cv::Vec3d(0, 0, 0.8)) < 0.001);
+  }
+  mxr::configure_logging({});
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  std::filesystem::remove(path);
+  REQUIRE(lines.size() == 2);
+  CHECK(lines[0].find("[warning] [marker.apriltag] photometric pose refinement fell back to the corner pose: tag 3: "
+                      "the alignment ran away from the detected corners (further ones are counted, not logged)") !=
+        std::string::npos);
+  // Frames 0, 1 and 3; the clean frame 2 refines.
+  CHECK(lines[1].find("fell back to the corner pose: 3 times in all") != std::string::npos);
 }
