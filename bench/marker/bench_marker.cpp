@@ -15,7 +15,9 @@
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
 
+#include <cmath>
 #include <map>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -127,6 +129,68 @@ void BM_PoseRefine(benchmark::State& state) {
   counters(state, markers.size(), 0);
 }
 
+// Pose jitter, what an AR user sees as a model trembling on a still marker: one tag held
+// still for 300 frames, each with its own sensor noise (2 grey levels; blur 0.8 px), through
+// marker.apriltag's defaults (decimate 2, refine_edges), corner pose and refined. Counters:
+// the spread of the 300 poses about their mean, rotation in deg and translation in mm (RMS
+// of the 3-D deviation), and the refined / corner ratio. The time is the whole run.
+// args: tilt (deg, about the camera's x axis), distance (cm; the 16 cm tag is 128 px at 1 m)
+void BM_PoseJitter(benchmark::State& state) {
+  const double tilt = static_cast<double>(state.range(0)), distance = state.range(1) / 100.0;
+  constexpr int kFrames = 300;
+  cv::Mat clean(480, 640, CV_8UC1, cv::Scalar(245));
+  synth::draw(clean, synth::apriltag(3, 0.16, synth::rotation_deg(tilt, 0, 5), cv::Vec3d(0.01, -0.01, distance)),
+              kCamera);
+  synth::degrade(clean, 0.8, 0, 0);
+  AprilTagDetector detector(AprilTagConfig{});
+  TagSizes sizes(0.16);
+  MarkerTemplate tag;
+  tag.image = apriltag_image("tag36h11", 3, &tag.black_lo, &tag.black_hi);
+  mxr::BandPool pool(1);
+  // Deviations from the first frame's pose (rotation vectors, small), then about their mean.
+  struct Spread {
+    std::vector<cv::Vec3d> rotation, translation;
+    mxr::Marker reference;
+    void add(const mxr::Marker& m) {
+      if (rotation.empty()) reference = m;
+      cv::Vec3d w;
+      cv::Rodrigues(m.rotation * reference.rotation.t(), w);
+      rotation.push_back(w * (180 / CV_PI));
+      translation.push_back(m.translation * 1000.0);
+    }
+    static double rms(const std::vector<cv::Vec3d>& v) {
+      cv::Vec3d mean(0, 0, 0);
+      for (const auto& x : v) mean += x / static_cast<double>(v.size());
+      double sum = 0;
+      for (const auto& x : v) sum += (x - mean).dot(x - mean);
+      return std::sqrt(sum / static_cast<double>(v.size()));
+    }
+  };
+  Spread corner, refined;
+  for (auto _ : state) {
+    corner = refined = Spread{};
+    for (int frame = 0; frame < kFrames; ++frame) {
+      cv::Mat image = clean.clone();
+      synth::degrade(image, 0, 2.0, static_cast<std::uint64_t>(frame + 1));
+      mxr::Markers markers;
+      detector.detect(image, markers);
+      set_marker_poses(markers, sizes, kCamera);
+      if (markers.size() != 1) return state.SkipWithError("the still tag was not found in every frame");
+      corner.add(markers[0]);
+      refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, [&](int) -> const MarkerTemplate& { return tag; }, pool);
+      refined.add(markers[0]);
+    }
+  }
+  const double rc = Spread::rms(corner.rotation), rr = Spread::rms(refined.rotation);
+  const double tc = Spread::rms(corner.translation), tr = Spread::rms(refined.translation);
+  state.counters["rot_corner_deg"] = rc;
+  state.counters["rot_refined_deg"] = rr;
+  state.counters["t_corner_mm"] = tc;
+  state.counters["t_refined_mm"] = tr;
+  state.counters["rot_ratio"] = rr / rc;
+  state.counters["t_ratio"] = tr / tc;
+}
+
 // The library alone, same settings: what the wrapper and the pose cost on top.
 void BM_AprilTag_library(benchmark::State& state) {
   cv::Mat image = scene(static_cast<int>(state.range(0)), false);
@@ -186,6 +250,8 @@ BENCHMARK(BM_AprilTag_mxr_refined)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"t
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_PoseRefine)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_PoseJitter)->ArgsProduct({{0, 30}, {100, 250}})->ArgNames({"tilt", "cm"})
+    ->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_Aruco_mxr)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
