@@ -5,6 +5,7 @@ add_library(mxr_stereo STATIC
   calibrate.cpp
   depth.cpp
   matchers.cpp
+  pair.cpp
   rectify.cpp
   register.cpp
   rig_io.cpp

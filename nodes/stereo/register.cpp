@@ -1,5 +1,6 @@
 #include "nodes/register_all.hpp"
 #include "nodes/stereo/nodes.hpp"
+#include "nodes/stereo/pair_nodes.hpp"
 
 namespace mxr {
 
@@ -12,6 +13,8 @@ void register_stereo_nodes(Registry& registry) {
   registry.add<stereo::OpenCvSgbmNode>();
   registry.add<stereo::DepthNode>();
   registry.add<stereo::ColorizeNode>();
+  registry.add<stereo::PairNode>();
+  registry.add<stereo::SplitNode>();
 }
 
 }  // namespace mxr

@@ -4,3 +4,4 @@ mxr_add_test(test_stereo
   test_stereo_nodes.cpp
   test_sgm.cpp
   LIBS mxr_stereo mxr_eval)
+mxr_add_test(test_stereo_pair test_pair.cpp LIBS mxr_nodes)
