@@ -5,5 +5,7 @@ add_library(mxr_io STATIC
   sources.cpp
   synthetic_stereo.cpp
   test_pattern.cpp
+  v4l2.cpp
+  v4l2_format.cpp
 )
 target_link_libraries(mxr_io PUBLIC mxr_types)

@@ -1,4 +1,5 @@
 #include "nodes/io/nodes.hpp"
+#include "nodes/io/v4l2.hpp"
 #include "nodes/register_all.hpp"
 
 namespace mxr {
@@ -6,6 +7,7 @@ namespace mxr {
 void register_io_nodes(Registry& registry) {
   register_io_sources(registry);
   register_io_sinks(registry);
+  v4l2::register_v4l2_source(registry);
 }
 
 }  // namespace mxr
