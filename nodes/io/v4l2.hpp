@@ -6,6 +6,9 @@
 //    "params": {"device": "/dev/video0", "width": 640, "height": 480, "fps": 30, "format": "YUYV",
 //               "controls": {"exposure_auto": 1, "exposure_absolute": 120}}}
 //   cam_l.image -> pair.left   (stereo.pair pairs two cameras by capture time)
+//
+// A firing waits (select, at most `timeout` ms) for the driver's next frame, so cameras
+// belong in a partition of their own with a thread each (docs/cameras/*.json).
 #pragma once
 
 #include <string>

@@ -275,4 +275,14 @@ TEST_CASE("graphrun: a graph on a missing camera fails at open, naming node and 
   CHECK(text.find("cannot open /dev/video-nonexistent: No such file or directory") != std::string::npos);
 }
 
+TEST_CASE("docs/cameras: the README's camera graphs validate (running them needs the cameras)") {
+  for (const char* f : {"docs/cameras/depth_two_cameras.json", "docs/cameras/depth_side_by_side.json"}) {
+    CAPTURE(f);
+    std::ifstream in(f);
+    REQUIRE(in.good());
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    CHECK(error_of([&] { mxr::load_graph_text(text, f, mxr::builtin_registry()); }) == "");
+  }
+}
+
 }  // namespace
