@@ -1,4 +1,7 @@
+#include <algorithm>
+#include <map>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "nodes/stereo/pair.hpp"
 #include "nodes/stereo/pair_nodes.hpp"
