@@ -63,15 +63,21 @@ add_library(mxr_types STATIC nodes/band_pool.cpp nodes/types.cpp)
 target_link_libraries(mxr_types PUBLIC mxr_runtime ${OpenCV_LIBS})
 
 # nodes/<area>/: one static library per area (mxr_io, mxr_stereo, ...), so an area's
-# tests build without the others. mxr_nodes is all of them plus the registration list.
-set(MXR_AREAS io util extract body stereo marker interact eval)
+# tests build without the others; an area is the prefix of its node types (io holds
+# source.* and sink.*). This list is the only one: tests/, bench/ and register_all()
+# (through the generated nodes/areas.inc) follow it.
+set(MXR_AREAS io util extract mask morph body stereo marker calib interact eval)
+set(MXR_AREAS_INC "")
 foreach(area ${MXR_AREAS})
   add_subdirectory(nodes/${area})
+  string(APPEND MXR_AREAS_INC "MXR_AREA(${area})\n")
 endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/nodes/areas.inc CONTENT "${MXR_AREAS_INC}")
 # render/: GLFW + OpenGL render node(s) (mxr_render).
 add_subdirectory(render)
 
 add_library(mxr_nodes STATIC nodes/register_all.cpp)
+target_include_directories(mxr_nodes PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(mxr_nodes PUBLIC mxr_render)
 foreach(area ${MXR_AREAS})
   target_link_libraries(mxr_nodes PUBLIC mxr_${area})
@@ -81,6 +87,25 @@ add_executable(graphrun tools/graphrun/main.cpp tools/graphrun/serve.cpp)
 target_link_libraries(graphrun PRIVATE mxr_nodes CLI11::CLI11 PkgConfig::HTTPLIB)
 # `graphrun serve` serves the editor that scripts/setup.sh builds into web/dist.
 target_compile_definitions(graphrun PRIVATE MXR_WEB_DIR="${CMAKE_SOURCE_DIR}/web/dist")
+
+# add_subdirectory for each folder named that has a CMakeLists.txt; a folder that has one
+# but is not named stops the configure instead of being silently left unbuilt.
+function(mxr_add_folders)
+  file(GLOB files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+  foreach(file ${files})
+    get_filename_component(folder ${file} DIRECTORY)
+    if(NOT folder IN_LIST ARGN)
+      file(RELATIVE_PATH here ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+      message(FATAL_ERROR "${here}/${folder} is in no list: add it to MXR_AREAS (CMakeLists.txt) "
+                          "if it tests or benches an area of nodes/, else to ${here}/CMakeLists.txt")
+    endif()
+  endforeach()
+  foreach(folder ${ARGN})
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/CMakeLists.txt)
+      add_subdirectory(${folder})
+    endif()
+  endforeach()
+endfunction()
 
 if(MXR_BUILD_TESTS)
   find_package(doctest REQUIRED)

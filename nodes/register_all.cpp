@@ -6,14 +6,9 @@ namespace mxr {
 
 void register_all(Registry& registry) {
   register_vision_types(registry.port_types());
-  register_io_nodes(registry);
-  register_util_nodes(registry);
-  register_extract_nodes(registry);
-  register_body_nodes(registry);
-  register_stereo_nodes(registry);
-  register_marker_nodes(registry);
-  register_interact_nodes(registry);
-  register_eval_nodes(registry);
+#define MXR_AREA(area) register_##area##_nodes(registry);
+#include "nodes/areas.inc"
+#undef MXR_AREA
   register_render_nodes(registry);
 }
 

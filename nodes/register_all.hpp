@@ -5,12 +5,16 @@
 
 namespace mxr {
 
+// register_<area>_nodes for each area of CMakeLists.txt's MXR_AREAS (nodes/<area>/register.cpp).
 void register_io_nodes(Registry& registry);
 void register_util_nodes(Registry& registry);
 void register_extract_nodes(Registry& registry);
+void register_mask_nodes(Registry& registry);
+void register_morph_nodes(Registry& registry);
 void register_body_nodes(Registry& registry);
 void register_stereo_nodes(Registry& registry);
 void register_marker_nodes(Registry& registry);
+void register_calib_nodes(Registry& registry);
 void register_interact_nodes(Registry& registry);
 void register_eval_nodes(Registry& registry);
 void register_render_nodes(Registry& registry);

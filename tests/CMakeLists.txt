@@ -14,8 +14,5 @@ function(mxr_add_test name)
                          PROPERTIES TIMEOUT 300)
 endfunction()
 
-foreach(area runtime io util extract body stereo marker interact eval render graphs cli editor)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
-    add_subdirectory(${area})
-  endif()
-endforeach()
+# The node areas and the parts that are not nodes.
+mxr_add_folders(runtime ${MXR_AREAS} render graphs cli editor)

@@ -11,8 +11,8 @@
 
 #include "nodes/extract/colour.hpp"
 #include "nodes/extract/foreground.hpp"
-#include "nodes/extract/mask_ops.hpp"
-#include "nodes/extract/morph.hpp"
+#include "nodes/mask/mask_ops.hpp"
+#include "nodes/morph/morph.hpp"
 #include "nodes/extract/shadow.hpp"
 
 namespace {

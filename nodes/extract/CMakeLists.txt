@@ -1,8 +1,6 @@
 add_library(mxr_extract STATIC
   colour.cpp
   foreground.cpp
-  mask_ops.cpp
-  morph.cpp
   register.cpp
   shadow.cpp
 )

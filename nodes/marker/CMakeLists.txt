@@ -7,7 +7,6 @@ add_library(mxr_marker STATIC
   camera.cpp
   draw.cpp
   image_input.cpp
-  marker_depth.cpp
   pose.cpp
   pose_refine.cpp
   pose_params.cpp

@@ -1,7 +1,6 @@
 #include "nodes/marker/apriltag_node.hpp"
 #include "nodes/marker/aruco_node.hpp"
 #include "nodes/marker/draw.hpp"
-#include "nodes/marker/marker_depth.hpp"
 #include "nodes/register_all.hpp"
 
 namespace mxr {
@@ -10,7 +9,6 @@ void register_marker_nodes(Registry& registry) {
   registry.add<marker::AprilTagNode>();
   registry.add<marker::ArucoNode>();
   registry.add<marker::DrawNode>();
-  registry.add<marker::MarkerDepthNode>();
 }
 
 }  // namespace mxr

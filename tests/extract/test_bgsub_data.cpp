@@ -11,7 +11,7 @@
 
 #include "nodes/eval/mask_metrics.hpp"
 #include "nodes/extract/foreground.hpp"
-#include "nodes/extract/morph.hpp"
+#include "nodes/morph/morph.hpp"
 
 namespace {
 

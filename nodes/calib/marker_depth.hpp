@@ -34,7 +34,7 @@
 #include "nodes/types.hpp"
 #include "runtime/node.hpp"
 
-namespace mxr::marker {
+namespace mxr::calib {
 
 enum class DisparityModel { Pixels, Thesis };
 
@@ -95,4 +95,4 @@ class MarkerDepthNode : public NodeBase<MarkerDepthNode> {
   std::vector<float> scratch_;
 };
 
-}  // namespace mxr::marker
+}  // namespace mxr::calib

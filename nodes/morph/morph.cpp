@@ -1,4 +1,4 @@
-#include "nodes/extract/morph.hpp"
+#include "nodes/morph/morph.hpp"
 
 #include <opencv2/imgproc.hpp>
 

@@ -1,10 +1,10 @@
-#include "nodes/marker/marker_depth.hpp"
+#include "nodes/calib/marker_depth.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 
-namespace mxr::marker {
+namespace mxr::calib {
 
 std::optional<double> model_x(double d, DisparityModel model) {
   if (!std::isfinite(d) || d <= 0) return std::nullopt;
@@ -190,4 +190,4 @@ void MarkerDepthNode::close(Context& ctx) {
   if (!f) throw Error("writing '" + out_ + "' failed");
 }
 
-}  // namespace mxr::marker
+}  // namespace mxr::calib

@@ -1,16 +1,16 @@
 #include <doctest/doctest.h>
 
-#include "nodes/extract/morph.hpp"
+#include "nodes/morph/morph.hpp"
 #include "nodes/register_all.hpp"
 #include "nodes/types.hpp"
 #include "runtime/node_runner.hpp"
 
 namespace {
 
-mxr::Registry extract_registry() {
+mxr::Registry morph_registry() {
   mxr::Registry r;
   mxr::register_vision_types(r.port_types());
-  mxr::register_extract_nodes(r);
+  mxr::register_morph_nodes(r);
   return r;
 }
 
@@ -71,7 +71,7 @@ TEST_CASE("structuring elements") {
 }
 
 TEST_CASE("morph.* nodes") {
-  const mxr::Registry reg = extract_registry();
+  const mxr::Registry reg = morph_registry();
   cv::Mat square;
   const cv::Mat noisy = square_with_noise(&square);
   mxr::NodeRunner open(reg, "morph.open", {{"shape", "rect"}, {"size", 3}});

@@ -3,17 +3,17 @@
 #include <cmath>
 #include <limits>
 
-#include "nodes/extract/mask_ops.hpp"
+#include "nodes/mask/mask_ops.hpp"
 #include "nodes/register_all.hpp"
 #include "nodes/types.hpp"
 #include "runtime/node_runner.hpp"
 
 namespace {
 
-mxr::Registry extract_registry() {
+mxr::Registry mask_registry() {
   mxr::Registry r;
   mxr::register_vision_types(r.port_types());
-  mxr::register_extract_nodes(r);
+  mxr::register_mask_nodes(r);
   return r;
 }
 
@@ -35,7 +35,7 @@ TEST_CASE("mask_in_range: inclusive bounds, NaN and negatives never in range") {
 }
 
 TEST_CASE("mask.and, mask.or, mask.not nodes") {
-  const mxr::Registry reg = extract_registry();
+  const mxr::Registry reg = mask_registry();
   const cv::Mat a = (cv::Mat_<std::uint8_t>(1, 4) << 0, 255, 0, 255);
   const cv::Mat b = (cv::Mat_<std::uint8_t>(1, 4) << 0, 0, 255, 255);
   mxr::NodeRunner both(reg, "mask.and");
@@ -64,7 +64,7 @@ TEST_CASE("mask.and, mask.or, mask.not nodes") {
 }
 
 TEST_CASE("mask.in_range node") {
-  const mxr::Registry reg = extract_registry();
+  const mxr::Registry reg = mask_registry();
   mxr::NodeRunner r(reg, "mask.in_range", {{"min", 1.5}, {"max", 2.5}});
   r.push("disparity", cv::Mat((cv::Mat_<float>(1, 3) << 1.f, 2.f, 3.f)), 1);
   r.run();

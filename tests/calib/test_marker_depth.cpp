@@ -7,20 +7,22 @@
 #include <fstream>
 #include <limits>
 
-#include "nodes/marker/marker_depth.hpp"
+#include "nodes/calib/marker_depth.hpp"
 #include "nodes/marker/pose.hpp"
 #include "nodes/register_all.hpp"
 #include "runtime/node_runner.hpp"
 #include "tests/marker/synth.hpp"
 
+using namespace mxr::calib;
 using namespace mxr::marker;
 
 namespace {
 
-mxr::Registry marker_registry() {
+mxr::Registry calib_registry() {
   mxr::Registry r;
   mxr::register_vision_types(r.port_types());
   mxr::register_marker_nodes(r);
+  mxr::register_calib_nodes(r);
   return r;
 }
 
@@ -88,7 +90,7 @@ TEST_CASE("Table 5.3 figures: deviation about the reference and mean relative er
 }
 
 TEST_CASE("calib.marker_depth: bad params are load errors") {
-  mxr::Registry registry = marker_registry();
+  mxr::Registry registry = calib_registry();
   CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth"), doctest::Contains("path"), mxr::Error);
   CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "calib.marker_depth", {{"path", "x.json"}, {"window", 4}}),
                        doctest::Contains("odd"), mxr::Error);
@@ -100,7 +102,7 @@ TEST_CASE("thesis 5.2.3 on a synthetic scene: marker moved 0.5 m to 1.5 m in 100
   // A head-on 16 cm tag36h11 tag (small placement tilts), f = 800 px, rendered with blur and
   // noise and found by marker.apriltag; a disparity map from a 6 cm stereo rig, d = fB / Z,
   // with 0.25 px noise and StereoBM's 1/16 px steps; the truth is the reference.
-  mxr::Registry registry = marker_registry();
+  mxr::Registry registry = calib_registry();
   const double f = 800, baseline = 0.06;
   CameraIntrinsics cam = make_intrinsics(f, f, 319.5, 239.5);
   mxr::NodeRunner tags(registry, "marker.apriltag",
@@ -149,7 +151,7 @@ TEST_CASE("thesis 5.2.3 on a synthetic scene: marker moved 0.5 m to 1.5 m in 100
 }
 
 TEST_CASE("calib.marker_depth: frames without a posed marker or valid disparity add no pair") {
-  mxr::Registry registry = marker_registry();
+  mxr::Registry registry = calib_registry();
   std::string out = temp_file("mxr_marker_depth_skip.json");
   mxr::NodeRunner fit(registry, "calib.marker_depth", {{"path", out}, {"marker_id", 4}});
   auto marker = [](int id, double z) {

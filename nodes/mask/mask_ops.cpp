@@ -1,4 +1,4 @@
-#include "nodes/extract/mask_ops.hpp"
+#include "nodes/mask/mask_ops.hpp"
 
 #include <cstdint>
 #include <string>

@@ -1,0 +1,1 @@
+mxr_add_test(test_calib test_marker_depth.cpp LIBS mxr_calib mxr_marker_synth)
