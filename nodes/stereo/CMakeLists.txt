@@ -10,6 +10,7 @@ add_library(mxr_stereo STATIC
   register.cpp
   rig_io.cpp
   sgm.cpp
+  speckle.cpp
 )
 # The AVX2 and AVX-512 row loops; block_match.cpp calls each only when the CPU has it.
 set_source_files_properties(block_match_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mpopcnt")

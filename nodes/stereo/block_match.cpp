@@ -4,13 +4,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <type_traits>
 #include <vector>
 
 #include "nodes/band_pool.hpp"
 #include "nodes/stereo/block_match_kernel.hpp"
+#include "nodes/stereo/speckle.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::stereo {
@@ -98,7 +98,7 @@ struct BlockMatcher::Impl {
   std::vector<Band<std::uint32_t>> bands32;
   cv::Mat left_pf, right_pf, right_padded, texture, tex_src, scratch16, sum32;
   cv::Mat fixed;  // CV_16S disparity * 16
-  cv::Mat speckle_buffer;
+  SpeckleFilter speckles;
   std::vector<std::uint8_t> zero_left, zero_right;
 
   Impl(const BlockMatchParams& params, Simd s) : p(params), pool(params.threads) {
@@ -198,7 +198,7 @@ struct BlockMatcher::Impl {
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
     check_grey_pair("block matcher", left, right);
     const int width = left.cols, height = left.rows, r = p.block_size / 2, n = p.threads;
-    const bool textured = p.texture_threshold > 0, speckles = p.speckle_window > 0;
+    const bool textured = p.texture_threshold > 0, despeckle = p.speckle_window > 0;
     // The right image mirrored, so that the candidates x - d of one left pixel lie at
     // increasing addresses; padded with zeros so that every candidate address is in the
     // buffer (the padding is written only when the buffer is made).
@@ -254,12 +254,12 @@ struct BlockMatcher::Impl {
         match(bands32[i], f, y0, y1);
       else
         match(bands16[i], f, y0, y1);
-      if (!speckles)
+      if (!despeckle)
         to_float(i == 0 ? 0 : std::min(y0, height), i == n - 1 ? height : std::min(y1, height),
                  disparity);
     });
-    if (!speckles) return;
-    cv::filterSpeckles(fixed, kInvalid, p.speckle_window, p.speckle_range * 16, speckle_buffer);
+    if (!despeckle) return;
+    speckles.apply(fixed, kInvalid, p.speckle_window, p.speckle_range * 16);
     pool.run([&](int i) { to_float(rows(i, height), rows(i + 1, height), disparity); });
   }
 };

@@ -5,11 +5,11 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "nodes/band_pool.hpp"
+#include "nodes/stereo/speckle.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::stereo {
@@ -316,7 +316,8 @@ struct SemiGlobalMatcher::Impl {
   std::array<WinnerScratch, 2> winners;
   std::array<cv::Mat, 2> padded;
   std::array<cv::Mat, 8> nearest;  // fill_holes: per direction
-  cv::Mat fixed, holes, speckle_buffer, filled, median_in, median_out, hole_mask;
+  cv::Mat fixed, holes, filled, median_in, median_out, hole_mask;
+  SpeckleFilter speckles;
   BandPool pool;
 
   explicit Impl(const SgmParams& params) : p(params), pool(std::min(params.threads, 2)) {}
@@ -409,13 +410,14 @@ struct SemiGlobalMatcher::Impl {
     });
 
     if (p.speckle_window > 0) {
-      fixed.copyTo(filled);
-      cv::filterSpeckles(fixed, kInvalid, p.speckle_window, p.speckle_range * 16, speckle_buffer);
-      // Pixels the speckle filter removed are mismatches.
-      for (int y = 0; y < h; ++y)
+      speckles.apply(fixed, kInvalid, p.speckle_window, p.speckle_range * 16);
+      // Pixels the speckle filter removed (invalid but not yet classed) are mismatches.
+      for (int y = 0; y < h; ++y) {
+        const std::int16_t* f = fixed.ptr<std::int16_t>(y);
+        std::uint8_t* hole = holes.ptr<std::uint8_t>(y);
         for (int x = 0; x < w; ++x)
-          if (fixed.at<std::int16_t>(y, x) == kInvalid && filled.at<std::int16_t>(y, x) != kInvalid)
-            holes.at<std::uint8_t>(y, x) = kMismatch;
+          hole[x] = f[x] == kInvalid && hole[x] == kValid ? std::uint8_t(kMismatch) : hole[x];
+      }
     }
     if (p.fill == HoleFill::Hirschmueller) fill_holes();
     if (p.median) median3();
