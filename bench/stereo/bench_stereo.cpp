@@ -1,13 +1,16 @@
 // Stereo speed at VGA, 64 disparities: mxr's block matcher beside cv::StereoBM (same
-// window, prefilter and postfilters) and cv::StereoSGBM, threads 1 and 2; rectification
-// (remap of both images). Thesis Table 5.1: "Find Disparity Map" 7.956 ms at VGA on a
-// Core 2 Quad (OpenCV's StereoBM of 2011).
+// window, prefilter and postfilters: the defaults, or the postfilters as people configure
+// them) and cv::StereoSGBM, threads 1 and 2; rectification (remap of both images). Thesis
+// Table 5.1: "Find Disparity Map" 7.956 ms at VGA on a Core 2 Quad (OpenCV's StereoBM of
+// 2011).
 //
 //   build-stereo/bin/bench_stereo --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <opencv2/calib3d.hpp>
+#include <filesystem>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "nodes/stereo/block_match.hpp"
@@ -31,17 +34,28 @@ mxr::stereo::Prefilter prefilter(int64_t i) {
 void label(benchmark::State& state) {
   state.SetLabel(std::string(state.range(2) == 0 ? "xsobel" : "normalized_response") + " " +
                  std::to_string(state.range(0)) + "x" + std::to_string(state.range(0)) + " threads " +
-                 std::to_string(state.range(1)));
+                 std::to_string(state.range(1)) + (state.range(3) ? " postfilters" : ""));
   state.counters["thesis_vga_ms"] = kThesisVgaMs;
 }
 
-// args: block size, threads, prefilter (0 xsobel, 1 normalized_response)
+// The postfilters as people configure them: uniqueness 10 %, speckles up to 100 px within
+// 2 px, left-right check 1 px (StereoBM: speckleRange 32 in its 1/16 px, disp12MaxDiff 1).
+// Otherwise both matchers' defaults: uniqueness 15 %, no speckle filter, no check.
+constexpr int kUniqueness = 10, kSpeckleWindow = 100, kSpeckleRange = 2, kLrCheck = 1;
+
+// args: block size, threads, prefilter (0 xsobel, 1 normalized_response), postfilters
 void BM_mxr_block_match(benchmark::State& state) {
   mxr::stereo::BlockMatchParams p;
   p.num_disparities = 64;
   p.block_size = static_cast<int>(state.range(0));
   p.threads = static_cast<int>(state.range(1));
   p.prefilter = prefilter(state.range(2));
+  if (state.range(3)) {
+    p.uniqueness_ratio = kUniqueness;
+    p.speckle_window = kSpeckleWindow;
+    p.speckle_range = kSpeckleRange;
+    p.lr_check = kLrCheck;
+  }
   // The prefilters use OpenCV's own functions: give them the same thread count.
   cv::setNumThreads(p.threads);
   mxr::stereo::BlockMatcher matcher(p);
@@ -61,6 +75,12 @@ void BM_cv_StereoBM(benchmark::State& state) {
                                            : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
   bm->setTextureThreshold(10);
   bm->setUniquenessRatio(15);
+  if (state.range(3)) {
+    bm->setUniquenessRatio(kUniqueness);
+    bm->setSpeckleWindowSize(kSpeckleWindow);
+    bm->setSpeckleRange(16 * kSpeckleRange);
+    bm->setDisp12MaxDiff(kLrCheck);
+  }
   const auto& pair = vga_pair();
   cv::Mat disparity;
   for (auto _ : state) {
@@ -109,10 +129,66 @@ void BM_rectify_remap(benchmark::State& state) {
   state.SetLabel("640x480 BGR, both images, threads " + std::to_string(state.range(0)));
 }
 
+// A real pair, where the postfilters have work: Middlebury's Aloe (1282x1110, disparities
+// 32 .. 223), if ../shared/data is there (run from the repository root).
+struct RealPair {
+  cv::Mat left, right;
+};
+const RealPair& aloe() {
+  static const RealPair pair = [] {
+    const std::string dir = "../shared/data/stereo_gt/aloe/";
+    if (!std::filesystem::exists(dir + "aloeL.jpg")) return RealPair{};
+    return RealPair{cv::imread(dir + "aloeL.jpg", cv::IMREAD_GRAYSCALE),
+                    cv::imread(dir + "aloeR.jpg", cv::IMREAD_GRAYSCALE)};
+  }();
+  return pair;
+}
+
+// args: threads. xsobel 9x9 with the postfilters, mxr then StereoBM in one benchmark pair.
+void BM_mxr_block_match_aloe(benchmark::State& state) {
+  if (aloe().left.empty()) return state.SkipWithError("../shared/data/stereo_gt/aloe is absent");
+  mxr::stereo::BlockMatchParams p;
+  p.num_disparities = 192;
+  p.min_disparity = 32;
+  p.prefilter = mxr::stereo::Prefilter::XSobel;
+  p.uniqueness_ratio = kUniqueness;
+  p.speckle_window = kSpeckleWindow;
+  p.speckle_range = kSpeckleRange;
+  p.lr_check = kLrCheck;
+  p.threads = static_cast<int>(state.range(0));
+  cv::setNumThreads(p.threads);
+  mxr::stereo::BlockMatcher matcher(p);
+  cv::Mat disparity;
+  for (auto _ : state) {
+    matcher.compute(aloe().left, aloe().right, disparity);
+    benchmark::DoNotOptimize(disparity.data);
+  }
+  state.SetLabel("aloe xsobel 9x9 postfilters threads " + std::to_string(state.range(0)));
+}
+
+void BM_cv_StereoBM_aloe(benchmark::State& state) {
+  if (aloe().left.empty()) return state.SkipWithError("../shared/data/stereo_gt/aloe is absent");
+  cv::setNumThreads(static_cast<int>(state.range(0)));
+  auto bm = cv::StereoBM::create(192, 9);
+  bm->setMinDisparity(32);
+  bm->setPreFilterType(cv::StereoBM::PREFILTER_XSOBEL);
+  bm->setUniquenessRatio(kUniqueness);
+  bm->setSpeckleWindowSize(kSpeckleWindow);
+  bm->setSpeckleRange(16 * kSpeckleRange);
+  bm->setDisp12MaxDiff(kLrCheck);
+  cv::Mat disparity;
+  for (auto _ : state) {
+    bm->compute(aloe().left, aloe().right, disparity);
+    benchmark::DoNotOptimize(disparity.data);
+  }
+  state.SetLabel("aloe xsobel 9x9 postfilters threads " + std::to_string(state.range(0)));
+}
+
 void matcher_args(benchmark::internal::Benchmark* b) {
-  for (int prefilter : {0, 1})
-    for (int block : {9, 15})
-      for (int threads : {1, 2}) b->Args({block, threads, prefilter});
+  for (int postfilters : {0, 1})
+    for (int prefilter : {0, 1})
+      for (int block : {9, 15})
+        for (int threads : {1, 2}) b->Args({block, threads, prefilter, postfilters});
   b->Unit(benchmark::kMillisecond)->UseRealTime();
 }
 
@@ -120,6 +196,8 @@ void matcher_args(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_mxr_block_match)->Apply(matcher_args);
 BENCHMARK(BM_cv_StereoBM)->Apply(matcher_args);
+BENCHMARK(BM_mxr_block_match_aloe)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_cv_StereoBM_aloe)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_cv_StereoSGBM)->Args({5, 1})->Args({5, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_rectify_remap)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -185,8 +185,8 @@ struct BlockMatcher::Impl {
 
   template <class T>
   void match(Band<T>& b, const kernel::Frame& f, int y0, int y1) {
-    if (b.best.size() != static_cast<std::size_t>(f.left->cols))
-      b.resize(f.left->cols, f.pad, p.num_disparities);
+    if (b.cost.size() != static_cast<std::size_t>(f.left->cols))
+      b.resize(f.left->cols, p.num_disparities);
     using Rows = void (*)(const BlockMatchParams&, const kernel::Frame&, Band<T>&, int, int);
     Rows rows = &kernel::match_rows<T, kernel::LoopOps<T>>;
     if (simd != Simd::Baseline) rows = &kernel::match_rows_avx2;

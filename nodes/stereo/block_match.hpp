@@ -21,7 +21,9 @@
 // run over disparities, in AVX-512 or AVX2 where the CPU has it (a run-time choice), else
 // SSE2.
 // Rows are split into bands, one per thread, for the prefilters and the float output as
-// well as the matching.
+// well as the matching. The postfilters follow cv::StereoBM's rules (texture, uniqueness,
+// the left-right check of its validateDisparity, then speckles), so a configuration
+// means the same in both.
 #pragma once
 
 #include <memory>
@@ -52,7 +54,9 @@ struct BlockMatchParams {
   int uniqueness_ratio = 15;
   int speckle_window = 0;  // max speckle size in px; 0 = off
   int speckle_range = 0;   // max disparity difference inside one speckle, px
-  int lr_check = -1;       // max |left - right disparity| px; < 0 = off
+  // Left-right check as cv::StereoBM's disp12MaxDiff: a pixel fails when the right pixel it
+  // lands on was taken by a cheaper winner more than lr_check px away; < 0 = off.
+  int lr_check = -1;
   Subpixel subpixel = Subpixel::Equiangular;
   int threads = 1;
 };

@@ -76,17 +76,6 @@ struct Avx2Ops {
     }
     return _mm256_testz_si256(close, close);
   }
-
-  static void right_update(const T* sad, T* rc, T* rd, int n) {
-    for (int d = 0; d < n; d += 16) {
-      const __m256i s = load(sad + d), c = load(rc + d);
-      const __m256i m = _mm256_min_epu16(s, c);
-      // Lanes where the new cost is strictly lower (the minimum changed).
-      const __m256i lower = _mm256_xor_si256(_mm256_cmpeq_epi16(m, c), _mm256_set1_epi32(-1));
-      store(rc + d, m);
-      store(rd + d, _mm256_blendv_epi8(load(rd + d), lanes(d), lower));
-    }
-  }
 };
 
 }  // namespace

@@ -78,15 +78,6 @@ struct Avx512Ops {
     }
     return close == 0;
   }
-
-  static void right_update(const T* sad, T* rc, T* rd, int n) {
-    for (int d = 0; d < n; d += 32) {
-      const __m512i s = load(sad + d), c = load(rc + d);
-      const __mmask32 lower = _mm512_cmplt_epu16_mask(s, c);
-      store(rc + d, _mm512_min_epu16(s, c));
-      store(rd + d, _mm512_mask_mov_epi16(load(rd + d), lower, lanes(d)));
-    }
-  }
 };
 
 }  // namespace

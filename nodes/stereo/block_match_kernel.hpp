@@ -35,18 +35,18 @@ struct Frame {
 // Per-thread running sums. T is the cost type (uint16_t or uint32_t).
 template <class T>
 struct Band {
-  std::vector<T> col;              // [x][d]: SAD of column x over the window's rows
-  std::vector<T> sad;              // [d]: SAD of the current window
-  std::vector<T> right_cost;       // [mirrored right x]: best cost seen for that right pixel
-  std::vector<T> right_disp;       // and its disparity
-  std::vector<std::int16_t> best;  // integer disparity per column of the row, -1 = none
+  std::vector<T> col;                    // [x][d]: SAD of column x over the window's rows
+  std::vector<T> sad;                    // [d]: SAD of the current window
+  std::vector<T> cost;                   // [x]: the winner's SAD, for the left-right check
+  std::vector<T> right_cost;             // [right x]: the lowest winner's SAD that chose it
+  std::vector<std::int16_t> right_disp;  // and that winner's disparity * 16
 
-  void resize(int width, int pad, int ndisp) {
+  void resize(int width, int ndisp) {
     col.assign(static_cast<std::size_t>(width) * ndisp, 0);
     sad.assign(std::size_t(kRun + 1) * ndisp, 0);
-    right_cost.assign(width + 2 * pad, 0);
-    right_disp.assign(width + 2 * pad, 0);
-    best.assign(width, -1);
+    cost.assign(width, 0);
+    right_cost.assign(width, 0);
+    right_disp.assign(width, 0);
   }
 };
 
@@ -104,23 +104,14 @@ struct LoopOps {
       close = T(close + ((sad[d] <= t) & (unsigned(d - best + 1) > 2u) ? 1 : 0));
     return close == 0;
   }
-  // Right pixel j = base + d keeps the lowest cost any left pixel offered it.
-  static void right_update(const T* __restrict sad, T* __restrict rc, T* __restrict rd, int n) {
-    for (int d = 0; d < n; ++d) {
-      const bool lower = sad[d] < rc[d];
-      rc[d] = lower ? sad[d] : rc[d];
-      rd[d] = lower ? T(d) : rd[d];
-    }
-  }
 };
 
-// Winner, uniqueness, texture, sub-pixel and the right view's bookkeeping for the pixels
-// x0 .. x0 + count - 1, whose window costs lie at sad, sad + ndisp, ... First the searches
+// Winner, uniqueness, texture and sub-pixel fit for the pixels x0 .. x0 + count - 1, whose window costs lie at sad, sad + ndisp, ... First the searches
 // over disparities, one pixel at a time; then the decisions, which are the same for every
 // pixel and have no branches, in loops across the run that the compiler vectorises.
 template <class T, class Ops>
 [[gnu::always_inline]] inline void judge(const BlockMatchParams& p, Band<T>& b, const T* sad,
-                                         int x0, int count, int base0, const std::int32_t* tex,
+                                         int x0, int count, const std::int32_t* tex,
                                          int tex_threshold, std::int16_t* out) {
   const int ndisp = p.num_disparities;
   std::int32_t best[kRun], ok[kRun];
@@ -129,9 +120,7 @@ template <class T, class Ops>
     const int x = x0 + i;
     T best_cost;
     const int bd = Ops::winner(sad, ndisp, best_cost);
-    if (p.lr_check >= 0)
-      Ops::right_update(sad, b.right_cost.data() + base0 - x, b.right_disp.data() + base0 - x,
-                        ndisp);
+    b.cost[x] = best_cost;
     bool unique = true;
     if (p.uniqueness_ratio > 0) {
       // No disparity other than the best and its neighbours within the ratio.
@@ -150,10 +139,8 @@ template <class T, class Ops>
   }
   const int base16 = p.min_disparity * 16;
   if (p.subpixel == Subpixel::None) {
-    for (int i = 0; i < count; ++i) {
+    for (int i = 0; i < count; ++i)
       out[x0 + i] = ok[i] ? static_cast<std::int16_t>(base16 + best[i] * 16) : kInvalid;
-      b.best[x0 + i] = static_cast<std::int16_t>(ok[i] ? best[i] : -1);
-    }
     return;
   }
   const bool parabola = p.subpixel == Subpixel::Parabola;
@@ -163,7 +150,37 @@ template <class T, class Ops>
     const float shift = 16 * (cm[i] - cp[i]) / (denom > 0 ? denom : 1.0f);  // 1/16 px, within +-8
     const int fit = denom > 0 ? static_cast<int>(shift + (shift < 0 ? -0.5f : 0.5f)) : 0;
     out[x0 + i] = ok[i] ? static_cast<std::int16_t>(base16 + best[i] * 16 + fit) : kInvalid;
-    b.best[x0 + i] = static_cast<std::int16_t>(ok[i] ? best[i] : -1);
+  }
+}
+
+// The left-right check of one row, as cv::StereoBM does it (validateDisparity): each right
+// pixel takes the disparity of the cheapest surviving left winner that lands on it; a left
+// pixel fails when the right pixels at both roundings of its disparity took disparities
+// more than lr_check px from its own. A right pixel nobody chose says nothing, so occluded
+// and textureless areas keep what the other filters left.
+template <class T>
+void left_right_check(const BlockMatchParams& p, const Frame& f, Band<T>& b, std::int16_t* out) {
+  const int limit = 16 * p.lr_check;
+  std::fill(b.right_cost.begin(), b.right_cost.end(), std::numeric_limits<T>::max());
+  std::fill(b.right_disp.begin(), b.right_disp.end(), kInvalid);
+  for (int x = f.x_min; x <= f.x_max; ++x) {
+    const int d = out[x];
+    if (d == kInvalid) continue;
+    const int xr = x - ((d + 8) >> 4);
+    if (b.cost[x] < b.right_cost[xr]) {
+      b.right_cost[xr] = b.cost[x];
+      b.right_disp[xr] = static_cast<std::int16_t>(d);
+    }
+  }
+  const int width = static_cast<int>(b.right_disp.size());
+  const auto disagrees = [&](int xr, int d) {
+    return xr >= 0 && xr < width && b.right_disp[xr] != kInvalid &&
+           std::abs(b.right_disp[xr] - d) > limit;
+  };
+  for (int x = f.x_min; x <= f.x_max; ++x) {
+    const int d = out[x];
+    if (d != kInvalid && disagrees(x - (d >> 4), d) && disagrees(x - ((d + 15) >> 4), d))
+      out[x] = kInvalid;
   }
 }
 
@@ -180,7 +197,6 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
   const int c0 = f.x_min - r, c1 = f.x_max + r;  // the columns the windows use
   T* col = b.col.data();
   T* sad = b.sad.data();
-  const bool lr = p.lr_check >= 0;
   const int tex_threshold = f.texture->empty() ? 0 : p.texture_threshold;
 
   // Column sums over rows y0 - r .. y0 + r - 1; each output row then adds row y + r and
@@ -202,11 +218,7 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
     const std::int32_t* tex = tex_threshold > 0 ? f.texture->ptr<std::int32_t>(y) : nullptr;
     std::int16_t* out = f.out->ptr<std::int16_t>(y);
     std::fill(sad, sad + ndisp, T(0));
-    if (lr) {
-      std::fill(b.right_cost.begin(), b.right_cost.end(), std::numeric_limits<T>::max());
-      std::fill(b.right_disp.begin(), b.right_disp.end(), T(0));
-    }
-
+  
     for (int run = c0; run <= c1; run += kRun) {
       const int end = std::min(run + kRun, c1 + 1);
       // Column xc enters the window of pixel xc - r; column xc - w leaves it.
@@ -215,18 +227,11 @@ void match_rows(const BlockMatchParams& p, const Frame& f, Band<T>& b, int y0, i
       const int first = std::max(run, f.x_min + r);
       if (first < end)
         judge<T, Ops>(p, b, sad + std::size_t(first - run + 1) * ndisp, first - r, end - first,
-                      base0, tex, tex_threshold, out);
+                      tex, tex_threshold, out);
       std::copy(sad + std::size_t(end - run) * ndisp, sad + std::size_t(end - run + 1) * ndisp, sad);
     }
 
-    if (lr) {
-      // The right pixel this one matched must match back within lr_check.
-      const T* rd = b.right_disp.data();
-      for (int x = f.x_min; x <= f.x_max; ++x) {
-        const int bd = b.best[x];
-        if (bd >= 0 && std::abs(int(rd[base0 - x + bd]) - bd) > p.lr_check) out[x] = kInvalid;
-      }
-    }
+    if (p.lr_check >= 0) left_right_check(p, f, b, out);
   }
 }
 

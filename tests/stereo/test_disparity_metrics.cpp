@@ -105,7 +105,7 @@ TEST_CASE("eval.disparity node: per-frame bad-2 and the pooled JSON summary") {
   CHECK(j["nonocc"]["bad1"].get<double>() == doctest::Approx(0));
 }
 
-TEST_CASE("block_match on the Middlebury pairs: cv::StereoBM's error or less, same window, range, prefilter") {
+TEST_CASE("block_match on the Middlebury pairs: cv::StereoBM's error or less, same window, range, prefilter, postfilters") {
   const std::string dir = "../shared/data/stereo_gt/";
   if (!std::filesystem::exists(dir + "cones/im2.png")) {
     MESSAGE("skipped: " << dir << " is absent");
@@ -118,46 +118,62 @@ TEST_CASE("block_match on the Middlebury pairs: cv::StereoBM's error or less, sa
   };
   const Pair pairs[] = {{"cones", "cones/im2.png", "cones/im6.png", "cones/disp2.pgm", 4, 0, 64},
                         {"aloe", "aloe/aloeL.jpg", "aloe/aloeR.jpg", "aloe/aloeGT.png", 1, 32, 192}};
-  for (const Pair& pair : pairs)
-    for (int block : {9, 15})
-      for (auto prefilter : {mxr::stereo::Prefilter::XSobel, mxr::stereo::Prefilter::NormalizedResponse}) {
-      const cv::Mat left = cv::imread(dir + pair.left, cv::IMREAD_GRAYSCALE);
-      const cv::Mat right = cv::imread(dir + pair.right, cv::IMREAD_GRAYSCALE);
-      const cv::Mat truth = read_truth(dir + pair.truth, pair.scale);
-      REQUIRE(!left.empty());
-      mxr::stereo::BlockMatchParams p;
-      p.num_disparities = pair.num_disparities;
-      p.min_disparity = pair.min_disparity;
-      p.block_size = block;
-      p.prefilter = prefilter;
-      cv::Mat mine;
-      mxr::stereo::BlockMatcher(p).compute(left, right, mine);
-      auto bm = cv::StereoBM::create(p.num_disparities, block);
-      bm->setMinDisparity(p.min_disparity);
-      bm->setPreFilterType(prefilter == mxr::stereo::Prefilter::XSobel
-                               ? cv::StereoBM::PREFILTER_XSOBEL
-                               : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
-      bm->setTextureThreshold(p.texture_threshold);
-      bm->setUniquenessRatio(p.uniqueness_ratio);
-      cv::Mat fixed, theirs;
-      bm->compute(left, right, fixed);
-      fixed.convertTo(theirs, CV_32F, 1.0 / 16);
-      theirs.setTo(kNaN, fixed <= (p.min_disparity - 1) * 16);
-      const auto a = mxr::disparity_scores(mxr::count_disparity(mine, truth));
-      const auto b = mxr::disparity_scores(mxr::count_disparity(theirs, truth));
-      const char* pf = prefilter == mxr::stereo::Prefilter::XSobel ? "xsobel" : "normalized_response";
-      MESSAGE(std::string(pair.name) << " " << block << "x" << block << " " << std::string(pf) << ": mxr bad-1 " << a.bad[0] << " bad-2 "
-                        << a.bad[1] << " density " << a.density << " | StereoBM bad-1 " << b.bad[0]
-                        << " bad-2 " << b.bad[1] << " density " << b.density);
-      CAPTURE(std::string(pair.name));
-      CAPTURE(std::string(pf));
-      CAPTURE(block);
-      // xsobel: at most StereoBM's error. normalized_response: mxr's prefilter is its own
-      // (not StereoBM's), measured within half a point of it.
-      const double slack = prefilter == mxr::stereo::Prefilter::XSobel ? 0 : 0.5;
-      CHECK(a.bad[0] <= b.bad[0] + slack);
-      CHECK(a.bad[1] <= b.bad[1] + slack);
-    }
+  for (const Pair& pair : pairs) {
+    const cv::Mat left = cv::imread(dir + pair.left, cv::IMREAD_GRAYSCALE);
+    const cv::Mat right = cv::imread(dir + pair.right, cv::IMREAD_GRAYSCALE);
+    const cv::Mat truth = read_truth(dir + pair.truth, pair.scale);
+    REQUIRE(!left.empty());
+    // The defaults, and the postfilters as people configure them (uniqueness 10, speckle
+    // window 100 within 2 px, left-right check 1 px).
+    for (bool postfilters : {false, true})
+      for (int block : {9, 15})
+        for (auto prefilter : {mxr::stereo::Prefilter::XSobel, mxr::stereo::Prefilter::NormalizedResponse}) {
+          mxr::stereo::BlockMatchParams p;
+          p.num_disparities = pair.num_disparities;
+          p.min_disparity = pair.min_disparity;
+          p.block_size = block;
+          p.prefilter = prefilter;
+          if (postfilters) {
+            p.uniqueness_ratio = 10;
+            p.speckle_window = 100;
+            p.speckle_range = 2;
+            p.lr_check = 1;
+          }
+          cv::Mat mine;
+          mxr::stereo::BlockMatcher(p).compute(left, right, mine);
+          auto bm = cv::StereoBM::create(p.num_disparities, block);
+          bm->setMinDisparity(p.min_disparity);
+          bm->setPreFilterType(prefilter == mxr::stereo::Prefilter::XSobel
+                                   ? cv::StereoBM::PREFILTER_XSOBEL
+                                   : cv::StereoBM::PREFILTER_NORMALIZED_RESPONSE);
+          bm->setTextureThreshold(p.texture_threshold);
+          bm->setUniquenessRatio(p.uniqueness_ratio);
+          bm->setSpeckleWindowSize(p.speckle_window);
+          bm->setSpeckleRange(16 * p.speckle_range);
+          bm->setDisp12MaxDiff(p.lr_check);
+          cv::Mat fixed, theirs;
+          bm->compute(left, right, fixed);
+          fixed.convertTo(theirs, CV_32F, 1.0 / 16);
+          theirs.setTo(kNaN, fixed <= (p.min_disparity - 1) * 16);
+          const auto a = mxr::disparity_scores(mxr::count_disparity(mine, truth));
+          const auto b = mxr::disparity_scores(mxr::count_disparity(theirs, truth));
+          const char* pf = prefilter == mxr::stereo::Prefilter::XSobel ? "xsobel" : "normalized_response";
+          MESSAGE(std::string(pair.name) << " " << block << "x" << block << " " << std::string(pf)
+                                         << std::string(postfilters ? " postfilters" : "") << ": mxr bad-1 " << a.bad[0]
+                                         << " bad-2 " << a.bad[1] << " density " << a.density
+                                         << " | StereoBM bad-1 " << b.bad[0] << " bad-2 " << b.bad[1]
+                                         << " density " << b.density);
+          CAPTURE(std::string(pair.name));
+          CAPTURE(std::string(pf));
+          CAPTURE(block);
+          CAPTURE(postfilters);
+          // xsobel: at most StereoBM's error. normalized_response: mxr's prefilter is its own
+          // (not StereoBM's), measured within half a point of it.
+          const double slack = prefilter == mxr::stereo::Prefilter::XSobel ? 0 : 0.5;
+          CHECK(a.bad[0] <= b.bad[0] + slack);
+          CHECK(a.bad[1] <= b.bad[1] + slack);
+        }
+  }
 }
 
 TEST_CASE("sgm on the Middlebury pairs: within 1.5x of Hirschmueller's SGM on Cones, better than cv::StereoSGBM") {
