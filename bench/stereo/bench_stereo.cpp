@@ -7,8 +7,8 @@
 //   build-stereo/bin/bench_stereo --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
-#include <opencv2/calib3d.hpp>
 #include <filesystem>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
