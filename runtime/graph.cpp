@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cctype>
-#include <functional>
 #include <optional>
 #include <tuple>
 #include <filesystem>
@@ -70,12 +69,28 @@ std::size_t distance(const std::string& a, const std::string& b) {
 std::string hint(const std::string& got, const std::vector<std::string>& known) {
   std::string best;
   std::size_t best_d = 3;  // only close matches
-  for (const auto& k : known)
+  for (const auto& k : known) {
+    // The distance is at least the difference in length: skip the quadratic work then.
+    const std::size_t gap = got.size() > k.size() ? got.size() - k.size() : k.size() - got.size();
+    if (gap >= best_d) continue;
     if (std::size_t d = distance(got, k); d < best_d) best_d = d, best = k;
+  }
   if (!best.empty()) return " (did you mean '" + best + "'?)";
+  constexpr std::size_t kListed = 12;  // a graph of thousands of nodes lists a few ids
   std::string list;
-  for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+  for (std::size_t i = 0; i < known.size() && i < kListed; ++i) list += (list.empty() ? "" : ", ") + known[i];
+  if (known.size() > kListed) list += ", ... (" + std::to_string(known.size()) + " in all)";
   return known.empty() ? "" : " (expected one of: " + list + ")";
+}
+
+// As the JSON library defines it: --set values come from the command line as bytes.
+bool valid_utf8(const std::string& s) {
+  try {
+    (void)json(s).dump();
+    return true;
+  } catch (const json::type_error&) {
+    return false;
+  }
 }
 
 std::string type_of(const json& v) {
@@ -92,13 +107,11 @@ std::string type_of(const json& v) {
 GraphError::GraphError(std::vector<std::string> messages, std::vector<GraphProblem> problems)
     : Error(join_messages(messages)), messages_(std::move(messages)), problems_(std::move(problems)) {}
 
-GraphError json_syntax_error(const json::parse_error& e, std::string_view text, const std::string& file) {
-  // e.byte is 1-based: the byte the parser stopped at.
-  TextPos p = position_of(text, e.byte == 0 ? 0 : e.byte - 1);
-  std::string what = e.what();
-  if (auto cut = what.find("parse error"); cut != std::string::npos) what = what.substr(cut);
-  return GraphError({file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col) + ": " + what},
-                    {{"", "", p.line, p.col, what}});
+GraphError json_syntax_error(const JsonSyntaxError& e, std::string_view text, const std::string& file) {
+  TextPos p = position_of(text, e.offset);
+  return GraphError({file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col) + ": " +
+                     (e.pointer.empty() ? "/" : e.pointer) + ": " + e.message},
+                    {{e.pointer, "", p.line, p.col, e.message}});
 }
 
 Params validate_params(const NodeSpec& spec, const json& given, const std::string& pointer,
@@ -160,12 +173,14 @@ class Loader {
   }
 
   Graph load(const std::vector<std::string>& overrides) {
-    try {
-      graph_.document = json::parse(text_.begin(), text_.end());
-    } catch (const json::parse_error& e) {
-      throw json_syntax_error(e, text_, graph_.file);
-    }
+    JsonSyntaxError error;
+    std::optional<json> doc = parse_json(text_, error);
+    if (!doc) throw json_syntax_error(error, text_, graph_.file);
+    graph_.document = std::move(*doc);
     positions_.emplace(text_);
+    for (const auto& d : positions_->duplicates())
+      key_problem(d.pointer, "key written twice (first at " + std::to_string(d.first.line) + ":" +
+                                 std::to_string(d.first.col) + "); JSON keeps only the last");
     apply_overrides(overrides);
     check();
     if (!problems_.empty() || !override_errors_.empty()) {
@@ -195,9 +210,13 @@ class Loader {
         override_errors_.push_back("--set " + o + ": expected ID.PARAM=VALUE");
         continue;
       }
+      if (!valid_utf8(o)) {
+        override_errors_.push_back("--set " + show_json(json(o)) + ": not valid UTF-8");
+        continue;
+      }
       std::string id = o.substr(0, dot), param = o.substr(dot + 1, eq - dot - 1), text = o.substr(eq + 1);
-      json value = json::parse(text, nullptr, false);
-      if (value.is_discarded()) value = text;
+      JsonSyntaxError not_json;
+      json value = parse_json(text, not_json).value_or(json(text));
       bool found = false;
       if (doc.is_object() && doc.contains("nodes") && doc["nodes"].is_array()) {
         for (std::size_t i = 0; i < doc["nodes"].size(); ++i) {
@@ -224,9 +243,9 @@ class Loader {
       if (std::find(top.begin(), top.end(), key) == top.end())
         key_problem("/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, top));
     if (doc.value("format", json()) != json("mxr.graph"))
-      problem("/format", "expected \"mxr.graph\", got " + (doc.contains("format") ? doc["format"].dump() : std::string("nothing")));
+      problem("/format", "expected \"mxr.graph\", got " + (doc.contains("format") ? show_json(doc["format"]) : std::string("nothing")));
     if (doc.value("version", json()) != json(1))
-      problem("/version", "expected version 1, got " + (doc.contains("version") ? doc["version"].dump() : std::string("nothing")));
+      problem("/version", "expected version 1, got " + (doc.contains("version") ? show_json(doc["version"]) : std::string("nothing")));
     for (const char* key : {"name", "doc"})
       if (doc.contains(key) && !doc[key].is_string()) problem(std::string("/") + key, "expected a string, got " + type_of(doc[key]));
       else if (doc.contains(key)) (key[0] == 'n' ? graph_.name : graph_.doc) = doc[key].get<std::string>();
@@ -254,12 +273,12 @@ class Loader {
           }
           for (const auto& [key, v] : p.items()) {
             if (key == "threads") {
-              if (!v.is_number_integer() || v.get<int>() < 1)
-                problem(ptr + "/threads", "expected an integer >= 1, got " + v.dump());
+              if (auto n = json_int(v, 1, kMaxThreads))
+                spec.threads = *n;
               else
-                spec.threads = v.get<int>();
+                problem(ptr + "/threads", "expected an integer in [1, " + std::to_string(kMaxThreads) + "], got " + show_json(v));
             } else if (key == "main_thread") {
-              if (!v.is_boolean()) problem(ptr + "/main_thread", "expected a boolean, got " + v.dump());
+              if (!v.is_boolean()) problem(ptr + "/main_thread", "expected a boolean, got " + show_json(v));
               else spec.main_thread = v.get<bool>();
             } else if (key != "doc") {
               key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"threads", "main_thread", "doc"}));
@@ -314,6 +333,7 @@ class Loader {
         problem(ptr, "a node needs a non-empty string 'id'", "", tname);
       } else {
         id = n["id"].get<std::string>();
+        declared_ids_.insert(id);
         bool ok = std::all_of(id.begin(), id.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'; });
         if (!ok) problem(ptr + "/id", "node ids use letters, digits, '_' and '-' (got \"" + id + "\")", id, tname);
         if (auto it = seen.find(id); it != seen.end()) {
@@ -338,7 +358,7 @@ class Loader {
         std::vector<std::string> names;
         for (const auto& ps : graph_.partitions) names.push_back(ps.name);
         if (idx < 0)
-          problem(ptr + "/partition", "unknown partition " + p.dump() + hint(p.is_string() ? p.get<std::string>() : "", names), id, tname);
+          problem(ptr + "/partition", "unknown partition " + show_json(p) + hint(p.is_string() ? p.get<std::string>() : "", names), id, tname);
         inst.partition = idx;
       } else {
         inst.partition = default_partition();
@@ -346,7 +366,7 @@ class Loader {
       if (n.contains("on_error")) {
         const json& e = n["on_error"];
         if (e == json("skip")) inst.on_error = OnError::Skip;
-        else if (e != json("stop")) problem(ptr + "/on_error", "expected \"stop\" or \"skip\", got " + e.dump(), id, tname);
+        else if (e != json("stop")) problem(ptr + "/on_error", "expected \"stop\" or \"skip\", got " + show_json(e), id, tname);
       }
       if (inst.type) {
         std::vector<Diagnostic> ps;
@@ -355,7 +375,11 @@ class Loader {
         for (auto& d : ps) problems_.push_back({d.pointer, id, tname, d.message, d.at_key});
       }
       // A node that cannot be built is left out, so that it causes no further errors.
-      if (inst.type && !id.empty() && !duplicate && inst.partition >= 0) graph_.nodes.push_back(std::move(inst));
+      if (inst.type && !id.empty() && !duplicate && inst.partition >= 0) {
+        node_index_[id] = static_cast<int>(graph_.nodes.size());
+        node_ids_.push_back(id);
+        graph_.nodes.push_back(std::move(inst));
+      }
     }
   }
 
@@ -380,15 +404,13 @@ class Loader {
       return {};
     }
     std::string id = s.substr(0, dot), port = s.substr(dot + 1);
-    int node = graph_.find_node(id);
-    if (node < 0) {
-      std::vector<std::string> ids;
-      for (const auto& n : graph_.nodes) ids.push_back(n.id);
-      bool declared = false;
-      for (const auto& n : graph_.document["nodes"]) declared = declared || (n.is_object() && n.value("id", json()) == json(id));
-      if (!declared) problem(ptr, "unknown node '" + id + "'" + hint(id, ids));
+    auto found = node_index_.find(id);
+    if (found == node_index_.end()) {
+      // A node declared but left out has had its own error already.
+      if (!declared_ids_.count(id)) problem(ptr, "unknown node '" + id + "'" + hint(id, node_ids_));
       return {};
     }
+    const int node = found->second;
     const NodeSpec& spec = graph_.nodes[node].type->spec;
     const auto& ports = output ? spec.outputs : spec.inputs;
     for (std::size_t i = 0; i < ports.size(); ++i)
@@ -436,13 +458,13 @@ class Loader {
     }
     for (const auto& [key, v] : q.items()) {
       if (key == "capacity") {
-        if (!v.is_number_integer() || v.get<int>() < 1) problem(ptr + "/capacity", "expected an integer >= 1, got " + v.dump());
-        else spec.capacity = v.get<int>();
+        if (auto n = json_int(v, 1, kMaxQueueCapacity)) spec.capacity = *n;
+        else problem(ptr + "/capacity", "expected an integer in [1, " + std::to_string(kMaxQueueCapacity) + "], got " + show_json(v));
       } else if (key == "policy") {
         if (v == json("block")) spec.policy = QueuePolicy::Block;
         else if (v == json("drop_oldest")) spec.policy = QueuePolicy::DropOldest;
         else if (v == json("latest")) spec.policy = QueuePolicy::Latest;
-        else problem(ptr + "/policy", "expected one of [block, drop_oldest, latest], got " + v.dump());
+        else problem(ptr + "/policy", "expected one of [block, drop_oldest, latest], got " + show_json(v));
       } else {
         key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, {"capacity", "policy"}));
       }
@@ -510,28 +532,36 @@ class Loader {
     std::vector<std::vector<int>> next(n);
     for (const EdgeSpec& e : graph_.edges)
       if (!graph_.nodes[e.from.node].type->spec.delay) next[e.from.node].push_back(e.to.node);
-    std::vector<int> state(n, 0), stack;  // 0 new, 1 on stack, 2 done
+    // Depth first without recursion, so that a long chain cannot overflow the stack: `path`
+    // holds the nodes being visited, each with the index of its next successor to try.
+    std::vector<int> state(n, 0);  // 0 new, 1 on the path, 2 done
+    std::vector<std::pair<int, std::size_t>> path;
     std::set<std::string> reported;
-    std::function<void(int)> visit = [&](int v) {
-      state[v] = 1;
-      stack.push_back(v);
-      for (int w : next[v]) {
+    for (std::size_t root = 0; root < n; ++root) {
+      if (state[root] != 0) continue;
+      state[root] = 1;
+      path.push_back({static_cast<int>(root), 0});
+      while (!path.empty()) {
+        const int v = path.back().first;
+        if (path.back().second == next[v].size()) {
+          state[v] = 2;
+          path.pop_back();
+          continue;
+        }
+        const int w = next[v][path.back().second++];
         if (state[w] == 1) {
           std::string cycle;
-          auto it = std::find(stack.begin(), stack.end(), w);
-          for (; it != stack.end(); ++it) cycle += graph_.nodes[*it].id + " -> ";
+          auto it = std::find_if(path.begin(), path.end(), [w](const auto& p) { return p.first == w; });
+          for (; it != path.end(); ++it) cycle += graph_.nodes[it->first].id + " -> ";
           cycle += graph_.nodes[w].id;
           if (reported.insert(cycle).second)
             node_problem(w, graph_.nodes[w].pointer, "cycle " + cycle + " has no util.delay in it");
         } else if (state[w] == 0) {
-          visit(w);
+          state[w] = 1;
+          path.push_back({w, 0});
         }
       }
-      stack.pop_back();
-      state[v] = 2;
-    };
-    for (std::size_t v = 0; v < n; ++v)
-      if (state[v] == 0) visit(static_cast<int>(v));
+    }
   }
 
   TextPos position(const Diagnostic& d) const {
@@ -573,6 +603,9 @@ class Loader {
   std::vector<std::string> override_errors_;
   std::map<std::string, std::string> overridden_;  // pointer -> the --set that wrote it
   std::map<std::size_t, std::set<std::string>> set_params_;  // node index -> params given by --set
+  std::set<std::string> declared_ids_;  // every string id in /nodes, built or not
+  std::map<std::string, int> node_index_;  // id -> index in graph_.nodes
+  std::vector<std::string> node_ids_;      // graph_.nodes' ids, for hints
   int main_partition_ = -1;
   std::string base_dir_;  // input paths in the file are relative to its folder
 };

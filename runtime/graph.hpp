@@ -17,6 +17,10 @@ enum class QueuePolicy { Block, DropOldest, Latest };
 const char* to_string(QueuePolicy policy);
 
 inline constexpr int kDefaultQueueCapacity = 4;
+// The most a graph file may ask for: a queue's slots are allocated when the run starts,
+// and a pool starts all its threads.
+inline constexpr int kMaxQueueCapacity = 1 << 16;
+inline constexpr int kMaxThreads = 1024;
 
 struct QueueSpec {
   int capacity = kDefaultQueueCapacity;
@@ -88,8 +92,10 @@ class GraphError : public Error {
   std::vector<GraphProblem> problems_;
 };
 
-// A text that is not JSON, located at the byte the parser stopped at.
-GraphError json_syntax_error(const json::parse_error& e, std::string_view text, const std::string& file);
+// A text that parse_json refused (not JSON, a number beyond double range, nested too
+// deep), located where it went wrong, with the pointer of the value being read.
+struct JsonSyntaxError;
+GraphError json_syntax_error(const JsonSyntaxError& e, std::string_view text, const std::string& file);
 
 // Overrides are "id.param=value": the value is parsed as JSON when it parses, else taken
 // as a string; it goes through the same checks as the file's own params.

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "runtime/graph.hpp"
+#include "runtime/json_pos.hpp"
 
 namespace mxr {
 
@@ -93,13 +94,10 @@ std::string format_graph(const json& document) {
 }
 
 std::string format_graph_text(std::string_view text, const std::string& file) {
-  json document;
-  try {
-    document = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
-    throw json_syntax_error(e, text, file);
-  }
-  return format_graph(document);
+  JsonSyntaxError error;
+  const std::optional<json> document = parse_json(text, error);
+  if (!document) throw json_syntax_error(error, text, file);
+  return format_graph(*document);
 }
 
 }  // namespace mxr

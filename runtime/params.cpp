@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <sstream>
 
+#include "runtime/json_pos.hpp"
+
 namespace mxr {
 
 const char* to_string(ParamKind kind) {
@@ -25,20 +27,28 @@ const char* to_string(ParamKind kind) {
 namespace {
 
 std::string kind_of(const json& v) {
-  if (v.is_number_integer()) return "integer " + v.dump();
-  if (v.is_number()) return "number " + v.dump();
-  if (v.is_boolean()) return "boolean " + v.dump();
-  if (v.is_string()) return "string " + v.dump();
+  if (v.is_number_integer()) return "integer " + show_json(v);
+  if (v.is_number()) return "number " + show_json(v);
+  if (v.is_boolean()) return "boolean " + show_json(v);
+  if (v.is_string()) return "string " + show_json(v);
   if (v.is_array()) return "array";
   if (v.is_object()) return "object";
   return "null";
 }
 
-// Integers may be written as 3.0; 3.5 is not an integer.
+// Integers may be written as 3.0; 3.5 is not an integer. Params read integers through a
+// double, so only those a double holds exactly (|n| <= 2^53) are integers here.
+constexpr double kExact = 9007199254740992.0;  // 2^53
+
 bool is_integer(const json& v) {
-  if (v.is_number_integer()) return true;
-  return v.is_number_float() && std::isfinite(v.get<double>()) &&
-         v.get<double>() == std::floor(v.get<double>());
+  if (!v.is_number()) return false;
+  const double x = v.get<double>();
+  return std::abs(x) <= kExact && (v.is_number_integer() || x == std::floor(x));
+}
+
+std::string expected_integer(const json& v) {
+  const bool huge = v.is_number() && std::abs(v.get<double>()) > kExact;
+  return std::string(huge ? "expected an integer in [-2^53, 2^53]" : "expected an integer") + ", got " + kind_of(v);
 }
 
 std::string format_number(double x) {
@@ -60,7 +70,7 @@ std::string ParamSpec::validate(const json& v) const {
   std::string err;
   switch (kind) {
     case ParamKind::Int:
-      if (!is_integer(v)) return "expected an integer, got " + kind_of(v);
+      if (!is_integer(v)) return expected_integer(v);
       err = in_range(v.get<double>());
       break;
     case ParamKind::Float:
@@ -81,7 +91,7 @@ std::string ParamSpec::validate(const json& v) const {
       if (!v.is_string()) return "expected one of [" + list + "], got " + kind_of(v);
       bool found = false;
       for (const auto& c : choices) found = found || v.get<std::string>() == c;
-      if (!found) return "expected one of [" + list + "], got " + v.dump();
+      if (!found) return "expected one of [" + list + "], got " + show_json(v);
       break;
     }
     case ParamKind::IntArray:
@@ -89,8 +99,8 @@ std::string ParamSpec::validate(const json& v) const {
       bool ints = kind == ParamKind::IntArray;
       if (!v.is_array()) return std::string("expected an array of ") + (ints ? "integers" : "numbers") + ", got " + kind_of(v);
       for (std::size_t i = 0; i < v.size(); ++i) {
-        if (ints ? !is_integer(v[i]) : !v[i].is_number())
-          return "element " + std::to_string(i) + ": expected " + (ints ? "an integer" : "a number") + ", got " + kind_of(v[i]);
+        if (ints && !is_integer(v[i])) return "element " + std::to_string(i) + ": " + expected_integer(v[i]);
+        if (!ints && !v[i].is_number()) return "element " + std::to_string(i) + ": expected a number, got " + kind_of(v[i]);
         if (std::string e = in_range(v[i].get<double>()); !e.empty())
           return "element " + std::to_string(i) + ": " + e;
       }

@@ -113,7 +113,7 @@ TEST_CASE("format_graph_text: a text that is not JSON is an error with file:line
     FAIL("no error");
   } catch (const mxr::GraphError& e) {
     REQUIRE(e.messages().size() == 1);
-    CHECK(e.messages()[0].rfind("g.json:3:3: parse error", 0) == 0);
+    CHECK(e.messages()[0].rfind("g.json:3:3: /nodes/1: parse error", 0) == 0);
     REQUIRE(e.problems().size() == 1);
     CHECK(e.problems()[0].line == 3);
     CHECK(e.problems()[0].col == 3);
@@ -170,7 +170,7 @@ TEST_CASE("graphrun fmt: rewrites in place, --check names what is not canonical 
 
   Run broken = graphrun("fmt " + bad.string(), dir);
   CHECK(broken.code == 2);
-  CHECK(broken.err.rfind(bad.string() + ":2:1: parse error", 0) == 0);
+  CHECK(broken.err.rfind(bad.string() + ":2:1: /format: parse error", 0) == 0);
   CHECK(read(bad) == "{\"format\": \n");
 
   Run piped = graphrun("fmt - < " + f.string() + " > " + (dir / "out.json").string(), dir);

@@ -208,7 +208,7 @@ TEST_CASE("serve: GET /api/graph is the file as on disk; PUT writes it back in t
   auto bad = c.Put("/api/graph", s.with_token(), "{\"nodes\": [1,]}", "application/json");
   REQUIRE(bad);
   CHECK(bad->status == 400);
-  CHECK(body(bad)["error"].get<std::string>().find("hand_ar.json:1:14: parse error") == 0);
+  CHECK(body(bad)["error"].get<std::string>().find("hand_ar.json:1:14: /nodes/1: parse error") == 0);
   CHECK(body(bad)["errors"][0]["line"] == 1);
   CHECK(read(s.file()) == mxr::format_graph(doc));
 }

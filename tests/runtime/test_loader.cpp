@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "runtime/graph.hpp"
+#include "runtime/json_pos.hpp"
 #include "tests/runtime/test_nodes.hpp"
 
 using namespace mxr;
@@ -50,9 +51,9 @@ TEST_CASE("a valid graph loads, with defaults filled in") {
   CHECK(g.edges[0].type == "int");
 }
 
-TEST_CASE("JSON syntax errors give line and column") {
+TEST_CASE("JSON syntax errors give line, column and the pointer of the value being read") {
   std::string msg = one_problem("{\"format\": \"mxr.graph\",\n  \"nodes\": [,]}");
-  CHECK(msg.rfind("g.json:2:13: parse error", 0) == 0);
+  CHECK(msg.rfind("g.json:2:13: /nodes/0: parse error", 0) == 0);
 }
 
 TEST_CASE("format and version are checked") {
@@ -157,9 +158,9 @@ TEST_CASE("partitions: at most one main thread, and queues: policy and capacity"
 "edges": [{"from": "a.value", "to": "b.in", "queue": {"policy": "lifo", "capacity": 0}}]})");
   REQUIRE(p.size() == 4);
   CHECK(p[0] == "g.json:2:67: /partitions/m2/main_thread: at most one main-thread partition (already: 'm1')");
-  CHECK(p[1] == "g.json:2:94: /partitions/pool/threads: expected an integer >= 1, got 0");
+  CHECK(p[1] == "g.json:2:94: /partitions/pool/threads: expected an integer in [1, 1024], got 0");
   CHECK(p[2] == "g.json:4:65: /edges/0/queue/policy: expected one of [block, drop_oldest, latest], got \"lifo\"");
-  CHECK(p[3] == "g.json:4:85: /edges/0/queue/capacity: expected an integer >= 1, got 0");
+  CHECK(p[3] == "g.json:4:85: /edges/0/queue/capacity: expected an integer in [1, 65536], got 0");
 }
 
 TEST_CASE("five mistakes in one file: all five reported, in file order") {
@@ -201,4 +202,101 @@ TEST_CASE("outputs typed by a param: source.images format") {
 
 TEST_CASE("a missing graph file is an error naming it") {
   CHECK_THROWS_WITH_AS(load_graph_file("no/such.json", test_registry()), "no/such.json: cannot open graph file", GraphError);
+}
+
+// Files that crashed or fooled the loader (issue 11, found by mutating graphs/*.json): each
+// is now an error with a place, never a crash or a library's own message.
+
+TEST_CASE("an edge to a non-string with no nodes at all is two errors, not a crash") {
+  // The loader used to look the node up with operator[], which inserted "nodes" into the
+  // document and moved the edges under it (ordered_json keeps members in a vector).
+  auto p = problems(R"({"format": "mxr.graph", "version": 1,
+"edges": [{"from": "src.value", "to": true}]})");
+  REQUIRE(p.size() == 3);
+  CHECK(p[0] == "g.json:1:1: /: missing key 'nodes'");
+  CHECK(p[1] == "g.json:2:20: /edges/0/from: unknown node 'src'");
+  CHECK(p[2] == "g.json:2:39: /edges/0/to: expected \"node.port\", got a boolean");
+}
+
+TEST_CASE("a number beyond double range is an error at the number") {
+  CHECK(one_problem("{\"format\": \"mxr.graph\",\n  \"version\": 628.11e30858}") ==
+        "g.json:2:14: /version: number out of range: 628.11e30858 (beyond double range)");
+  std::string digits(400, '9');
+  CHECK(one_problem("[1, " + digits + "]") ==
+        "g.json:1:5: /1: number out of range: " + digits.substr(0, 40) + "... (beyond double range)");
+}
+
+TEST_CASE("nesting deeper than kMaxJsonDepth is an error where it gets too deep") {
+  // nlohmann parses any depth, but copying, comparing and printing the value recurse.
+  const int deep = 100000;
+  std::string text = R"({"format": "mxr.graph", "version": 1, "nodes": [], "ui": )" +
+                     std::string(deep, '[') + std::string(deep, ']') + "}";
+  std::string pointer = "/ui";
+  for (int i = 2; i < kMaxJsonDepth + 1; ++i) pointer += "/0";
+  CHECK(one_problem(text) == "g.json:1:" + std::to_string(57 + kMaxJsonDepth) + ": " + pointer +
+                                 ": nested deeper than 100 levels");
+  std::string ok = R"({"format": "mxr.graph", "version": 1, "nodes": [], "ui": )" +
+                   std::string(kMaxJsonDepth - 1, '[') + std::string(kMaxJsonDepth - 1, ']') + "}";
+  CHECK(problems(ok).empty());
+}
+
+TEST_CASE("a key written twice is an error at the second") {
+  auto p = problems(R"({"format": "mxr.graph", "version": 1, "nodes": [
+  {"id": "src", "type": "source.counter", "params": {"count": 3, "count": 4}},
+  {"id": "out", "type": "sink.null"}],
+"edges": [{"from": "src.value", "to": "out.in", "to": "out.in"}]})");
+  REQUIRE(p.size() == 2);
+  CHECK(p[0] == "g.json:2:66: /nodes/0/params/count: key written twice (first at 2:54); JSON keeps only the last");
+  CHECK(p[1] == "g.json:4:49: /edges/0/to: key written twice (first at 4:33); JSON keeps only the last");
+}
+
+TEST_CASE("escaped keys name the members they are") {
+  // "co\u0075nt" is "count": a duplicate, and located although written with an escape.
+  auto p = problems(counter_graph(R"("count": 3, "co\u0075nt": 4, "f\u00e9": 1)"));
+  REQUIRE(p.size() == 2);
+  CHECK(p[0] == "g.json:3:66: /nodes/0/params/count: key written twice (first at 3:54); JSON keeps only the last");
+  CHECK(p[1].rfind("g.json:3:83: /nodes/0/params/f\u00e9: node 'src' (source.counter): unknown param 'f\u00e9'", 0) == 0);
+}
+
+TEST_CASE("integers a graph gives the runtime are bounded, never wrapped") {
+  // 4294967297 used to become 1 thread (get<int> wraps); capacities are allocated up front.
+  auto p = problems(R"({"format": "mxr.graph", "version": 1,
+"partitions": {"a": {"threads": 4294967297}, "b": {"threads": 18446744073709551615}},
+"nodes": [{"id": "x", "type": "source.counter", "partition": "a"}, {"id": "y", "type": "sink.null", "partition": "b"}],
+"edges": [{"from": "x.value", "to": "y.in", "queue": {"capacity": 2147483647}}]})");
+  REQUIRE(p.size() == 3);
+  CHECK(p[0] == "g.json:2:33: /partitions/a/threads: expected an integer in [1, 1024], got 4294967297");
+  CHECK(p[1] == "g.json:2:63: /partitions/b/threads: expected an integer in [1, 1024], got 18446744073709551615");
+  CHECK(p[2] == "g.json:4:67: /edges/0/queue/capacity: expected an integer in [1, 65536], got 2147483647");
+  // Int params are read through a double: beyond 2^53 they are not exact.
+  CHECK(one_problem(counter_graph(R"("count": 1e300)")) ==
+        "g.json:3:63: /nodes/0/params/count: node 'src' (source.counter): expected an integer in [-2^53, 2^53], got number 1e+300");
+  CHECK(one_problem(counter_graph(R"("count": 18446744073709551615)")) ==
+        "g.json:3:63: /nodes/0/params/count: node 'src' (source.counter): expected an integer in [-2^53, 2^53], got integer 18446744073709551615");
+  CHECK(problems(counter_graph(R"("count": 9007199254740992)")).empty());
+}
+
+TEST_CASE("--set values that are not UTF-8 or nest too deep") {
+  auto p = problems(counter_graph(""), {"src.count=\xff", "src.fps=" + std::string(1000, '[')});
+  REQUIRE(p.size() == 2);
+  CHECK(p[0] == "--set \"src.count=\xef\xbf\xbd\": not valid UTF-8");  // U+FFFD for the bad byte
+  // Not JSON, so a string: the param check says what it got, in a few bytes.
+  CHECK(p[1] == "--set src.fps=" + std::string(1000, '[') +
+                    ": /nodes/0/params/fps: node 'src' (source.counter): expected a number, got string \"" +
+                    std::string(79, '[') + "...");
+}
+
+TEST_CASE("a chain of many nodes is checked without deep recursion") {
+  std::string nodes = R"({"id": "n0", "type": "source.counter"})", edges;
+  const int n = 20000;
+  for (int i = 1; i < n; ++i) {
+    nodes += R"(, {"id": "n)" + std::to_string(i) + R"(", "type": "util.passthrough"})";
+    edges += std::string(i > 1 ? ", " : "") + R"({"from": "n)" + std::to_string(i - 1) + R"(.)" +
+             (i == 1 ? "value" : "out") + R"(", "to": "n)" + std::to_string(i) + R"(.in"})";
+  }
+  Graph g = load_graph_text(R"({"format": "mxr.graph", "version": 1, "nodes": [)" + nodes +
+                                R"(], "edges": [)" + edges + "]}",
+                            "g.json", test_registry());
+  CHECK(g.nodes.size() == n);
+  CHECK(g.edges.size() == n - 1);
 }
