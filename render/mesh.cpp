@@ -1,6 +1,8 @@
 #include "render/mesh.hpp"
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <glm/gtc/constants.hpp>
 #include <tiny_obj_loader.h>
 
@@ -97,42 +99,76 @@ MeshData make_axes() {
   return m;
 }
 
-MeshData load_obj(const std::string& path) {
+MeshData parse_obj(const std::string& text, const std::string& name) {
+  // No triangulation in tinyobjloader: its triangulation reads vertices at the face's
+  // indices before checking them (a heap overread on a hostile file). Faces are checked
+  // here, then split as fans from their first corner (exact for the convex faces OBJ
+  // exporters write). An empty .mtl text: a `mtllib` line opens no other file.
   tinyobj::ObjReaderConfig config;
-  config.triangulate = true;
+  config.triangulate = false;
+  config.vertex_color = false;
   tinyobj::ObjReader reader;
-  if (!reader.ParseFromFile(path, config))
-    throw Error("mesh \"" + path + "\": " +
-                (reader.Error().empty() ? std::string("cannot be read") : reader.Error()));
+  if (!reader.ParseFromString(text, "", config))
+    throw Error("mesh \"" + name + "\": " +
+                (reader.Error().empty() ? std::string("cannot be parsed") : reader.Error()));
   const auto& attrib = reader.GetAttrib();
+  const auto nv = static_cast<int>(attrib.vertices.size() / 3), nn = static_cast<int>(attrib.normals.size() / 3);
+  for (const float x : attrib.vertices)
+    if (!std::isfinite(x)) throw Error("mesh \"" + name + "\": a vertex coordinate is not a finite number");
+  for (const float x : attrib.normals)
+    if (!std::isfinite(x)) throw Error("mesh \"" + name + "\": a normal is not a finite number");
+  auto corner = [&](const tinyobj::index_t& ix, std::size_t face) -> Vertex {
+    const auto where = [&] { return "mesh \"" + name + "\": face " + std::to_string(face + 1) + " refers to "; };
+    if (ix.vertex_index < 0 || ix.vertex_index >= nv)
+      throw Error(where() + "vertex " + std::to_string(ix.vertex_index + 1) + ", but the file has " + std::to_string(nv));
+    if (ix.normal_index >= nn)  // -1: none given
+      throw Error(where() + "normal " + std::to_string(ix.normal_index + 1) + ", but the file has " + std::to_string(nn));
+    const float* p = &attrib.vertices[3 * static_cast<std::size_t>(ix.vertex_index)];
+    Vertex v{{p[0], p[1], p[2]}, glm::vec3(0.0f), kWhite};
+    if (ix.normal_index >= 0) {
+      const float* n = &attrib.normals[3 * static_cast<std::size_t>(ix.normal_index)];
+      v.normal = {n[0], n[1], n[2]};
+    }
+    return v;
+  };
   MeshData m;
+  std::size_t faces = 0;
   for (const auto& shape : reader.GetShapes()) {
     const auto& idx = shape.mesh.indices;
-    for (std::size_t i = 0; i + 2 < idx.size(); i += 3) {
-      glm::vec3 p[3], n[3] = {glm::vec3(0.0f), glm::vec3(0.0f), glm::vec3(0.0f)};
-      bool has_normals = true;
-      for (int k = 0; k < 3; ++k) {
-        const auto& ix = idx[i + k];
-        p[k] = {attrib.vertices[3 * ix.vertex_index], attrib.vertices[3 * ix.vertex_index + 1],
-                attrib.vertices[3 * ix.vertex_index + 2]};
-        if (ix.normal_index < 0) {
-          has_normals = false;
-        } else {
-          n[k] = {attrib.normals[3 * ix.normal_index], attrib.normals[3 * ix.normal_index + 1],
-                  attrib.normals[3 * ix.normal_index + 2]};
+    std::size_t first = 0;
+    for (const unsigned char count : shape.mesh.num_face_vertices) {
+      // tinyobjloader counts a face's corners in a byte: more than 255 wrap.
+      if (count < 3 || first + count > idx.size())
+        throw Error("mesh \"" + name + "\": face " + std::to_string(faces + 1) + " has more than 255 corners");
+      for (std::size_t k = 1; k + 1 < count; ++k) {
+        const Vertex a = corner(idx[first], faces), b = corner(idx[first + k], faces),
+                     c = corner(idx[first + k + 1], faces);
+        const bool normals = idx[first].normal_index >= 0 && idx[first + k].normal_index >= 0 &&
+                             idx[first + k + 1].normal_index >= 0;
+        if (!normals) {
+          add_triangle(m, a.position, b.position, c.position, kWhite);
+          continue;
         }
+        const auto base = static_cast<std::uint32_t>(m.vertices.size());
+        m.vertices.insert(m.vertices.end(), {a, b, c});
+        m.indices.insert(m.indices.end(), {base, base + 1, base + 2});
       }
-      if (!has_normals) {
-        add_triangle(m, p[0], p[1], p[2], kWhite);
-        continue;
-      }
-      const auto base = static_cast<std::uint32_t>(m.vertices.size());
-      for (int k = 0; k < 3; ++k) m.vertices.push_back({p[k], n[k], kWhite});
-      m.indices.insert(m.indices.end(), {base, base + 1, base + 2});
+      first += count;
+      ++faces;
     }
+    if (first != idx.size())
+      throw Error("mesh \"" + name + "\": face " + std::to_string(faces + 1) + " has more than 255 corners");
   }
-  if (m.indices.empty()) throw Error("mesh \"" + path + "\": holds no triangles");
+  if (m.indices.empty()) throw Error("mesh \"" + name + "\": holds no triangles");
   return m;
+}
+
+MeshData load_obj(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("mesh \"" + path + "\": cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_obj(text.str(), path);
 }
 
 MeshData mesh_for(const SceneObject& object) {

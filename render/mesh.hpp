@@ -29,8 +29,11 @@ MeshData make_plane();  // 1 x 1 in z = 0, centred, normal -z (out of a marker)
 MeshData make_axes();   // x red, y green, z blue, 0..1, 0.04 thick
 
 // Reads an OBJ file (triangulated; normals computed per face where the file has none).
-// Throws mxr::Error naming the file when it cannot be read or holds no triangles.
+// Throws mxr::Error naming the file when it cannot be read, refers to a vertex or normal
+// it does not hold, or holds no triangles.
 MeshData load_obj(const std::string& path);
+// The same for OBJ text; `name` is what messages call it.
+MeshData parse_obj(const std::string& text, const std::string& name);
 
 // The mesh of an object's shape.
 MeshData mesh_for(const SceneObject& object);

@@ -2,9 +2,12 @@
 
 #include <filesystem>
 #include <glm/gtc/matrix_transform.hpp>
+#include <limits>
+#include <optional>
 #include <set>
 
 #include "runtime/error.hpp"
+#include "runtime/json_pos.hpp"
 #include "runtime/params.hpp"
 
 namespace mxr::render {
@@ -26,10 +29,10 @@ std::string shape_names() {
 
 glm::dvec3 vec3_field(const json& v, const std::string& where) {
   if (!v.is_array() || v.size() != 3)
-    throw Error(where + ": must be an array of 3 numbers (got " + v.dump() + ")");
+    throw Error(where + ": must be an array of 3 numbers (got " + show_json(v) + ")");
   glm::dvec3 out;
   for (int i = 0; i < 3; ++i) {
-    if (!v[i].is_number()) throw Error(where + ": must be an array of 3 numbers (got " + v.dump() + ")");
+    if (!v[i].is_number()) throw Error(where + ": must be an array of 3 numbers (got " + show_json(v) + ")");
     out[i] = v[i].get<double>();
   }
   return out;
@@ -39,13 +42,13 @@ glm::vec3 colour_field(const json& v, const std::string& where) {
   const glm::dvec3 c = vec3_field(v, where);
   for (int i = 0; i < 3; ++i)
     if (c[i] < 0 || c[i] > 1)
-      throw Error(where + ": colour components are RGB in 0..1 (got " + v.dump() + ")");
+      throw Error(where + ": colour components are RGB in 0..1 (got " + show_json(v) + ")");
   return glm::vec3(c);
 }
 
 SceneObject parse_object(const json& o, std::size_t index, const std::string& base_dir) {
   const std::string where = "objects[" + std::to_string(index) + "]";
-  if (!o.is_object()) throw Error(where + ": must be an object (got " + o.dump() + ")");
+  if (!o.is_object()) throw Error(where + ": must be an object (got " + show_json(o) + ")");
   for (const auto& [key, value] : o.items())
     if (!kFields.count(key)) throw Error(where + ": unknown field \"" + key + "\"");
 
@@ -78,9 +81,9 @@ SceneObject parse_object(const json& o, std::size_t index, const std::string& ba
   }
 
   if (o.contains("marker")) {
-    if (!o["marker"].is_number_integer() || o["marker"].get<int>() < 0)
-      throw Error(where + ".marker: must be a marker id >= 0 (got " + o["marker"].dump() + ")");
-    obj.marker = o["marker"].get<int>();
+    const std::optional<int> id = json_int(o["marker"], 0, std::numeric_limits<int>::max());
+    if (!id) throw Error(where + ".marker: must be a marker id >= 0 (got " + show_json(o["marker"]) + ")");
+    obj.marker = *id;
   }
   if (o.contains("offset")) obj.offset = vec3_field(o["offset"], where + ".offset");
   if (o.contains("rotation")) obj.rotation_deg = vec3_field(o["rotation"], where + ".rotation");
@@ -88,7 +91,7 @@ SceneObject parse_object(const json& o, std::size_t index, const std::string& ba
     const json& s = o["scale"];
     obj.scale = s.is_number() ? glm::dvec3(s.get<double>()) : vec3_field(s, where + ".scale");
     if (obj.scale.x <= 0 || obj.scale.y <= 0 || obj.scale.z <= 0)
-      throw Error(where + ".scale: must be > 0 (got " + s.dump() + ")");
+      throw Error(where + ".scale: must be > 0 (got " + show_json(s) + ")");
   }
   if (o.contains("colour")) obj.colour = colour_field(o["colour"], where + ".colour");
   if (o.contains("highlight")) obj.highlight = colour_field(o["highlight"], where + ".highlight");
@@ -110,7 +113,7 @@ glm::dmat4 SceneObject::local() const {
 }
 
 std::vector<SceneObject> parse_scene(const json& objects, const std::string& base_dir) {
-  if (!objects.is_array()) throw Error("objects: must be an array of objects (got " + objects.dump() + ")");
+  if (!objects.is_array()) throw Error("objects: must be an array of objects (got " + show_json(objects) + ")");
   std::vector<SceneObject> scene;
   std::set<std::string> names;
   for (std::size_t i = 0; i < objects.size(); ++i) {

@@ -2,7 +2,10 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <set>
+
+#include "runtime/json_pos.hpp"
 
 namespace mxr {
 
@@ -12,7 +15,7 @@ const std::set<std::string> kFields = {"name", "marker", "offset", "radius"};
 
 CollisionObject parse_object(const json& o, std::size_t index) {
   const std::string where = "objects[" + std::to_string(index) + "]";
-  if (!o.is_object()) throw Error(where + ": must be an object (got " + o.dump() + ")");
+  if (!o.is_object()) throw Error(where + ": must be an object (got " + show_json(o) + ")");
   for (const auto& [key, value] : o.items())
     if (!kFields.count(key)) throw Error(where + ": unknown field \"" + key + "\"");
   CollisionObject obj;
@@ -20,19 +23,19 @@ CollisionObject parse_object(const json& o, std::size_t index) {
     throw Error(where + ".name: required, a non-empty string");
   obj.name = o["name"].get<std::string>();
   if (o.contains("marker")) {
-    if (!o["marker"].is_number_integer() || o["marker"].get<int>() < 0)
-      throw Error(where + ".marker: must be a marker id >= 0 (got " + o["marker"].dump() + ")");
-    obj.marker = o["marker"].get<int>();
+    const std::optional<int> id = json_int(o["marker"], 0, std::numeric_limits<int>::max());
+    if (!id) throw Error(where + ".marker: must be a marker id >= 0 (got " + show_json(o["marker"]) + ")");
+    obj.marker = *id;
   }
   if (o.contains("offset")) {
     const json& v = o["offset"];
     if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
-      throw Error(where + ".offset: must be [x, y, z] in metres (got " + v.dump() + ")");
+      throw Error(where + ".offset: must be [x, y, z] in metres (got " + show_json(v) + ")");
     obj.offset = {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
   }
   if (!o.contains("radius") || !o["radius"].is_number() || o["radius"].get<double>() <= 0)
     throw Error(where + ".radius: required, a bounding-sphere radius > 0 in metres" +
-                (o.contains("radius") ? " (got " + o["radius"].dump() + ")" : std::string()));
+                (o.contains("radius") ? " (got " + show_json(o["radius"]) + ")" : std::string()));
   obj.radius = o["radius"].get<double>();
   return obj;
 }
@@ -40,7 +43,7 @@ CollisionObject parse_object(const json& o, std::size_t index) {
 }  // namespace
 
 std::vector<CollisionObject> parse_collision_objects(const json& objects) {
-  if (!objects.is_array()) throw Error("objects: must be an array of objects (got " + objects.dump() + ")");
+  if (!objects.is_array()) throw Error("objects: must be an array of objects (got " + show_json(objects) + ")");
   std::vector<CollisionObject> out;
   std::set<std::string> names;
   for (std::size_t i = 0; i < objects.size(); ++i) {

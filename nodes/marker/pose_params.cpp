@@ -1,36 +1,36 @@
 #include "nodes/marker/pose_params.hpp"
 
 #include <algorithm>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "nodes/marker/pose.hpp"
+#include "runtime/json_pos.hpp"
 
 namespace mxr::marker {
 
 namespace {
 
+// A marker id as a key: decimal digits, no sign, space or leading zero, so that no two keys
+// name one id.
 bool parse_id(const std::string& key, int& id) {
-  if (key.empty()) return false;
-  char* end = nullptr;
-  long v = std::strtol(key.c_str(), &end, 10);
-  if (*end != '\0' || v < 0) return false;
-  id = static_cast<int>(v);
+  if (key.empty() || key.size() > 9 || (key.size() > 1 && key[0] == '0')) return false;
+  if (!std::all_of(key.begin(), key.end(), [](char c) { return c >= '0' && c <= '9'; })) return false;
+  id = std::stoi(key);
   return true;
 }
 
 }  // namespace
 
 std::string check_tag_size(const json& v) {
-  if (v.is_number()) return v.get<double>() >= 0 ? "" : "must be >= 0 metres (got " + v.dump() + ")";
-  if (!v.is_object()) return "expected a size in metres or an object {\"<id>\": size, \"default\": size}, got " + v.dump();
+  if (v.is_number()) return v.get<double>() >= 0 ? "" : "must be >= 0 metres (got " + show_json(v) + ")";
+  if (!v.is_object()) return "expected a size in metres or an object {\"<id>\": size, \"default\": size}, got " + show_json(v);
   for (const auto& [key, size] : v.items()) {
     int id;
     if (key != "default" && !parse_id(key, id))
       return "key '" + key + "': expected a marker id (0, 1, ...) or \"default\"";
     if (!size.is_number() || size.get<double>() <= 0)
-      return "key '" + key + "': expected a size > 0 metres, got " + size.dump();
+      return "key '" + key + "': expected a size > 0 metres, got " + show_json(size);
   }
   return "";
 }

@@ -115,3 +115,26 @@ TEST_CASE("load_obj triangulates faces and fills in missing normals") {
   CHECK_THROWS_WITH_AS(load_obj(empty), doctest::Contains("holds no triangles"), mxr::Error);
   std::filesystem::remove(empty);
 }
+
+TEST_CASE("OBJ faces that refer to vertices or normals the file lacks are errors naming the face") {
+  // tinyobjloader's own triangulation read vertex 3 of a one-vertex file (heap overread).
+  CHECK_THROWS_WITH_AS(parse_obj("v 0 0 0\nf 1 2 3\n", "m.obj"),
+                       "mesh \"m.obj\": face 1 refers to vertex 2, but the file has 1", mxr::Error);
+  CHECK_THROWS_WITH_AS(parse_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//2\n", "m.obj"),
+                       "mesh \"m.obj\": face 1 refers to normal 2, but the file has 1", mxr::Error);
+  CHECK_THROWS_WITH_AS(parse_obj("v 0 0 1e39\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "m.obj"),
+                       "mesh \"m.obj\": a vertex coordinate is not a finite number", mxr::Error);
+  std::string big = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
+  for (int i = 0; i < 256; ++i) big += " " + std::to_string(1 + i % 3);
+  CHECK_THROWS_WITH_AS(parse_obj(big + "\n", "m.obj"), "mesh \"m.obj\": face 1 has more than 255 corners", mxr::Error);
+  // Relative indices and a pentagon split as a fan; a mtllib line opens no file.
+  const MeshData m = parse_obj("mtllib /etc/passwd\nv 0 0 0\nv 1 0 0\nv 2 1 0\nv 1 2 0\nv 0 1 0\nf -5 -4 -3 -2 -1\n", "m.obj");
+  CHECK(m.indices.size() == 9);
+}
+
+TEST_CASE("marker ids in objects do not wrap") {
+  // get<int>() made 4294967297 marker 1.
+  CHECK(check_scene(json::parse(R"([{"name": "a", "shape": "cube", "marker": 4294967297}])")) ==
+        "objects[0].marker: must be a marker id >= 0 (got 4294967297)");
+  CHECK(check_scene(json::parse(R"([{"name": "a", "shape": "cube", "marker": 2147483647}])")).empty());
+}
