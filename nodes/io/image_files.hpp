@@ -29,7 +29,12 @@ cv::Mat read_pfm(const std::string& path);
 void write_pfm(const std::string& path, const cv::Mat& image);
 
 // "out/%06d.png" with 12 -> "out/000012.png"; a pattern without % gets "_<n>" before its
-// extension.
+// extension. The one conversion is an integer's (d, i or u, flags 0 and -, a width); %%
+// is a percent sign. Throws mxr::Error for any other pattern with a %.
 std::string format_frame_path(const std::string& pattern, std::int64_t n);
+
+// "" when `pattern` is a frame pattern format_frame_path takes (or has no %, or is a glob
+// when `glob`), else what is wrong with it: for the pattern params' spec checks.
+std::string frame_pattern_problem(const std::string& pattern, bool glob);
 
 }  // namespace mxr

@@ -47,6 +47,7 @@ class ImageFiles : public NodeBase<ImageFiles> {
     NodeSpec s("sink.image", "Writes one image file per packet, named by its seq");
     s.input(kIn, kAnyType, "an image: image.bgr8, image.gray8, mask, disparity, depth")
         .param(kPath, "out/frame_%06d.png", "file name: a printf pattern taking the seq")
+        .check([](const json& v) { return frame_pattern_problem(v.get<std::string>(), false); })
         .param(kScale, 1.0, "float images as 16-bit PNG: stored = value * scale")
         .range(1e-6, std::nullopt);
     return s;

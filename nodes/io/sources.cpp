@@ -160,6 +160,8 @@ class FileSequence {
   std::int64_t count_ = -1;
 };
 
+std::string check_file_pattern(const json& v) { return frame_pattern_problem(v.get<std::string>(), true); }
+
 // source.images: an image sequence by glob ("dir/*.png") or printf pattern ("%06d.png").
 class Images : public NodeBase<Images> {
  public:
@@ -168,7 +170,7 @@ class Images : public NodeBase<Images> {
   static inline const Param<InputPath> kPattern{"pattern"};
   static NodeSpec spec() {
     NodeSpec s("source.images", "Image files by glob or printf pattern, in sorted order");
-    s.required(kPattern, "glob (*.png) or printf pattern (%06d.png) or one file");
+    s.required(kPattern, "glob (*.png) or printf pattern (%06d.png) or one file").check(check_file_pattern);
     Seq::declare(s);
     s.output_typed_by(kImage, Seq::kFormat, kFormatTypes, "the decoded image");
     return s;
@@ -202,7 +204,9 @@ class StereoImages : public NodeBase<StereoImages> {
   static NodeSpec spec() {
     NodeSpec s("source.stereo_images", "Left and right image files paired by index");
     s.required(kLeftFiles, "left images: glob, printf pattern or one file")
-        .required(kRightFiles, "right images: glob, printf pattern or one file");
+        .check(check_file_pattern)
+        .required(kRightFiles, "right images: glob, printf pattern or one file")
+        .check(check_file_pattern);
     Seq::declare(s);
     s.output_typed_by(kLeft, Seq::kFormat, kFormatTypes, "left image")
         .output_typed_by(kRight, Seq::kFormat, kFormatTypes, "right image");

@@ -241,3 +241,48 @@ TEST_CASE("source.synthetic_stereo: views agree with the true disparity") {
   int v = static_cast<int>(std::lround(500 * ball.centre.y / ball.centre.z + 119.5));
   CHECK(disp.at<float>(v, u) == doctest::Approx(500 * 0.06 / ball.centre.z));
 }
+
+TEST_CASE("a PFM header that claims more than the file holds is an error, before allocating") {
+  fs::path dir = scratch("pfm");
+  auto error_of = [&](const std::string& name, const std::string& bytes) {
+    std::ofstream(dir / name, std::ios::binary) << bytes;
+    try {
+      read_pfm((dir / name).string());
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string p = (dir / "huge.pfm").string();
+  CHECK(error_of("huge.pfm", "Pf\n100000 100000\n-1\n" + std::string(16, '\0')) ==
+        "'" + p + "' is truncated (PFM data shorter than 100000x100000 floats)");
+  CHECK(error_of("wide.pfm", "PF\n2147483647 2147483647\n-1\n").find("is truncated") != std::string::npos);
+  CHECK(error_of("nan.pfm", "Pf\n1 1\nnan\n" + std::string(4, '\0')).find("is not a PFM file (bad header)") != std::string::npos);
+  CHECK(error_of("overflow.pfm", "Pf\n99999999999 1\n-1\n").find("is not a PFM file (bad header)") != std::string::npos);
+  CHECK(error_of("big_endian.pfm", "Pf\n1 1\n1\n" + std::string(4, '\0')).find("big-endian") != std::string::npos);
+  CHECK(error_of("ok.pfm", std::string("Pf\n1 1\n-1\n") + std::string("\0\0\x80\x3f", 4)).empty());
+}
+
+TEST_CASE("frame patterns: one integer conversion, checked when the graph loads") {
+  CHECK(format_frame_path("out/%06d.png", 12) == "out/000012.png");
+  CHECK(format_frame_path("out/100%%_%-3i|.png", 7) == "out/100%_7  |.png");
+  CHECK(format_frame_path("out/frame.png", 3) == "out/frame_3.png");
+  // snprintf took the pattern as its format: %s read the frame number as a pointer.
+  CHECK_THROWS_WITH_AS(format_frame_path("out/%s.png", 1),
+                       "pattern \"out/%s.png\": % must start an integer conversion such as %06d (width at most 32); write %% for a percent sign",
+                       Error);
+  CHECK_THROWS_WITH_AS(format_frame_path("%d_%d.png", 1),
+                       "pattern \"%d_%d.png\": more than one % conversion; the frame number goes in one", Error);
+  CHECK_THROWS_AS(format_frame_path("%999999999d.png", 1), Error);
+  CHECK(frame_pattern_problem("data/*%s.png", true).empty());  // a glob is not formatted
+  CHECK(frame_pattern_problem("100%%.png", false) ==
+        "pattern \"100%%.png\": no % conversion for the frame number (such as %06d)");
+  try {
+    load_graph_text(one_source_graph("source.images", {{"pattern", "in/%n.png"}}).dump(), "g.json", io_registry());
+    FAIL("loaded");
+  } catch (const GraphError& e) {
+    REQUIRE(e.messages().size() == 1);
+    CHECK(e.messages()[0].find("/nodes/0/params/pattern: node 'src' (source.images): pattern \"in/%n.png\": %") !=
+          std::string::npos);
+  }
+}
