@@ -1,9 +1,11 @@
 #include "nodes/stereo/rig_io.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <opencv2/core/persistence.hpp>
 
 #include "nodes/stereo/calibrate.hpp"
+#include "nodes/storage.hpp"
 #include "runtime/error.hpp"
 
 namespace mxr::stereo {
@@ -38,19 +40,22 @@ void save_rig(const std::string& path, const Rig& rig) {
   }
 }
 
-Rig load_rig(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw Error("rig file '" + path + "' does not exist");
+Rig read_rig(const std::string& path) {
+  cv::FileStorage fs = open_storage(path, "rig file");
   Rig rig;
   try {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
-    if (!fs.isOpened()) throw Error("rig file '" + path + "' is not an OpenCV YAML/XML file");
-    if (fs["image_width"].empty() || fs["image_height"].empty())
-      throw Error("rig file '" + path + "' has no image_width / image_height");
-    rig.image_size = {static_cast<int>(fs["image_width"]), static_cast<int>(fs["image_height"])};
+    double w = 0, h = 0;
+    if (!read_number(fs["image_width"], w) || !read_number(fs["image_height"], h))
+      throw Error("rig file '" + path + "' has no image_width / image_height numbers");
+    if (w < 1 || h < 1 || w > kMaxRigSide || h > kMaxRigSide || w != std::floor(w) || h != std::floor(h))
+      throw Error("rig file '" + path + "' has image size " + cv::format("%.10gx%.10g", w, h) +
+                  ", expected whole pixels in [1, " + std::to_string(kMaxRigSide) + "]");
+    rig.image_size = {static_cast<int>(w), static_cast<int>(h)};
     for (const Key& k : kKeys) {
       cv::Mat m;
-      fs[k.name] >> m;
-      if (m.empty()) throw Error("rig file '" + path + "' has no matrix " + k.name);
+      std::string problem;
+      if (fs[k.name].empty()) throw Error("rig file '" + path + "' has no matrix " + k.name);
+      if (!read_matrix(fs[k.name], m, problem)) throw Error("rig file '" + path + "': " + k.name + " " + problem);
       const int n = m.rows * m.cols;
       const bool ok = k.cols ? m.rows == k.rows && m.cols == k.cols
                              : (m.rows == 1 || m.cols == 1) &&
@@ -60,15 +65,18 @@ Rig load_rig(const std::string& path) {
                     std::to_string(m.cols) + ", expected " +
                     (k.cols ? std::to_string(k.rows) + "x" + std::to_string(k.cols)
                             : std::string("4, 5, 8, 12 or 14 coefficients")));
-      m.convertTo(rig.*k.mat, CV_64F);
+      rig.*k.mat = m;
     }
-    if (!fs["rms"].empty()) rig.rms = static_cast<double>(fs["rms"]);
+    if (!fs["rms"].empty() && !read_number(fs["rms"], rig.rms))
+      throw Error("rig file '" + path + "': rms is not a number");
   } catch (const cv::Exception& e) {
-    throw Error("rig file '" + path + "' cannot be read: " + e.what());
+    throw Error("rig file '" + path + "' cannot be read: " + e.err);
   }
-  if (rig.image_size.width <= 0 || rig.image_size.height <= 0)
-    throw Error("rig file '" + path + "' has image size " + std::to_string(rig.image_size.width) +
-                "x" + std::to_string(rig.image_size.height));
+  return rig;
+}
+
+Rig load_rig(const std::string& path) {
+  Rig rig = read_rig(path);
   build_rectify_maps(rig);
   return rig;
 }

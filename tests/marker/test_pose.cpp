@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "nodes/marker/pose.hpp"
 #include "runtime/error.hpp"
@@ -104,4 +105,30 @@ TEST_CASE("camera files: OpenCV calibration output, stereo_calib's M1 / D1, and 
   CHECK(m1.valid());
   CHECK(m1.K(2, 2) == 1);
   CHECK_THROWS_WITH_AS(read_camera_file(dir + "calibration.yml"), doctest::Contains("holds none of"), mxr::Error);
+}
+
+TEST_CASE("hostile camera files are errors naming the file and the key") {
+  const std::string path = (std::filesystem::temp_directory_path() / "mxr_test_pose_camera.yml").string();
+  auto error_for = [&](const std::string& text) {
+    std::ofstream(path) << text;
+    try {
+      read_camera_file(path);
+    } catch (const mxr::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(error_for("%YAML:1.0\nK: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0. ]\n") ==
+        "camera file '" + path + "': K holds 2 values for 3x3");
+  CHECK(error_for("%YAML:1.0\nK: !!opencv-matrix\n   rows: 100000\n   cols: 3\n   dt: d\n   data: [ 1. ]\n") ==
+        "camera file '" + path + "': K is 100000x3, more than 16 a side or empty");
+  CHECK(error_for("%YAML:1.0\nK: [ 1, 2 ]\n") ==
+        "camera file '" + path + "': K is not an opencv-matrix (rows, cols, dt, data)");
+  CHECK(error_for("%YAML:1.0\n- 1\n- 2\n") ==
+        "camera file '" + path + "' holds no map of keys (such as K1: !!opencv-matrix ...)");
+  const std::string K = "K: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n";
+  CHECK(error_for("%YAML:1.0\n" + K + "D: !!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [ 0., 0., 0., 0. ]\n") ==
+        "camera file '" + path + "': D must be a row or column of 4, 5, 8, 12 or 14 coefficients (got 2x2)");
+  CHECK(error_for("%YAML:1.0\n" + K).empty());
+  std::filesystem::remove(path);
 }

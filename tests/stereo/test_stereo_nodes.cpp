@@ -185,6 +185,26 @@ TEST_CASE("rig files: YAML and XML round trip, and missing, corrupt and incomple
   CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.rectify"); }) != "");  // rig is required
 }
 
+TEST_CASE("hostile rig files are errors naming the file and the key, before OpenCV allocates") {
+  auto error_for = [](const std::string& name, const std::string& text) {
+    const std::string path = temp_path(name);
+    std::ofstream(path) << text;
+    return error_of([&] { mxr::stereo::read_rig(path); });
+  };
+  const std::string size = "%YAML:1.0\n---\nimage_width: 64\nimage_height: 48\n";
+  // `fs["K1"] >> mat` allocated the 100000 x 100000 doubles the file claimed.
+  CHECK(error_for("huge.yml", size + "K1: !!opencv-matrix\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1. ]\n") ==
+        "rig file '" + temp_path("huge.yml") + "': K1 is 100000x100000, more than 16 a side or empty");
+  CHECK(error_for("short.yml", size + "K1: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 2. ]\n") ==
+        "rig file '" + temp_path("short.yml") + "': K1 holds 2 values for 3x3");
+  CHECK(error_for("nan.yml", size + "K1: !!opencv-matrix\n   rows: 1\n   cols: 1\n   dt: d\n   data: [ .nan ]\n") ==
+        "rig file '" + temp_path("nan.yml") + "': K1 element 0 is not a finite number");
+  CHECK(error_for("big.yml", "%YAML:1.0\n---\nimage_width: 1000000\nimage_height: 48\n") ==
+        "rig file '" + temp_path("big.yml") + "' has image size 1000000x48, expected whole pixels in [1, 16384]");
+  CHECK(error_for("text.yml", "%YAML:1.0\n---\nimage_width: wide\nimage_height: 48\n") ==
+        "rig file '" + temp_path("text.yml") + "' has no image_width / image_height numbers");
+}
+
 TEST_CASE("stereo.depth: Z = f B / d through Q, NaN where no disparity") {
   const mxr::Rig rig = simple_rig();
   cv::Mat d(240, 320, CV_32FC1, cv::Scalar(10));
