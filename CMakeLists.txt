@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(MXR_BUILD_TESTS "Build the tests" ON)
 option(MXR_BUILD_BENCH "Build the benchmarks" ON)
+option(MXR_FUZZ "Build the libFuzzer harnesses (clang; scripts/fuzz.sh)" OFF)
 set(MXR_SANITIZE "" CACHE STRING "Sanitizers: address,undefined or thread")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
@@ -115,4 +116,8 @@ endif()
 if(MXR_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+# fuzz/: libFuzzer harnesses (MXR_FUZZ) and their regression replays (tests).
+if(MXR_BUILD_TESTS OR MXR_FUZZ)
+  add_subdirectory(fuzz)
 endif()
