@@ -14,6 +14,7 @@ packages=(
   libapriltag-dev
   xvfb xauth
   libcpp-httplib-dev chromium
+  clang-14 libclang-rt-14-dev
 )
 # The editor's front end (web/) builds with Node and npm. Debian's nodejs and npm only
 # where either is missing: a nodesource nodejs bundles npm, and Debian's npm conflicts
