@@ -1,8 +1,8 @@
 // Param parsers: the input, as JSON, is given to every param of every built-in node type
-// (the spec's checks, as the loader runs them), and to the parsers that json params meet
-// in open(): render.scene and interact.collision `objects`, and the marker nodes'
-// `tag_size`. Properties: a value the spec accepts is one its node's parser accepts, and
-// what the parser makes of it is what the value says.
+// (the spec's checks), and to the parsers that json params meet in open(): render.scene
+// and interact.collision `objects`, and the marker nodes' `tag_size`. Properties: a value
+// the loader accepts (the param's checks, then the spec's rules) is one its node's parser
+// accepts, and what the parser makes of it is what the value says.
 #include <cmath>
 #include <limits>
 #include <set>
@@ -12,16 +12,18 @@
 #include "nodes/marker/pose_params.hpp"
 #include "nodes/register_all.hpp"
 #include "render/scene.hpp"
+#include "runtime/graph.hpp"
 #include "runtime/json_pos.hpp"
 
 namespace {
 
 using mxr::json;
 
-const mxr::ParamSpec& param_of(const std::string& type, const std::string& name) {
-  const mxr::NodeType* t = mxr::builtin_registry().find(type);
-  FUZZ_CHECK(t && t->spec.find_param(name), "no param " + type + "." + name);
-  return *t->spec.find_param(name);
+// Whether the loader takes `v` for this one param: its own checks, then the spec's rules.
+bool accepts(const std::string& type, const std::string& name, const json& v) {
+  std::vector<mxr::Diagnostic> problems;
+  mxr::validate_params(mxr::builtin_registry().find(type)->spec, json{{name, v}}, "", problems);
+  return problems.empty();
 }
 
 bool in_unit(const glm::vec3& c) {
@@ -31,7 +33,7 @@ bool in_unit(const glm::vec3& c) {
 }
 
 void check_scene(const json& v) {
-  const bool accepted = param_of("render.scene", "objects").validate(v).empty();
+  const bool accepted = accepts("render.scene", "objects", v);
   std::vector<mxr::render::SceneObject> scene;
   try {
     scene = mxr::render::parse_scene(v);
@@ -55,7 +57,7 @@ void check_scene(const json& v) {
 }
 
 void check_collision(const json& v) {
-  const bool accepted = param_of("interact.collision", "objects").validate(v).empty();
+  const bool accepted = accepts("interact.collision", "objects", v);
   std::vector<mxr::CollisionObject> objects;
   try {
     objects = mxr::parse_collision_objects(v);
@@ -77,7 +79,7 @@ void check_collision(const json& v) {
 
 void check_tag_size(const json& v) {
   for (const char* type : {"marker.apriltag", "marker.aruco"}) {
-    if (!param_of(type, "tag_size").validate(v).empty()) continue;
+    if (!accepts(type, "tag_size", v)) continue;
     const mxr::marker::TagSizes sizes(v);
     if (v.is_number()) {
       FUZZ_CHECK(sizes.of(0) == v.get<double>() && sizes.of(12345) == v.get<double>(), "tag_size: one size for all");
