@@ -137,15 +137,18 @@ def call(graphrun, args, cwd, timeout):
         return "timeout", ""
 
 
-def run_baseline(graphrun, name, text, work, timeout):
+def run_baseline(graphrun, name, folder, text, work, timeout):
     """Seconds `run --frames 3` takes on the unmutated graph."""
-    graph = os.path.join(work, "baseline_" + name)
+    graph = os.path.join(work, folder, "baseline_" + name)
     with open(graph, "w") as fh:
         fh.write(text)
     start = time.monotonic()
-    call(graphrun, ["run", graph, "--frames", "3", "--quiet"], work, 10 * timeout)
+    rc, err = call(graphrun, ["run", graph, "--frames", "3", "--quiet"], work, 10 * timeout)
+    seconds = time.monotonic() - start
     os.remove(graph)
-    return time.monotonic() - start
+    if rc != 0:  # its mutants then reach no further than this failure
+        print(f"note: unmutated {folder}/{name} does not run (exit {rc}): {err.strip()[:200]}", flush=True)
+    return seconds
 
 
 def main():
@@ -159,29 +162,32 @@ def main():
     a = ap.parse_args()
     random.seed(a.seed)
 
-    seeds = []
+    seeds = []  # (name, folder in the repo, text)
     for d in ("graphs", "graphs/eval"):
         for f in sorted(os.listdir(os.path.join(ROOT, d))):
             if f.endswith(".json"):
                 with open(os.path.join(ROOT, d, f)) as fh:
-                    seeds.append((f, fh.read()))
-    # The graphs name data as ../shared/data/... from the repo root: run where that holds.
+                    seeds.append((f, d, fh.read()))
+    # Input paths are relative to the graph file (graphs/ names ../../shared/data/...): each
+    # mutant is written in its original's folder of a scratch copy of the tree's layout, next
+    # to a link to ../shared; graphrun runs in its root, where output paths (out/) land.
     scratch = tempfile.mkdtemp(prefix="mxr_mutate_")
-    work = os.path.join(scratch, "work")
-    os.makedirs(work)
+    work = os.path.join(scratch, "repo")
+    for d in ("graphs", "graphs/eval"):
+        os.makedirs(os.path.join(work, d))
     shared = os.path.join(ROOT, "..", "shared")
     if os.path.isdir(shared):
         os.symlink(os.path.realpath(shared), os.path.join(scratch, "shared"))
     keep = a.keep or os.path.join(scratch, "findings")
     os.makedirs(keep, exist_ok=True)
 
-    run_timeout = {name: max(a.timeout, 4 * run_baseline(a.graphrun, name, text, work, a.timeout))
-                   for name, text in seeds}
+    run_timeout = {name: max(a.timeout, 4 * run_baseline(a.graphrun, name, folder, text, work, a.timeout))
+                   for name, folder, text in seeds}
     findings = 0
     for n in range(a.files):
-        name, text = random.choice(seeds)
+        name, folder, text = random.choice(seeds)
         data = mutate_json(text) if random.random() < 0.5 else mutate_text(text)
-        graph = os.path.join(work, f"g{n}.json")
+        graph = os.path.join(work, folder, f"g{n}.json")
         with open(graph, "wb") as fh:
             fh.write(data)
         runs = [["validate", graph]]
