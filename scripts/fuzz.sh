@@ -17,8 +17,11 @@ harnesses=("${@:-${all[@]}}")
 build=${MXR_FUZZ_BUILD:-build-fuzz}
 
 if [ ! -f "$build/CMakeCache.txt" ] || [ ! -f "$build/Makefile" ]; then
+  # -O1 and line tables only: enough for libFuzzer's speed and ASan's stack traces, at a
+  # fraction of -O2 -g's compile time (CI builds this tree from scratch); asserts stay on.
   cmake -S . -B "$build" -DCMAKE_CXX_COMPILER=clang++-14 -DMXR_FUZZ=ON -DMXR_BUILD_TESTS=OFF \
-    -DMXR_BUILD_BENCH=OFF -DMXR_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+    -DMXR_BUILD_BENCH=OFF -DMXR_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=Debug \
+    -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" >/dev/null
 fi
 cmake --build "$build" -j"$(nproc)" --target fuzzers
 

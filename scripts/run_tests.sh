@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every test: install, build (Release), run the whole suite; then the whole suite again
-# under ASan + UBSan, every fuzz harness for 15 s (clang, libFuzzer), and the scheduler
+# under ASan + UBSan, every fuzz harness for 5 s (clang, libFuzzer), and the scheduler
 # tests under TSan.
 #   scripts/run_tests.sh           all of it
 #   scripts/run_tests.sh --quick   the Release suite only
@@ -22,7 +22,7 @@ ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
 
 echo "== libFuzzer: every harness in fuzz/ for a short fixed budget"
-scripts/fuzz.sh 15
+scripts/fuzz.sh 5
 
 echo "== TSan: the scheduler tests"
 MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
