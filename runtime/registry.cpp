@@ -24,14 +24,16 @@ void Registry::add_erased(NodeType type) {
       }
       const PortType* t = port_types_.find(port.type);
       if (!t) fail(std::string(dir) + " '" + port.name + "' has unknown port type '" + port.type + "'");
-      if (t->cpp_type != port.cpp_type)
+      // An Out<Packet> typed by a param (source.push) emits packets of whichever type it names.
+      bool typed_packets = port.cpp_type == typeid(Packet) && !port.type_param.empty();
+      if (!typed_packets && t->cpp_type != port.cpp_type)
         fail(std::string(dir) + " '" + port.name + "': port type '" + port.type +
              "' carries another C++ type than the port's handle");
     }
   };
   for (const PortSpec& out : s.outputs)
     for (const auto& [value, t] : out.type_by_value)
-      if (!port_types_.find(t) || port_types_.find(t)->cpp_type != out.cpp_type)
+      if (!port_types_.find(t) || (out.cpp_type != typeid(Packet) && port_types_.find(t)->cpp_type != out.cpp_type))
         fail("output '" + out.name + "': " + out.type_param + " = " + value + " names port type '" + t +
              "', unknown or of another C++ type");
   check_ports(s.inputs, "input");

@@ -55,6 +55,23 @@ struct Scheduler::Impl {
     EdgeStats stats;
   };
 
+  // A source fed from outside (OpenContext::set_inbox): packets pushed, not yet emitted.
+  struct Inbox {
+    QueueSpec spec;
+    std::function<std::string(const Packet&)> check;  // immutable after open
+    RingQueue<Packet> items;
+    bool ended = false;  // end_stream, stop or the end of the run: pushes are refused
+    std::int64_t last_seq = -1;
+    std::condition_variable room;  // pushers waiting on a full `block` inbox
+  };
+
+  // Lets a tap wake its producer's scheduler from a reader's thread, and never one that
+  // is gone: the scheduler clears `impl` (under `mutex`) when it is destroyed.
+  struct Waker {
+    std::mutex mutex;
+    Impl* impl = nullptr;
+  };
+
   struct NodeState {
     const NodeInstance* inst = nullptr;
     std::unique_ptr<Node> node;
@@ -62,6 +79,8 @@ struct Scheduler::Impl {
     int partition = 0;
     std::vector<int> in_queue;                // per input port: queue index, or -1
     std::vector<std::vector<int>> out_queues; // per output port
+    std::vector<std::vector<std::shared_ptr<Tap>>> out_taps;  // per output port
+    std::unique_ptr<Inbox> inbox;             // a source fed from outside
     std::vector<Packet> sticky;               // per input: newest packet of a Latest input
     bool has_seq_inputs = false;
     bool source = false, sink = false;
@@ -79,6 +98,7 @@ struct Scheduler::Impl {
     std::vector<std::vector<Packet>> outputs;
     std::int64_t seq = 0;
     Nanos capture = 0;
+    Packet pushed;  // a fed source's packet for this firing
     bool end_requested = false;
 
     NodeStats stats;
@@ -114,8 +134,13 @@ struct Scheduler::Impl {
   Histogram latency;
   std::int64_t frames = 0;
   std::vector<TraceEvent> trace;
+  std::shared_ptr<Waker> waker = std::make_shared<Waker>();
 
-  Impl(const Graph& g, RunOptions o, Scheduler& s) : graph(g), options(o), owner(s) {}
+  Impl(const Graph& g, RunOptions o, Scheduler& s) : graph(g), options(o), owner(s) { waker->impl = this; }
+  ~Impl() {
+    std::lock_guard<std::mutex> lock(waker->mutex);
+    waker->impl = nullptr;
+  }
 
   static thread_local int current_partition;
   static thread_local int current_thread;
@@ -139,6 +164,9 @@ struct Scheduler::Impl {
   void finish(int n);
   void resolve_stall();
   void fail(std::string message);
+  void end_inbox(NodeState& s);
+  void end_taps();
+  bool waits_on_outside() const;
 };
 
 thread_local int Scheduler::Impl::current_partition = -1;
@@ -166,6 +194,7 @@ class Scheduler::Impl::FiringContext final : public Context {
     s_.outputs[index].push_back(std::move(packet));
   }
   void end_of_stream() override { s_.end_requested = true; }
+  const Packet* pushed() const override { return s_.pushed.empty() ? nullptr : &s_.pushed; }
 
  private:
   NodeState& s_;
@@ -184,6 +213,14 @@ class Scheduler::Impl::NodeOpenContext final : public OpenContext {
   }
   const PortType* port_type(const std::string& name) const override {
     return graph_.port_types ? graph_.port_types->find(name) : nullptr;
+  }
+  void set_inbox(QueueSpec spec, std::function<std::string(const Packet&)> check) override {
+    if (!s_.source) throw Error("only a source can be fed from outside");
+    if (spec.policy == QueuePolicy::Latest) spec.capacity = 1;
+    s_.inbox = std::make_unique<Inbox>();
+    s_.inbox->spec = spec;
+    s_.inbox->check = std::move(check);
+    s_.inbox->items = RingQueue<Packet>(static_cast<std::size_t>(spec.capacity) + 1);
   }
 
  private:
@@ -208,6 +245,7 @@ void Scheduler::Impl::build() {
     s.partition = s.inst->partition;
     s.in_queue.assign(spec.inputs.size(), -1);
     s.out_queues.resize(spec.outputs.size());
+    s.out_taps.resize(spec.outputs.size());
     s.sticky.resize(spec.inputs.size());
     s.inputs.resize(spec.inputs.size());
     s.outputs.resize(spec.outputs.size());
@@ -265,6 +303,9 @@ bool Scheduler::Impl::outputs_have_room(const NodeState& s) const {
       if (q.spec.policy == QueuePolicy::Block && q.items.size() >= static_cast<std::size_t>(q.spec.capacity))
         return false;
     }
+  for (const auto& port : s.out_taps)
+    for (const auto& tap : port)
+      if (tap->holds_back()) return false;
   return true;
 }
 
@@ -327,10 +368,12 @@ void Scheduler::Impl::evaluate(int n) {
   if (s.running || s.queued || s.finished || done) return;
   if (s.source) {
     bool capped = options.max_frames >= 0 && s.next_seq >= options.max_frames;
-    if (s.source_ended || stop_requested || capped) {
+    bool fed_out = s.inbox && s.inbox->ended && s.inbox->items.empty();
+    if (s.source_ended || stop_requested || capped || fed_out) {
       s.closing = true;
       return make_ready(n);
     }
+    if (s.inbox && s.inbox->items.empty()) return;  // the next push evaluates it
     if (!outputs_have_room(s)) return;
     if (s.fps > 0 && now_ns() < s.next_fire) return;  // the partition's timer wakes it
     return make_ready(n);
@@ -451,13 +494,16 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
   for (std::size_t port = 0; port < s.outputs.size(); ++port) {
     for (Packet& p : s.outputs[port]) {
       emitted = true;
-      if (ok)
+      if (ok) {
         for (int qi : s.out_queues[port]) push(queues[qi], p);
+        for (const auto& tap : s.out_taps[port]) tap->offer(p);
+      }
       p = Packet();
     }
     s.outputs[port].clear();
   }
   for (Packet& p : s.inputs) p = Packet();
+  s.pushed = Packet();
   // A source's last call, which only ends its stream, is not a firing.
   bool fired = !s.closing && (!s.source || emitted || !s.end_requested);
   if (fired) {
@@ -493,6 +539,9 @@ void Scheduler::Impl::finish(int n) {
   NodeState& s = nodes[n];
   s.finished = true;
   ++finished_count;
+  if (s.inbox) end_inbox(s);
+  for (const auto& port : s.out_taps)
+    for (const auto& tap : port) tap->end_of_stream();
   for (const auto& port : s.out_queues)
     for (int qi : port) {
       queues[qi].ended = true;
@@ -526,10 +575,41 @@ void Scheduler::Impl::resolve_stall() {
   for (std::size_t n = 0; n < nodes.size(); ++n) evaluate(static_cast<int>(n));
 }
 
+// The stream of a fed source is over: what it still holds is dropped (counted), and
+// pushers waiting for room return Ended.
+void Scheduler::Impl::end_inbox(NodeState& s) {
+  Inbox& in = *s.inbox;
+  in.ended = true;
+  s.stats.dropped += static_cast<std::int64_t>(in.items.size());
+  in.items.clear();
+  in.room.notify_all();
+}
+
+// An idle graph is not stalled while the application may still push or read a tap.
+bool Scheduler::Impl::waits_on_outside() const {
+  for (const NodeState& s : nodes) {
+    if (s.finished) continue;
+    if (s.inbox && !s.inbox->ended) return true;
+    for (const auto& port : s.out_taps)
+      for (const auto& tap : port)
+        if (tap->holds_back()) return true;
+  }
+  return false;
+}
+
+void Scheduler::Impl::end_taps() {
+  for (NodeState& s : nodes)
+    for (const auto& port : s.out_taps)
+      for (const auto& tap : port) tap->end_of_stream();
+}
+
 void Scheduler::Impl::fail(std::string message) {
   if (failure.empty()) failure = std::move(message);
   done = true;
   ended = now_ns();
+  end_taps();
+  for (NodeState& s : nodes)
+    if (s.inbox) end_inbox(s);
   for (auto& p : partitions) p->wake.notify_all();
   done_cv.notify_all();
 }
@@ -551,7 +631,12 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
       s.running = true;
       ++running_count;
       s.end_requested = false;
-      if (s.source && !s.closing) {
+      if (s.inbox && !s.closing) {
+        s.pushed = s.inbox->items.pop();
+        s.seq = s.pushed.seq();
+        s.capture = s.pushed.capture();
+        s.inbox->room.notify_one();
+      } else if (s.source && !s.closing) {
         s.seq = s.next_seq;
         s.capture = now_ns();
         if (s.fps > 0 && s.next_fire == 0) s.next_fire = s.capture;
@@ -579,7 +664,7 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
     for (auto& other : partitions) all_idle = all_idle && other->ready.empty();
     Nanos timer = kNever;
     for (auto& other : partitions) timer = std::min(timer, next_timer(*other));
-    if (all_idle && timer == kNever && !done) {
+    if (all_idle && timer == kNever && !done && !waits_on_outside()) {
       resolve_stall();
       continue;
     }
@@ -638,9 +723,78 @@ void Scheduler::run() { impl_->run(); }
 void Scheduler::request_stop() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->stop_requested = true;
-  for (int n = 0; n < static_cast<int>(impl_->nodes.size()); ++n)
-    if (impl_->nodes[n].source) impl_->evaluate(n);
+  for (auto& s : impl_->nodes) {
+    if (s.inbox && !s.inbox->ended) impl_->end_inbox(s);
+    for (const auto& port : s.out_taps)
+      for (const auto& tap : port) tap->release();
+  }
+  // Every node: those a released tap held back may fire again.
+  for (int n = 0; n < static_cast<int>(impl_->nodes.size()); ++n) impl_->evaluate(n);
   for (auto& p : impl_->partitions) p->wake.notify_all();
+}
+
+std::shared_ptr<Tap> Scheduler::tap(Endpoint output, QueueSpec spec) {
+  Impl& impl = *impl_;
+  if (output.node < 0 || output.node >= static_cast<int>(impl.nodes.size()) || output.port < 0 ||
+      output.port >= static_cast<int>(impl.nodes[output.node].out_taps.size()))
+    throw Error("tap: no such output port");
+  if (spec.capacity < 1) throw Error("tap on " + impl.graph.port_name(output, true) + ": capacity must be >= 1");
+  if (spec.policy == QueuePolicy::Latest) spec.capacity = 1;
+  auto wake = [waker = impl.waker, node = output.node] {
+    std::lock_guard<std::mutex> guard(waker->mutex);
+    if (!waker->impl) return;
+    std::unique_lock<std::mutex> lock(waker->impl->mutex);
+    waker->impl->evaluate(node);
+  };
+  auto tap = std::make_shared<Tap>(impl.graph.port_name(output, true), spec, std::move(wake));
+  std::lock_guard<std::mutex> lock(impl.mutex);
+  impl.nodes[output.node].out_taps[output.port].push_back(tap);
+  return tap;
+}
+
+PushResult Scheduler::push(int node, Packet packet, std::chrono::nanoseconds timeout) {
+  Impl& impl = *impl_;
+  if (node < 0 || node >= static_cast<int>(impl.nodes.size())) throw Error("push: no such node");
+  Impl::NodeState& s = impl.nodes[node];
+  const std::string who = "node '" + s.inst->id + "' (" + s.inst->type->spec.type + ")";
+  if (!s.inbox) throw Error(who + " is not fed from outside (push into a source.push node)");
+  if (packet.empty()) throw Error(who + ": pushed an empty packet");
+  if (s.inbox->check)
+    if (std::string problem = s.inbox->check(packet); !problem.empty()) throw Error(who + ": " + problem);
+  auto until = deadline(timeout);
+  std::unique_lock<std::mutex> lock(impl.mutex);
+  Impl::Inbox& in = *s.inbox;
+  if (in.ended || impl.done) return PushResult::Ended;
+  std::int64_t seq = packet.seq() < 0 ? in.last_seq + 1 : packet.seq();
+  if (seq <= in.last_seq)
+    throw Error(who + ": pushed seq " + std::to_string(seq) + " after seq " + std::to_string(in.last_seq) +
+                " (seqs must increase)");
+  const auto cap = static_cast<std::size_t>(in.spec.capacity);
+  if (in.spec.policy == QueuePolicy::Block) {
+    if (!in.room.wait_until(lock, until, [&] { return in.items.size() < cap || in.ended || impl.done; }))
+      return PushResult::Timeout;
+    if (in.ended || impl.done) return PushResult::Ended;
+  }
+  while (in.items.size() >= cap) {
+    in.items.pop();
+    ++s.stats.dropped;
+  }
+  in.last_seq = seq;
+  in.items.push(packet.restamped(seq, packet.capture() == 0 ? now_ns() : packet.capture()));
+  impl.evaluate(node);
+  return PushResult::Pushed;
+}
+
+void Scheduler::end_stream(int node) {
+  Impl& impl = *impl_;
+  if (node < 0 || node >= static_cast<int>(impl.nodes.size())) throw Error("end_stream: no such node");
+  Impl::NodeState& s = impl.nodes[node];
+  if (!s.inbox)
+    throw Error("node '" + s.inst->id + "' (" + s.inst->type->spec.type + ") is not fed from outside");
+  std::lock_guard<std::mutex> lock(impl.mutex);
+  s.inbox->ended = true;  // what it holds is still emitted; then it closes
+  s.inbox->room.notify_all();
+  impl.evaluate(node);
 }
 
 RunStats Scheduler::stats() const {

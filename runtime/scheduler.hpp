@@ -13,17 +13,25 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <vector>
 
 #include "runtime/graph.hpp"
 #include "runtime/stats.hpp"
+#include "runtime/tap.hpp"
 
 namespace mxr {
 
 struct RunOptions {
   std::int64_t max_frames = -1;  // caps every source (graphrun --frames)
   bool trace = false;            // keep one TraceEvent per firing
+};
+
+enum class PushResult {
+  Pushed,   // the packet is in the source's inbox
+  Timeout,  // a full `block` inbox did not make room in time; the packet was not taken
+  Ended,    // the source's stream has ended (end_stream, stop, the run is over)
 };
 
 class Scheduler {
@@ -39,8 +47,19 @@ class Scheduler {
   // Runs to the end of every stream. Call from the main thread: the main-thread partition
   // runs here. Throws mxr::Error when a node failed.
   void run();
-  // Thread-safe: sources end their streams now; the rest of the graph drains.
+  // Thread-safe: sources end their streams now; the rest of the graph drains. Taps stop
+  // holding back their producers.
   void request_stop();
+
+  // Before run(): a tap on an output port (see runtime/tap.hpp).
+  std::shared_ptr<Tap> tap(Endpoint output, QueueSpec spec);
+  // Thread-safe, after open(): feeds a source that has an inbox (source.push). A packet
+  // with seq < 0 gets the one after the last pushed, capture 0 the time of the push; seqs
+  // must increase (mxr::Error otherwise, as for a packet the source's check refuses).
+  // A full `block` inbox waits up to `timeout` for room.
+  PushResult push(int node, Packet packet, std::chrono::nanoseconds timeout);
+  // Thread-safe: that source's stream ends once its inbox is empty.
+  void end_stream(int node);
 
   RunStats stats() const;
   json trace_json() const;
