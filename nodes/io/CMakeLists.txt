@@ -1,5 +1,6 @@
 add_library(mxr_io STATIC
   image_files.cpp
+  push.cpp
   register.cpp
   sinks.cpp
   sources.cpp

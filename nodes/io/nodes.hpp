@@ -1,5 +1,5 @@
-// The io area: sources (counter, test_pattern, images, video, stereo_images) and sinks
-// (null, image, video, jsonl).
+// The io area: sources (counter, test_pattern, images, video, stereo_images, push) and
+// sinks (null, image, video, jsonl).
 #pragma once
 
 #include "runtime/registry.hpp"
@@ -8,5 +8,6 @@ namespace mxr {
 
 void register_io_sources(Registry& registry);
 void register_io_sinks(Registry& registry);
+void register_io_push(Registry& registry);
 
 }  // namespace mxr

@@ -8,6 +8,7 @@ void register_io_nodes(Registry& registry) {
   register_io_sources(registry);
   register_io_sinks(registry);
   v4l2::register_v4l2_source(registry);
+  register_io_push(registry);
 }
 
 }  // namespace mxr
