@@ -49,11 +49,13 @@ add_library(mxr_runtime STATIC
   runtime/node.cpp
   runtime/node_runner.cpp
   runtime/params.cpp
+  runtime/pipeline.cpp
   runtime/port_types.cpp
   runtime/registry.cpp
   runtime/schema.cpp
   runtime/scheduler.cpp
   runtime/stats.cpp
+  runtime/tap.cpp
 )
 target_include_directories(mxr_runtime PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads)

@@ -3,4 +3,5 @@ mxr_add_test(test_runtime
   test_loader.cpp
   test_params.cpp
   test_scheduler.cpp
+  test_pipeline.cpp
   LIBS mxr_io mxr_util)

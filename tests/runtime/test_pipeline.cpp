@@ -1,0 +1,325 @@
+// The embedding API: Pipeline (load, run here or on its own thread, stop, wait, stats),
+// taps on outputs with their three policies, and source.push fed by the test.
+#include <doctest/doctest.h>
+
+#include <opencv2/core.hpp>
+#include <thread>
+
+#include "runtime/pipeline.hpp"
+#include "tests/runtime/graph_helpers.hpp"
+
+using namespace mxr;
+using namespace mxr::testing;
+using namespace std::chrono_literals;
+
+namespace {
+
+Pipeline pipeline(const json& doc) {
+  Recorder::get().clear();
+  return Pipeline::from_text(doc.dump(2), "test.json", test_registry());
+}
+
+// source.counter (count) -> rec (test.record)
+json counter_to_record(std::int64_t count) {
+  return graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", count}}}},
+                                {{"id", "rec"}, {"type", "test.record"}}}),
+                   json::array({{{"from", "src.value"}, {"to", "rec.in"}}}), 2);
+}
+
+// source.push (int) -> rec (test.record)
+json push_to_record(int capacity, const char* policy) {
+  return graph_doc(json::array({{{"id", "in"}, {"type", "source.push"},
+                                 {"params", {{"type", "int"}, {"capacity", capacity}, {"policy", policy}}}},
+                                {{"id", "rec"}, {"type", "test.record"}}}),
+                   json::array({{{"from", "in.out"}, {"to", "rec.in"}}}), 2);
+}
+
+std::vector<std::int64_t> read_all(Tap& tap) {
+  std::vector<std::int64_t> seqs;
+  for (const Packet& p : tap) seqs.push_back(p.seq());
+  return seqs;
+}
+
+std::vector<std::int64_t> iota(std::int64_t from, std::int64_t n) {
+  std::vector<std::int64_t> v;
+  for (std::int64_t i = 0; i < n; ++i) v.push_back(from + i);
+  return v;
+}
+
+}  // namespace
+
+TEST_SUITE("scheduler") {
+
+TEST_CASE("pipeline: run on the calling thread, a block tap sees every packet" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(500));
+  auto tap = p.tap("src.value", {.capacity = 2, .policy = QueuePolicy::Block});
+  CHECK(p.state() == Pipeline::State::Loaded);
+  std::vector<std::int64_t> values;
+  std::thread reader([&] {
+    for (const Packet& packet : *tap) values.push_back(packet.get<std::int64_t>());
+  });
+  p.run();
+  reader.join();
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  CHECK(values == iota(0, 500));
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 500));
+  CHECK(tap->offered() == 500);
+  CHECK(tap->dropped() == 0);
+  CHECK(tap->ended());
+  CHECK(p.stats().frames == 500);
+}
+
+TEST_CASE("pipeline: start, read a tap to its end, wait" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(300));
+  auto tap = p.tap("src.value");
+  p.start();
+  CHECK(read_all(*tap) == iota(0, 300));
+  p.wait();
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  CHECK(p.error().empty());
+  json stats = p.stats().to_json();
+  CHECK(stats["nodes"]["rec"]["fired"] == 300);
+}
+
+TEST_CASE("pipeline: a latest tap nobody reads never slows the graph" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(1000));
+  auto tap = p.tap("src.value", {.capacity = 1, .policy = QueuePolicy::Latest});
+  p.run();
+  CHECK(Recorder::get().at("rec").seqs.size() == 1000);
+  Packet last;
+  REQUIRE(tap->next(last, 0s) == Tap::Status::Ok);
+  CHECK(last.seq() == 999);  // the newest
+  CHECK(tap->next(last, 0s) == Tap::Status::Ended);
+  CHECK(tap->offered() == 1000);
+  CHECK(tap->dropped() == 999);
+}
+
+TEST_CASE("pipeline: a drop_oldest tap keeps the newest, counts the rest" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(100));
+  auto tap = p.tap("src.value", {.capacity = 3, .policy = QueuePolicy::DropOldest});
+  p.run();
+  CHECK(read_all(*tap) == std::vector<std::int64_t>{97, 98, 99});
+  CHECK(tap->dropped() == 97);
+}
+
+TEST_CASE("pipeline: a full block tap holds back its producer, losslessly" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(50));
+  auto tap = p.tap("src.value", {.capacity = 2, .policy = QueuePolicy::Block});
+  p.start();
+  // Nobody reads: the source fills the tap and stops; its consumer saw only those two.
+  CHECK_FALSE(p.wait_for(200ms));
+  CHECK(p.state() == Pipeline::State::Running);
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 2));
+  CHECK(read_all(*tap) == iota(0, 50));
+  p.wait();
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 50));
+  CHECK(tap->dropped() == 0);
+}
+
+TEST_CASE("pipeline: stop() ends a run held back by a block tap nobody reads" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(-1));
+  auto tap = p.tap("src.value", {.capacity = 2, .policy = QueuePolicy::Block});
+  p.start();
+  CHECK_FALSE(p.wait_for(50ms));
+  p.stop();
+  CHECK(p.wait_for(10s));
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  CHECK(Recorder::get().at("rec").closed);
+  // Released, the tap kept the newest packets and counted what it dropped.
+  CHECK(tap->offered() - tap->dropped() <= 2);
+}
+
+TEST_CASE("pipeline: a reader that closes its tap releases the producer" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(200));
+  auto tap = p.tap("src.value", {.capacity = 1, .policy = QueuePolicy::Block});
+  p.start();
+  Packet packet;
+  for (int i = 0; i < 3; ++i) {
+    REQUIRE(tap->next(packet, 10s) == Tap::Status::Ok);
+    CHECK(packet.seq() == i);
+  }
+  tap->close();
+  CHECK(tap->next(packet, 0s) == Tap::Status::Ended);
+  p.wait();
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 200));
+  CHECK(tap->offered() == 200);
+  CHECK(tap->dropped() == 197);
+}
+
+TEST_CASE("pipeline: a failing node ends the taps and wait() throws its error" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 100}}}},
+                                    {{"id", "boom"}, {"type", "test.throw"}, {"params", {{"at", 3}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "boom.in"}}, {{"from", "boom.out"}, {"to", "rec.in"}}}), 2);
+  Pipeline p = pipeline(doc);
+  auto tap = p.tap("boom.out", {.capacity = 100, .policy = QueuePolicy::Block});
+  p.start();
+  CHECK_THROWS_WITH_AS(p.wait(), "node 'boom' (test.throw) failed at seq 3: bad frame", Error);
+  CHECK(p.state() == Pipeline::State::Failed);
+  CHECK(p.error() == "node 'boom' (test.throw) failed at seq 3: bad frame");
+  CHECK(read_all(*tap) == iota(0, 3));
+}
+
+TEST_CASE("pipeline: a tap shares the image, no pixel is copied" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.test_pattern"},
+                                     {"params", {{"pattern", "noise"}, {"width", 32}, {"height", 24}, {"count", 10}}}},
+                                    {{"id", "m"}, {"type", "test.mat_record"}}}),
+                       json::array({{{"from", "src.image"}, {"to", "m.image"}}}), 2);
+  Pipeline p = pipeline(doc);
+  auto tap = p.tap("src.image", {.capacity = 16});  // room for all: nobody reads during the run
+  p.run();
+  std::vector<const void*> data;
+  for (const Packet& packet : *tap) data.push_back(packet.get<cv::Mat>().data);
+  CHECK(data == Recorder::get().at("m").data);
+}
+
+TEST_CASE("pipeline: bad taps and a bad graph say what is wrong" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(5));
+  CHECK_THROWS_WITH_AS(p.tap("nope.value"), "no node 'nope' in test.json", Error);
+  CHECK_THROWS_WITH_AS(p.tap("src.image"), "tap: node 'src' (source.counter) has no output 'image' (it has value)", Error);
+  CHECK_THROWS_WITH_AS(p.tap("rec.out"), "tap: node 'rec' (test.record) has no output 'out' (it has none)", Error);
+  CHECK_THROWS_WITH_AS(p.tap("src"), "tap: expected \"node.port\", got \"src\"", Error);
+  CHECK_THROWS_WITH_AS(p.wait(), "wait: the pipeline was not started", Error);
+  p.run();
+  CHECK_THROWS_WITH_AS(p.tap("src.value"), "tap 'src.value': taps are attached before the run", Error);
+  CHECK_THROWS_WITH_AS(p.run(), "a pipeline runs once; load the graph again to run it again", Error);
+  CHECK_THROWS_AS(Pipeline::load("tests/runtime/no-such-graph.json", test_registry()), GraphError);
+}
+
+TEST_CASE("pipeline: stats snapshots while it runs" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(-1));
+  p.start();
+  std::int64_t fired = 0;
+  while (fired < 100) {
+    json j = p.stats().to_json();
+    fired = j["nodes"]["rec"]["fired"].get<std::int64_t>();
+    std::this_thread::sleep_for(1ms);
+  }
+  p.stop();
+  p.wait();
+  CHECK(p.stats().to_json()["nodes"]["rec"]["fired"].get<std::int64_t>() >= fired);
+}
+
+TEST_CASE("source.push: pushed values come out in order, then end_stream ends the run" * doctest::timeout(30)) {
+  Pipeline p = pipeline(push_to_record(2, "block"));
+  p.start();
+  for (std::int64_t i = 0; i < 200; ++i) REQUIRE(p.push<std::int64_t>("in", 10 * i) == PushResult::Pushed);
+  p.end_stream("in");
+  p.wait();
+  Recorded r = Recorder::get().at("rec");
+  CHECK(r.seqs == iota(0, 200));
+  std::vector<std::int64_t> tens;
+  for (std::int64_t i = 0; i < 200; ++i) tens.push_back(10 * i);
+  CHECK(r.values == tens);
+  CHECK(r.closed);
+  CHECK(p.push<std::int64_t>("in", 1) == PushResult::Ended);
+}
+
+TEST_CASE("source.push: seqs and capture times as the application stamps them" * doctest::timeout(30)) {
+  Pipeline p = pipeline(push_to_record(8, "block"));
+  auto tap = p.tap("in.out", {.capacity = 8});
+  p.open();
+  CHECK(p.push("in", Packet::make<std::int64_t>(1, 5, 1234)) == PushResult::Pushed);
+  CHECK(p.push("in", Packet::make<std::int64_t>(2, -1, 0)) == PushResult::Pushed);  // seq 6, now
+  CHECK_THROWS_WITH_AS(p.push("in", Packet::make<std::int64_t>(3, 6, 0)),
+                       "node 'in' (source.push): pushed seq 6 after seq 6 (seqs must increase)", Error);
+  CHECK_THROWS_WITH_AS(p.push<double>("in", 1.5),
+                       doctest::Contains("node 'in' (source.push): pushed a d, port type 'int' carries another C++ type"),
+                       Error);
+  CHECK_THROWS_WITH_AS(p.push<std::int64_t>("rec", 1),
+                       "node 'rec' (test.record) is not fed from outside (push into a source.push node)", Error);
+  p.end_stream("in");
+  p.run();
+  Packet a, b;
+  REQUIRE(tap->next(a, 1s) == Tap::Status::Ok);
+  REQUIRE(tap->next(b, 1s) == Tap::Status::Ok);
+  CHECK(a.seq() == 5);
+  CHECK(a.capture() == 1234);
+  CHECK(b.seq() == 6);
+  CHECK(b.capture() > 1234);
+  CHECK(Recorder::get().at("rec").values == std::vector<std::int64_t>{1, 2});
+}
+
+TEST_CASE("source.push: a full block inbox makes push wait, then time out" * doctest::timeout(30)) {
+  Pipeline p = pipeline(push_to_record(2, "block"));
+  p.open();  // not running: nothing drains the inbox
+  CHECK(p.push<std::int64_t>("in", 0, 0s) == PushResult::Pushed);
+  CHECK(p.push<std::int64_t>("in", 1, 0s) == PushResult::Pushed);
+  CHECK(p.push<std::int64_t>("in", 2, 20ms) == PushResult::Timeout);
+  std::thread pusher([&] {
+    CHECK(p.push<std::int64_t>("in", 3) == PushResult::Pushed);  // waits for the run to make room
+    p.end_stream("in");
+  });
+  p.run();
+  pusher.join();
+  CHECK(Recorder::get().at("rec").values == std::vector<std::int64_t>{0, 1, 3});
+  CHECK(p.stats().to_json()["nodes"]["in"]["dropped"] == 0);
+}
+
+TEST_CASE("source.push: drop_oldest and latest inboxes never wait and count their drops" * doctest::timeout(30)) {
+  SUBCASE("drop_oldest") {
+    Pipeline p = pipeline(push_to_record(3, "drop_oldest"));
+    p.open();
+    for (std::int64_t i = 0; i < 10; ++i) CHECK(p.push<std::int64_t>("in", i, 0s) == PushResult::Pushed);
+    p.end_stream("in");
+    p.run();
+    CHECK(Recorder::get().at("rec").values == std::vector<std::int64_t>{7, 8, 9});
+    CHECK(p.stats().to_json()["nodes"]["in"]["dropped"] == 7);
+  }
+  SUBCASE("latest") {
+    Pipeline p = pipeline(push_to_record(4, "latest"));
+    p.open();
+    for (std::int64_t i = 0; i < 10; ++i) CHECK(p.push<std::int64_t>("in", i, 0s) == PushResult::Pushed);
+    p.end_stream("in");
+    p.run();
+    CHECK(Recorder::get().at("rec").values == std::vector<std::int64_t>{9});
+    CHECK(p.stats().to_json()["nodes"]["in"]["dropped"] == 9);
+  }
+}
+
+TEST_CASE("source.push: stop() ends the stream, a waiting pusher returns Ended" * doctest::timeout(30)) {
+  Pipeline p = pipeline(push_to_record(1, "block"));
+  auto tap = p.tap("in.out", {.capacity = 1, .policy = QueuePolicy::Block});  // never read
+  p.start();
+  std::thread pusher([&] {
+    PushResult last = PushResult::Pushed;
+    for (std::int64_t i = 0; last == PushResult::Pushed; ++i) last = p.push<std::int64_t>("in", i);
+    CHECK(last == PushResult::Ended);
+  });
+  while (tap->offered() < 1) std::this_thread::sleep_for(1ms);
+  p.stop();
+  pusher.join();
+  CHECK(p.wait_for(10s));
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  CHECK(Recorder::get().at("rec").closed);
+}
+
+TEST_CASE("source.push: images keep their pixels, a wrong format is refused at the push" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "cam"}, {"type", "source.push"}, {"params", {{"type", "image.bgr8"}}}},
+                                    {{"id", "m"}, {"type", "test.mat_record"}}}),
+                       json::array({{{"from", "cam.out"}, {"to", "m.image"}}}), 2);
+  Pipeline p = pipeline(doc);
+  p.start();
+  std::vector<const void*> pushed;
+  for (int i = 0; i < 5; ++i) {
+    cv::Mat frame(24, 32, CV_8UC3, cv::Scalar(i, i, i));
+    pushed.push_back(frame.data);
+    CHECK(p.push("cam", frame) == PushResult::Pushed);
+  }
+  CHECK_THROWS_WITH_AS(p.push("cam", cv::Mat(24, 32, CV_8UC1)),
+                       "node 'cam' (source.push): pushed a CV_8UC1 image, port type 'image.bgr8' needs CV_8UC3", Error);
+  CHECK_THROWS_WITH_AS(p.push("cam", cv::Mat()), "node 'cam' (source.push): pushed an empty image", Error);
+  p.end_stream("cam");
+  p.wait();
+  CHECK(Recorder::get().at("m").data == pushed);
+}
+
+TEST_CASE("source.push: a graph with a push source is valid and typed by its param" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "cam"}, {"type", "source.push"}, {"params", {{"type", "int"}}}},
+                                    {{"id", "m"}, {"type", "test.mat_record"}}}),
+                       json::array({{{"from", "cam.out"}, {"to", "m.image"}}}), 2);
+  CHECK_THROWS_WITH_AS(load(doc), doctest::Contains("type mismatch: cam.out gives 'int', m.image expects 'image.bgr8'"),
+                       GraphError);
+}
+
+}  // TEST_SUITE
