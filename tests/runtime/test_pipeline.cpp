@@ -1,5 +1,6 @@
 // The embedding API: Pipeline (load, run here or on its own thread, stop, wait, stats),
-// taps on outputs with their three policies, and source.push fed by the test.
+// taps on outputs with their three policies, and source.push fed by the test. (Test names
+// without commas: see test_scheduler.cpp.)
 #include <doctest/doctest.h>
 
 #include <opencv2/core.hpp>
@@ -50,7 +51,7 @@ std::vector<std::int64_t> iota(std::int64_t from, std::int64_t n) {
 
 TEST_SUITE("scheduler") {
 
-TEST_CASE("pipeline: run on the calling thread, a block tap sees every packet" * doctest::timeout(30)) {
+TEST_CASE("pipeline: run on the calling thread with a block tap that sees every packet" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(500));
   auto tap = p.tap("src.value", {.capacity = 2, .policy = QueuePolicy::Block});
   CHECK(p.state() == Pipeline::State::Loaded);
@@ -69,7 +70,7 @@ TEST_CASE("pipeline: run on the calling thread, a block tap sees every packet" *
   CHECK(p.stats().frames == 500);
 }
 
-TEST_CASE("pipeline: start, read a tap to its end, wait" * doctest::timeout(30)) {
+TEST_CASE("pipeline: start then read a tap to its end then wait" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(300));
   auto tap = p.tap("src.value");
   p.start();
@@ -94,7 +95,7 @@ TEST_CASE("pipeline: a latest tap nobody reads never slows the graph" * doctest:
   CHECK(tap->dropped() == 999);
 }
 
-TEST_CASE("pipeline: a drop_oldest tap keeps the newest, counts the rest" * doctest::timeout(30)) {
+TEST_CASE("pipeline: a drop_oldest tap keeps the newest and counts the rest" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(100));
   auto tap = p.tap("src.value", {.capacity = 3, .policy = QueuePolicy::DropOldest});
   p.run();
@@ -102,7 +103,7 @@ TEST_CASE("pipeline: a drop_oldest tap keeps the newest, counts the rest" * doct
   CHECK(tap->dropped() == 97);
 }
 
-TEST_CASE("pipeline: a full block tap holds back its producer, losslessly" * doctest::timeout(30)) {
+TEST_CASE("pipeline: a full block tap holds back its producer losslessly" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(50));
   auto tap = p.tap("src.value", {.capacity = 2, .policy = QueuePolicy::Block});
   p.start();
@@ -160,7 +161,7 @@ TEST_CASE("pipeline: a failing node ends the taps and wait() throws its error" *
   CHECK(read_all(*tap) == iota(0, 3));
 }
 
-TEST_CASE("pipeline: a tap shares the image, no pixel is copied" * doctest::timeout(30)) {
+TEST_CASE("pipeline: a tap shares the image and copies no pixel" * doctest::timeout(30)) {
   json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.test_pattern"},
                                      {"params", {{"pattern", "noise"}, {"width", 32}, {"height", 24}, {"count", 10}}}},
                                     {{"id", "m"}, {"type", "test.mat_record"}}}),
@@ -200,7 +201,7 @@ TEST_CASE("pipeline: stats snapshots while it runs" * doctest::timeout(30)) {
   CHECK(p.stats().to_json()["nodes"]["rec"]["fired"].get<std::int64_t>() >= fired);
 }
 
-TEST_CASE("source.push: pushed values come out in order, then end_stream ends the run" * doctest::timeout(30)) {
+TEST_CASE("source.push: pushed values come out in order and end_stream ends the run" * doctest::timeout(30)) {
   Pipeline p = pipeline(push_to_record(2, "block"));
   p.start();
   for (std::int64_t i = 0; i < 200; ++i) REQUIRE(p.push<std::int64_t>("in", 10 * i) == PushResult::Pushed);
@@ -240,7 +241,7 @@ TEST_CASE("source.push: seqs and capture times as the application stamps them" *
   CHECK(Recorder::get().at("rec").values == std::vector<std::int64_t>{1, 2});
 }
 
-TEST_CASE("source.push: a full block inbox makes push wait, then time out" * doctest::timeout(30)) {
+TEST_CASE("source.push: a full block inbox makes push wait and then time out" * doctest::timeout(30)) {
   Pipeline p = pipeline(push_to_record(2, "block"));
   p.open();  // not running: nothing drains the inbox
   CHECK(p.push<std::int64_t>("in", 0, 0s) == PushResult::Pushed);
@@ -277,7 +278,7 @@ TEST_CASE("source.push: drop_oldest and latest inboxes never wait and count thei
   }
 }
 
-TEST_CASE("source.push: stop() ends the stream, a waiting pusher returns Ended" * doctest::timeout(30)) {
+TEST_CASE("source.push: stop() ends the stream and a waiting pusher returns Ended" * doctest::timeout(30)) {
   Pipeline p = pipeline(push_to_record(1, "block"));
   auto tap = p.tap("in.out", {.capacity = 1, .policy = QueuePolicy::Block});  // never read
   p.start();
@@ -294,7 +295,7 @@ TEST_CASE("source.push: stop() ends the stream, a waiting pusher returns Ended" 
   CHECK(Recorder::get().at("rec").closed);
 }
 
-TEST_CASE("source.push: images keep their pixels, a wrong format is refused at the push" * doctest::timeout(30)) {
+TEST_CASE("source.push: images keep their pixels and a wrong format is refused at the push" * doctest::timeout(30)) {
   json doc = graph_doc(json::array({{{"id", "cam"}, {"type", "source.push"}, {"params", {{"type", "image.bgr8"}}}},
                                     {{"id", "m"}, {"type", "test.mat_record"}}}),
                        json::array({{{"from", "cam.out"}, {"to", "m.image"}}}), 2);

@@ -1,5 +1,7 @@
 // Scheduler semantics: chains, joins, fan-out, queue policies, end of stream, failures,
 // stop, the main-thread partition. Every test has a timeout: a hang is a failure.
+// No commas in the names of these tests: doctest's CMake discovery then loses the suite's
+// label, and the test would not run under TSan (ctest -L scheduler).
 #include <doctest/doctest.h>
 
 #include <atomic>
@@ -38,7 +40,7 @@ std::vector<std::int64_t> iota(std::int64_t from, std::int64_t n) {
 
 TEST_SUITE("scheduler") {
 
-TEST_CASE("a chain delivers every packet in order, closes, with 1 and 4 threads" * doctest::timeout(30)) {
+TEST_CASE("a chain delivers every packet in order and closes (1 and 4 threads)" * doctest::timeout(30)) {
   for (int threads : {1, 4}) {
     CAPTURE(threads);
     RunStats stats = run_doc(chain_doc(10, 2000, threads));
@@ -146,7 +148,7 @@ TEST_CASE("a diamond with unequal capacities and a slow branch joins every frame
   }
 }
 
-TEST_CASE("a join drops stale packets when one branch skips frames, and never hangs" * doctest::timeout(30)) {
+TEST_CASE("a join drops stale packets when one branch skips frames and never hangs" * doctest::timeout(30)) {
   // `skip` drops seqs 0, 3, 6, ..., 27 of 0..29: the join fires for the other 20 and
   // drops the 10 unmatched packets from its other input as stale.
   json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 30}}}},
@@ -184,7 +186,7 @@ TEST_CASE("a join whose branch swallows packets under back-pressure does not dea
   for (std::size_t i = 0; i < r.seqs.size(); ++i) CHECK(r.values[i] == 2 * r.seqs[i]);
 }
 
-TEST_CASE("a node that throws stops the run, naming id, type and seq" * doctest::timeout(30)) {
+TEST_CASE("a node that throws stops the run naming id and type and seq" * doctest::timeout(30)) {
   json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 100}}}},
                                     {{"id", "boom"}, {"type", "test.throw"}, {"params", {{"at", 3}}}},
                                     {{"id", "rec"}, {"type", "test.record"}}}),
