@@ -804,7 +804,10 @@ RunStats Scheduler::stats() const {
   Nanos end = impl_->ended ? impl_->ended : now_ns();
   r.wall_s = impl_->started ? static_cast<double>(end - impl_->started) / 1e9 : 0;
   for (const auto& s : impl_->nodes) r.nodes.push_back(s.stats);
-  for (const auto& q : impl_->queues) r.edges.push_back(q.stats);
+  for (const auto& q : impl_->queues) {
+    r.edges.push_back(q.stats);
+    r.edges.back().queued = q.items.size();
+  }
   r.latency = impl_->latency;
   return r;
 }

@@ -62,6 +62,7 @@ json RunStats::to_json() const {
                           {"to", e.to},
                           {"pushed", e.pushed},
                           {"dropped", e.dropped},
+                          {"queued", e.queued},
                           {"high_water", e.high_water},
                           {"capacity", e.capacity}});
   j["latency_ms"] = {{"p50", latency.percentile_ms(0.5)}, {"p99", latency.percentile_ms(0.99)}};
@@ -82,12 +83,13 @@ std::string RunStats::table() const {
     out += line;
   }
   out += "\n";
-  std::snprintf(line, sizeof line, "%-36s %9s %8s %10s\n", "edge", "pushed", "dropped", "high-water");
+  std::snprintf(line, sizeof line, "%-36s %9s %8s %6s %10s\n", "edge", "pushed", "dropped", "queued", "high-water");
   out += line;
   for (const EdgeStats& e : edges) {
     std::string name = e.from + " -> " + e.to;
-    std::snprintf(line, sizeof line, "%-36s %9lld %8lld %6zu / %-3d\n", name.c_str(), static_cast<long long>(e.pushed),
-                  static_cast<long long>(e.dropped), e.high_water, e.capacity);
+    std::snprintf(line, sizeof line, "%-36s %9lld %8lld %6zu %6zu / %-3d\n", name.c_str(),
+                  static_cast<long long>(e.pushed), static_cast<long long>(e.dropped), e.queued, e.high_water,
+                  e.capacity);
     out += line;
   }
   std::snprintf(line, sizeof line, "\n%lld frames in %.3f s (%.1f fps); latency p50 %.3f ms, p99 %.3f ms\n",

@@ -1,6 +1,6 @@
 // Run statistics: per node fired / dropped counts and process-time mean, p50, p99; per edge
-// the queue high-water mark; per frame source-to-sink latency. Times go into log-scale
-// histograms (about 3% resolution), so recording never allocates.
+// the queue's fill now and its high-water mark; per frame source-to-sink latency. Times go
+// into log-scale histograms (about 3% resolution), so recording never allocates.
 #pragma once
 
 #include <array>
@@ -39,7 +39,8 @@ struct NodeStats {
 struct EdgeStats {
   std::string from, to;
   std::int64_t pushed = 0, dropped = 0;
-  std::size_t high_water = 0;
+  std::size_t queued = 0;      // packets waiting when the snapshot was taken
+  std::size_t high_water = 0;  // the most that ever waited
   int capacity = 0;
 };
 

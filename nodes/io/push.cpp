@@ -31,29 +31,33 @@ const std::vector<std::string> kPushable = {"image.bgr8", "image.gray8", "image"
                                             "blobs2d",    "spheres3d",   "markers",  "events",
                                             "int",        "scalar"};
 
-class Push : public Node {
+class Push : public NodeBase<Push> {
  public:
   static constexpr Out<Packet> kOut{0, "out"};
+  static inline const Param<std::string> kType{"type"};
+  static inline const Param<int> kCapacity{"capacity"};
+  static inline const Param<QueuePolicy> kPolicy{"policy", {{"block", QueuePolicy::Block},
+                                                            {"drop_oldest", QueuePolicy::DropOldest},
+                                                            {"latest", QueuePolicy::Latest}}};
   static NodeSpec spec() {
     std::map<std::string, std::string> types;
     for (const auto& t : kPushable) types[t] = t;
     NodeSpec s("source.push", "A source fed by the application: packets pushed through the embedding API");
-    s.param("type", ParamKind::Enum, "image.bgr8", "the port type of what is pushed")
+    s.param(kType, "image.bgr8", "the port type of what is pushed")
         .choices(kPushable)
-        .output_typed_by(kOut, "type", types, "the packets pushed, in push order")
-        .param("capacity", ParamKind::Int, kDefaultQueueCapacity, "packets waiting to be emitted; `latest` holds one")
+        .output_typed_by(kOut, kType, types, "the packets pushed, in push order")
+        .param(kCapacity, kDefaultQueueCapacity, "packets waiting to be emitted; `latest` holds one")
         .range(1, 1 << 16)
-        .param("policy", ParamKind::Enum, "block", "when the inbox is full: block = push waits, "
-                                                   "drop_oldest / latest = the oldest waiting packet is dropped")
-        .choices({"block", "drop_oldest", "latest"});
+        .param(kPolicy, QueuePolicy::Block, "when the inbox is full: block = push waits, "
+                                            "drop_oldest / latest = the oldest waiting packet is dropped");
     return s;
   }
 
   void open(const Params& p, OpenContext& ctx) override {
-    const std::string type = p.str("type");
+    const std::string type = p.get(kType);
     const PortType* port = ctx.port_type(type);
     if (!port) throw Error("port type '" + type + "' is not registered");
-    QueueSpec inbox{static_cast<int>(p.integer("capacity")), *queue_policy(p.str("policy"))};
+    QueueSpec inbox{p.get(kCapacity), p.get(kPolicy)};
     ctx.set_inbox(inbox, [type, cpp = port->cpp_type, formats = mat_formats(type)](const Packet& packet) -> std::string {
       if (packet.type() != cpp) return "pushed a " + std::string(packet.type().name()) + ", port type '" + type + "' carries another C++ type";
       if (formats.empty()) return "";

@@ -201,6 +201,35 @@ TEST_CASE("pipeline: stats snapshots while it runs" * doctest::timeout(30)) {
   CHECK(p.stats().to_json()["nodes"]["rec"]["fired"].get<std::int64_t>() >= fired);
 }
 
+TEST_CASE("pipeline: stats snapshots give each edge queue's fill and capacity" * doctest::timeout(30)) {
+  // src -> mid -> rec, and a block tap on mid that nobody reads yet: mid is held back, so
+  // src fills the queue into mid and stops.
+  Pipeline p = pipeline(graph_doc(
+      json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 40}}}},
+                   {{"id", "mid"}, {"type", "util.passthrough"}},
+                   {{"id", "rec"}, {"type", "test.record"}}}),
+      json::array({{{"from", "src.value"}, {"to", "mid.in"}, {"queue", {{"capacity", 3}}}},
+                   {{"from", "mid.out"}, {"to", "rec.in"}}}),
+      2));
+  auto tap = p.tap("mid.out", {.capacity = 1, .policy = QueuePolicy::Block});
+  p.start();
+  auto into_mid = [&] {
+    for (const json& e : p.stats().to_json()["edges"])
+      if (e["to"] == "mid.in") return e;
+    return json();
+  };
+  while (into_mid()["queued"].get<int>() < 3) std::this_thread::sleep_for(1ms);
+  CHECK_FALSE(p.wait_for(50ms));
+  json held = into_mid();
+  CHECK(held["queued"] == 3);
+  CHECK(held["capacity"] == 3);
+  CHECK(held["high_water"] == 3);
+  CHECK(read_all(*tap) == iota(0, 40));
+  p.wait();
+  CHECK(into_mid()["queued"] == 0);
+  CHECK(into_mid()["pushed"] == 40);
+}
+
 TEST_CASE("source.push: pushed values come out in order and end_stream ends the run" * doctest::timeout(30)) {
   Pipeline p = pipeline(push_to_record(2, "block"));
   p.start();
