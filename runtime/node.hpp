@@ -57,7 +57,6 @@
 
 #include "runtime/packet.hpp"
 #include "runtime/params.hpp"
-#include "runtime/queue_spec.hpp"
 
 namespace mxr {
 
@@ -201,15 +200,6 @@ class OpenContext {
   // for nodes with `any` inputs (sink.jsonl, sink.image).
   virtual std::string input_type(int index) const = 0;
   virtual const PortType* port_type(const std::string& name) const = 0;
-  // Sources fed from outside the graph (source.push): packets pushed by the application
-  // (Pipeline::push) wait in an inbox bounded by `inbox`, and each firing takes one
-  // (Context::pushed). `check` runs in the pushing thread and returns what is wrong with a
-  // packet, "" when it is fine. Runners that cannot feed a source throw.
-  virtual void set_inbox(QueueSpec inbox, std::function<std::string(const Packet&)> check) {
-    (void)inbox;
-    (void)check;
-    throw Error("this runner does not feed sources from outside (run the graph through mxr::Pipeline)");
-  }
 };
 
 // What process() and close() see: this firing's inputs and a place to put outputs.
@@ -231,9 +221,6 @@ class Context {
   // A source: its stream has ended; no further firings. Any other node (a render window
   // that was closed): the run should end, so every source ends and the graph drains.
   virtual void end_of_stream() = 0;
-  // A source with an inbox (OpenContext::set_inbox): the packet pushed for this firing,
-  // stamped with its seq and capture time; nullptr for every other node.
-  virtual const Packet* pushed() const { return nullptr; }
 
   template <class T>
   const T* get(In<T> port) const {

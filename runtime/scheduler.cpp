@@ -8,6 +8,7 @@
 #include <mutex>
 #include <thread>
 
+#include "runtime/feed.hpp"
 #include "runtime/log.hpp"
 #include "runtime/ring_queue.hpp"
 
@@ -55,7 +56,7 @@ struct Scheduler::Impl {
     EdgeStats stats;
   };
 
-  // A source fed from outside (OpenContext::set_inbox): packets pushed, not yet emitted.
+  // A source fed from outside (FeedOpenContext::set_inbox): packets pushed, not yet emitted.
   struct Inbox {
     QueueSpec spec;
     std::function<std::string(const Packet&)> check;  // immutable after open
@@ -172,7 +173,7 @@ struct Scheduler::Impl {
 thread_local int Scheduler::Impl::current_partition = -1;
 thread_local int Scheduler::Impl::current_thread = 0;
 
-class Scheduler::Impl::FiringContext final : public Context {
+class Scheduler::Impl::FiringContext final : public Context, public FeedContext {
  public:
   explicit FiringContext(NodeState& s) : s_(s) {}
   std::int64_t seq() const override { return s_.seq; }
@@ -200,7 +201,7 @@ class Scheduler::Impl::FiringContext final : public Context {
   NodeState& s_;
 };
 
-class Scheduler::Impl::NodeOpenContext final : public OpenContext {
+class Scheduler::Impl::NodeOpenContext final : public OpenContext, public FeedOpenContext {
  public:
   NodeOpenContext(NodeState& s, const Graph& g) : s_(s), graph_(g) {}
   const std::string& node_id() const override { return s_.inst->id; }

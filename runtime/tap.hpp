@@ -26,8 +26,8 @@
 #include <mutex>
 #include <string>
 
+#include "runtime/graph.hpp"
 #include "runtime/packet.hpp"
-#include "runtime/queue_spec.hpp"
 #include "runtime/ring_queue.hpp"
 
 namespace mxr {

@@ -12,6 +12,7 @@
 
 #include "nodes/io/nodes.hpp"
 #include "nodes/types.hpp"
+#include "runtime/feed.hpp"
 
 namespace mxr {
 namespace {
@@ -58,7 +59,9 @@ class Push : public NodeBase<Push> {
     const PortType* port = ctx.port_type(type);
     if (!port) throw Error("port type '" + type + "' is not registered");
     QueueSpec inbox{p.get(kCapacity), p.get(kPolicy)};
-    ctx.set_inbox(inbox, [type, cpp = port->cpp_type, formats = mat_formats(type)](const Packet& packet) -> std::string {
+    auto* feed = dynamic_cast<FeedOpenContext*>(&ctx);
+    if (!feed) throw Error("this runner does not feed sources from outside (run the graph through mxr::Pipeline)");
+    feed->set_inbox(inbox, [type, cpp = port->cpp_type, formats = mat_formats(type)](const Packet& packet) -> std::string {
       if (packet.type() != cpp) return "pushed a " + std::string(packet.type().name()) + ", port type '" + type + "' carries another C++ type";
       if (formats.empty()) return "";
       const cv::Mat& m = packet.get<cv::Mat>();
@@ -71,7 +74,8 @@ class Push : public NodeBase<Push> {
   }
 
   void process(Context& ctx) override {
-    const Packet* p = ctx.pushed();
+    const auto* feed = dynamic_cast<const FeedContext*>(&ctx);
+    const Packet* p = feed ? feed->pushed() : nullptr;
     if (!p) throw Error("fired without a pushed packet (a bug in the runner)");
     ctx.emit(kOut, *p);
   }

@@ -214,7 +214,8 @@ TEST_CASE("pipeline: stats snapshots give each edge queue's fill and capacity" *
   auto tap = p.tap("mid.out", {.capacity = 1, .policy = QueuePolicy::Block});
   p.start();
   auto into_mid = [&] {
-    for (const json& e : p.stats().to_json()["edges"])
+    const json stats = p.stats().to_json();
+    for (const json& e : stats["edges"])
       if (e["to"] == "mid.in") return e;
     return json();
   };
