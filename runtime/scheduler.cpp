@@ -666,7 +666,13 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
     Nanos timer = kNever;
     for (auto& other : partitions) timer = std::min(timer, next_timer(*other));
     if (all_idle && timer == kNever && !done && !waits_on_outside()) {
-      resolve_stall();
+      // A tap's reader may have freed room since the sources were evaluated above, its wake
+      // still waiting for this lock. Readers only free room, so a tap found not holding back
+      // stays so: evaluated again now, the node it held back is ready, and nothing stalled.
+      for (int n = 0; n < static_cast<int>(nodes.size()); ++n) evaluate(n);
+      bool any_ready = false;
+      for (auto& other : partitions) any_ready = any_ready || !other->ready.empty();
+      if (!any_ready) resolve_stall();
       continue;
     }
     ++p.idle;
