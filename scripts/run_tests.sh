@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Every test: install, build (Release), run the whole suite; then the whole suite again
-# under ASan + UBSan, every fuzz harness for 5 s (clang, libFuzzer), and the scheduler
-# tests under TSan.
+# Every test: install, build (Release), run the whole suite, check that the set-up script
+# installs every package the build uses; then the whole suite again under ASan + UBSan,
+# every fuzz harness for 5 s (clang, libFuzzer), and the scheduler tests under TSan.
 #   scripts/run_tests.sh           all of it
-#   scripts/run_tests.sh --quick   the Release suite only
+#   scripts/run_tests.sh --quick   the Release suite and that check
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -12,6 +12,8 @@ jobs=$(nproc)
 
 scripts/setup.sh build
 ctest --test-dir build --output-on-failure -j"$jobs"
+echo "== Every package the build uses is installed by scripts/setup.sh"
+scripts/check_setup_deps.py build
 ((quick)) && exit 0
 
 echo "== ASan + UBSan: the whole suite"
@@ -27,3 +29,5 @@ scripts/fuzz.sh 5
 echo "== TSan: the scheduler tests"
 MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
 TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-tsan --output-on-failure -j"$jobs" -L scheduler
+echo "== ... and the sanitizer builds"
+scripts/check_setup_deps.py build-asan build-tsan
