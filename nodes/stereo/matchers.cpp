@@ -92,8 +92,13 @@ struct BlockPrefilterParams {
   }
 };
 
-const std::vector<std::pair<std::string, Subpixel>> kSubpixelNames = {
-    {"equiangular", Subpixel::Equiangular}, {"parabola", Subpixel::Parabola}, {"none", Subpixel::None}};
+// A function, not a vector at namespace scope: the handles below are static members of class
+// templates, whose initialisation is unordered with this file's globals (clang ran them first).
+const std::vector<std::pair<std::string, Subpixel>>& subpixel_names() {
+  static const std::vector<std::pair<std::string, Subpixel>> names = {
+      {"equiangular", Subpixel::Equiangular}, {"parabola", Subpixel::Parabola}, {"none", Subpixel::None}};
+  return names;
+}
 constexpr const char* kSubpixelDoc =
     "refinement from the best cost's neighbours: equiangular (V), parabola, or none";
 
@@ -134,7 +139,7 @@ struct BlockMatchOwn {
   using Filter = BlockPrefilterParams<N>;
   static inline const ParamHandle<N, Prefilter> kPrefilter{
       "prefilter", {{"normalized_response", Prefilter::NormalizedResponse}, {"xsobel", Prefilter::XSobel}, {"none", Prefilter::None}}};
-  static inline const ParamHandle<N, Subpixel> kSubpixel{"subpixel", kSubpixelNames};
+  static inline const ParamHandle<N, Subpixel> kSubpixel{"subpixel", subpixel_names()};
   static inline const ParamHandle<N, int> kThreads{"threads"};
 };
 
@@ -184,7 +189,7 @@ struct SgmOwn {
       kThreads{"threads"};
   static inline const ParamHandle<N, HoleFill> kFill{"fill", {{"hirschmueller", HoleFill::Hirschmueller}, {"none", HoleFill::None}}};
   static inline const ParamHandle<N, bool> kMedian{"median"};
-  static inline const ParamHandle<N, Subpixel> kSubpixel{"subpixel", kSubpixelNames};
+  static inline const ParamHandle<N, Subpixel> kSubpixel{"subpixel", subpixel_names()};
 };
 
 NodeSpec SgmNode::spec() {
