@@ -17,6 +17,8 @@ cv::FileStorage open_storage(const std::string& path, const std::string& what) {
     fs.open(path, cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw Error(what + " '" + path + "' is not a valid OpenCV YAML/XML/JSON file: " + e.err);
+  } catch (const std::exception& e) {  // the parser's own, such as std::length_error on a mangled key
+    throw Error(what + " '" + path + "' is not a valid OpenCV YAML/XML/JSON file: " + e.what());
   }
   if (!fs.isOpened()) throw Error(what + " '" + path + "' is not an OpenCV YAML/XML/JSON file");
   // Keys are looked up in the top-level node, and FileNode asserts where it is no map.

@@ -23,6 +23,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// cv::imread, with a file whose header lies (a size over OpenCV's limit) an Error naming it
+// instead of OpenCV's exception.
+cv::Mat imread_checked(const std::string& path, int flags) {
+  try {
+    return cv::imread(path, flags);
+  } catch (const cv::Exception& e) {
+    throw Error("'" + path + "' is not an image OpenCV can read: " + e.err);
+  }
+}
+
 // A frame pattern's one integer conversion ("%d", "%06d", "%-4i"), between `begin` and
 // `end`, and the printf format mxr writes for it; "%%" elsewhere is a percent sign.
 struct FrameConversion {
@@ -175,7 +185,7 @@ cv::Mat read_image(const std::string& path, PixelFormat format, double scale) {
       });
       return d;
     }
-    cv::Mat raw = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
+    cv::Mat raw = imread_checked(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
     if (raw.empty()) throw Error("'" + path + "' is not an image OpenCV can read");
     // imread goes by the bytes, not the name: a float map (PFM, EXR) has no "0 = unknown".
     if (raw.depth() != CV_8U && raw.depth() != CV_16U)
@@ -185,7 +195,7 @@ cv::Mat read_image(const std::string& path, PixelFormat format, double scale) {
     d.setTo(std::numeric_limits<float>::quiet_NaN(), raw == 0);
     return d;
   }
-  cv::Mat m = cv::imread(path, format == PixelFormat::Bgr8 ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
+  cv::Mat m = imread_checked(path, format == PixelFormat::Bgr8 ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
   if (m.empty()) throw Error("'" + path + "' is not an image OpenCV can read");
   return m;
 }
