@@ -15,20 +15,14 @@
 #include "nodes/register_all.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/node_runner.hpp"
+#include "tests/support/error_of.hpp"
 
 namespace {
 
+using mxr::testing::error_of;
+
 using namespace mxr::v4l2;
 using mxr::json;
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
 
 std::uint8_t clamp8(double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
 

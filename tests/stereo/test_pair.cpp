@@ -10,8 +10,11 @@
 #include "runtime/graph.hpp"
 #include "runtime/node_runner.hpp"
 #include "runtime/scheduler.hpp"
+#include "tests/support/error_of.hpp"
 
 namespace {
+
+using mxr::testing::error_of;
 
 using mxr::json;
 using mxr::Nanos;
@@ -205,15 +208,6 @@ cv::Mat halves(cv::Size size, int type, bool side_by_side, int l, int r) {
     m.rowRange(size.height / 2, size.height).setTo(cv::Scalar::all(r));
   }
   return m;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TEST_CASE("split: side by side and top-bottom frames become views of each half") {
