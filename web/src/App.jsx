@@ -2,7 +2,18 @@
 // problems below. The graph document is the one source of truth (graph.js); the canvas
 // is drawn from it, every edit is an undoable step, and the loader checks each version.
 import { useCallback, useEffect, useMemo, useRef, useState } from 'react';
-import { Background, Controls, MiniMap, ReactFlow, ReactFlowProvider, applyNodeChanges, useReactFlow } from '@xyflow/react';
+import {
+  Background,
+  Controls,
+  MiniMap,
+  ReactFlow,
+  ReactFlowProvider,
+  applyNodeChanges,
+  useReactFlow,
+  useStore,
+  useStoreApi,
+  useUpdateNodeInternals,
+} from '@xyflow/react';
 import '@xyflow/react/dist/style.css';
 import './styles.css';
 
@@ -105,8 +116,29 @@ function hulls(doc, rfNodes, colours) {
   return out;
 }
 
+// React Flow draws an edge, and starts a drag from a port, only once both nodes have handle
+// bounds. A node re-adopted while its size was known but before our state held it keeps the
+// size and loses the bounds (xyflow issue 4888), and nothing measures it again since its size
+// does not change: on a slow machine every edge stayed off the canvas. Measure such nodes.
+const unboundIds = (s) => {
+  const ids = [];
+  for (const n of s.nodeLookup.values())
+    if (n.measured?.width != null && n.measured?.height != null && !n.internals.handleBounds) ids.push(n.id);
+  return ids.join('\n');
+};
+
+function HandleBoundsGuard() {
+  const unbound = useStore(unboundIds);
+  const updateNodeInternals = useUpdateNodeInternals();
+  useEffect(() => {
+    if (unbound) updateNodeInternals(unbound.split('\n'));
+  }, [unbound, updateNodeInternals]);
+  return null;
+}
+
 function Editor() {
   const rf = useReactFlow();
+  const store = useStoreApi();
   const [boot, setBoot] = useState({ state: 'loading' });
   const { doc, commit, reset, undo, redo, canUndo, canRedo } = useHistory(null);
   const [saved, setSaved] = useState(null);
@@ -214,6 +246,13 @@ function Editor() {
     const edgeProblems = new Map();
     for (const list of placed.edges.values())
       for (const p of list) if (p.node) edgeProblems.set(p.node, [...(edgeProblems.get(p.node) || []), p]);
+    // What React Flow measured, even where its change has not reached our state yet: a node
+    // given back without it is re-adopted without its handle bounds.
+    const measuredOf = (before, id) => {
+      if (before && before.measured) return before.measured;
+      const m = store.getState().nodeLookup.get(id)?.measured;
+      return m && m.width != null && m.height != null ? m : undefined;
+    };
     setRfNodes((prev) => {
       const old = new Map(prev.map((n) => [n.id, n]));
       const seen = new Set();
@@ -234,7 +273,7 @@ function Editor() {
           position: before && before.dragging ? before.position : pos,
           selected: before ? before.selected : false,
           dragging: before ? before.dragging : false,
-          measured: before ? before.measured : undefined,
+          measured: measuredOf(before, id),
           connectable: !id.startsWith('#'),
           data: {
             node: n,
@@ -259,14 +298,14 @@ function Editor() {
           type: 'comment',
           position: before && before.dragging ? before.position : pos,
           selected: before ? before.selected : false,
-          measured: before ? before.measured : undefined,
+          measured: measuredOf(before, id),
           connectable: false,
           data: { index: i, text: typeof c.text === 'string' ? c.text : '' },
         });
       });
       return out;
     });
-  }, [doc, catalog, placed, stats, viewPos, colours, types, preview]);
+  }, [doc, catalog, placed, stats, viewPos, colours, types, preview, store]);
 
   const edges = useMemo(() => {
     if (!doc || !catalog) return [];
@@ -597,6 +636,7 @@ function Editor() {
               <Background gap={24} size={1.2} color="#2a2f3a" />
               <MiniMap pannable zoomable nodeColor={(n) => (n.type === 'mxr' ? n.data.colour : 'transparent')} maskColor="rgba(10,12,16,0.7)" />
               <Controls showInteractive={false} />
+              <HandleBoundsGuard />
             </ReactFlow>
             {toast && (
               <div className={`mxr-toast ${toast.kind}`} data-toast>

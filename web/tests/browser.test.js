@@ -21,6 +21,23 @@ const node = (id) => page.locator(`.react-flow__node-mxr[data-id="${id}"]`);
 const handle = (id, side, port) => page.locator(`.react-flow__node[data-id="${id}"] .react-flow__handle-${side}[data-handleid="${port}"]`);
 const count = (selector) => page.locator(selector).count();
 
+// Waits for `n` edges on the canvas; failing, says what the canvas holds and keeps a screenshot.
+async function edgesDrawn(n) {
+  try {
+    await page.waitForFunction((k) => document.querySelectorAll('.react-flow__edge').length === k, n, { timeout: 20000 });
+  } catch (e) {
+    const shot = join(ARTEFACTS, 'editor-failed.png');
+    await page.screenshot({ path: shot }).catch(() => {});
+    const seen = await page.evaluate(() => ({
+      nodes: document.querySelectorAll('.react-flow__node-mxr').length,
+      edges: document.querySelectorAll('.react-flow__edge').length,
+      handles: document.querySelectorAll('.react-flow__handle').length,
+      viewport: document.querySelector('.react-flow__viewport')?.style.transform,
+    }));
+    throw new Error(`expected ${n} edges on the canvas, it holds ${JSON.stringify(seen)} (screenshot ${shot}): ${e.message}`);
+  }
+}
+
 async function centre(locator) {
   const b = await locator.boundingBox();
   assert.ok(b, 'element has a box');
@@ -52,9 +69,9 @@ after(async () => {
   if (server) assert.equal(await server.stop(), 0, `graphrun serve exit status\n${server.log()}`);
 });
 
-test('open graphs/hand_ar.json: every node and every edge is on the canvas, no problems', { timeout: 30000 }, async () => {
+test('open graphs/hand_ar.json: every node and every edge is on the canvas, no problems', { timeout: 60000 }, async () => {
   const doc = JSON.parse(original);
-  await page.waitForFunction((n) => document.querySelectorAll('.react-flow__edge').length === n, doc.edges.length);
+  await edgesDrawn(doc.edges.length);
   assert.equal(await count('.react-flow__node-mxr'), doc.nodes.length);
   for (const n of doc.nodes) assert.equal(await node(n.id).count(), 1, n.id);
   assert.equal(await count('.react-flow__edge'), doc.edges.length);
@@ -77,8 +94,8 @@ test('an edge dragged between ports whose types do not connect is refused, sayin
   await page.mouse.down();
   await page.mouse.move((from.x + to.x) / 2, (from.y + to.y) / 2, { steps: 8 });
   // While dragging, the ports it may not reach are dimmed and those it may are lit.
-  assert.match(await handle('render', 'left', 'markers').getAttribute('class'), /mxr-port-bad/);
-  assert.match(await handle('touch', 'left', 'markers').getAttribute('class'), /mxr-port-bad/);
+  await handle('render', 'left', 'markers').and(page.locator('.mxr-port-bad')).waitFor({ timeout: 10000 });
+  await handle('touch', 'left', 'markers').and(page.locator('.mxr-port-bad')).waitFor({ timeout: 10000 });
   await page.mouse.move(to.x, to.y, { steps: 8 });
   await page.mouse.up();
   await page.locator('[data-toast]', { hasText: "connection refused: type mismatch: cam.truth gives 'spheres3d', render.markers expects 'markers'" }).waitFor();
@@ -108,11 +125,11 @@ test('a deleted node comes back with its edges on undo', { timeout: 30000 }, asy
   await node('events').locator('.mxr-node-head').click();
   await page.keyboard.press('Delete');
   await page.waitForFunction((n) => document.querySelectorAll('.react-flow__node-mxr').length === n, nodes - 1);
-  assert.equal(await count('.react-flow__edge'), edges - 1);
+  await edgesDrawn(edges - 1);
   assert.equal(await node('events').count(), 0);
   await page.locator('[data-action="undo"]').click();
   await page.waitForFunction((n) => document.querySelectorAll('.react-flow__node-mxr').length === n, nodes);
-  assert.equal(await count('.react-flow__edge'), edges);
+  await edgesDrawn(edges);
   assert.equal(await node('events').count(), 1);
 });
 
