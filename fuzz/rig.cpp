@@ -7,7 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include "fuzz/fuzz.hpp"
-#include "nodes/marker/camera.hpp"
+#include "nodes/camera_model.hpp"
 #include "nodes/stereo/calibrate.hpp"
 #include "nodes/stereo/rig_io.hpp"
 #include "runtime/error.hpp"
@@ -43,7 +43,7 @@ void check_rig(const std::string& path) {
 
 void check_camera(const std::string& path) {
   try {
-    const mxr::marker::CameraIntrinsics cam = mxr::marker::read_camera_file(path);
+    const mxr::CameraModel cam = mxr::read_camera_file(path);
     const int n = cam.D.cols;
     FUZZ_CHECK(cam.valid(), "camera: no positive focal length");
     FUZZ_CHECK(cam.D.empty() || (cam.D.rows == 1 && (n == 4 || n == 5 || n == 8 || n == 12 || n == 14)),

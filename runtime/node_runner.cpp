@@ -18,7 +18,7 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
   void set_length(std::int64_t frames) override { r_.length_ = frames; }
   std::string input_type(int index) const override {
     const auto& ins = r_.type_->spec.inputs;
-    return index >= 0 && index < static_cast<int>(ins.size()) ? ins[index].type : "";
+    return index >= 0 && index < static_cast<int>(ins.size()) && r_.connected_[index] ? ins[index].type : "";
   }
   const PortType* port_type(const std::string& name) const override {
     return r_.registry_.port_types().find(name);
@@ -50,9 +50,17 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
   NodeRunner& r_;
 };
 
-NodeRunner::NodeRunner(const Registry& registry, const std::string& type, const json& params)
+NodeRunner::NodeRunner(const Registry& registry, const std::string& type, const json& params,
+                       const std::vector<std::string>& connected)
     : registry_(registry), type_(registry.find(type)), log_(make_logger(type)) {
   if (!type_) throw Error("unknown node type '" + type + "'");
+  const auto& ins = type_->spec.inputs;
+  for (const PortSpec& in : ins) connected_.push_back(in.required);
+  for (const std::string& name : connected) {
+    auto it = std::find_if(ins.begin(), ins.end(), [&](const PortSpec& in) { return in.name == name; });
+    if (it == ins.end()) throw Error(type + " has no input '" + name + "' to connect");
+    connected_[static_cast<std::size_t>(it - ins.begin())] = true;
+  }
   std::vector<Diagnostic> problems;
   Params p = validate_params(type_->spec, params, "/params", problems);
   if (!problems.empty()) {

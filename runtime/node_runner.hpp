@@ -19,8 +19,11 @@ namespace mxr {
 class NodeRunner {
  public:
   // Throws mxr::Error with every param problem when `params` is invalid, or what
-  // open() threw.
-  NodeRunner(const Registry& registry, const std::string& type, const json& params = json::object());
+  // open() threw. The node is opened as in a graph whose edges reach its required
+  // inputs and the optional ones named in `connected` (OpenContext::input_type is ""
+  // for the others, as for an input a graph leaves unconnected).
+  NodeRunner(const Registry& registry, const std::string& type, const json& params = json::object(),
+             const std::vector<std::string>& connected = {});
   ~NodeRunner();
 
   void push(const std::string& input, Packet packet);
@@ -57,6 +60,7 @@ class NodeRunner {
   const NodeType* type_;
   std::shared_ptr<spdlog::logger> log_;
   std::unique_ptr<Node> node_;
+  std::vector<bool> connected_;               // per input
   std::vector<std::vector<Packet>> pushed_;   // per input, in push order
   std::vector<std::vector<Packet>> outputs_;  // per output
   std::int64_t next_source_seq_ = 0;

@@ -109,12 +109,12 @@ void BM_BoundingSphere_mxr(benchmark::State& state) {
   cv::RNG rng(4);
   rng.fill(disparity, cv::RNG::UNIFORM, 10.f, 40.f);
   disparity.setTo(std::numeric_limits<float>::quiet_NaN(), mask == 0);
-  const mxr::Pinhole cam{size.width * 0.8, size.width * 0.8, size.width / 2.0, size.height / 2.0, 0.1};
+  const mxr::CameraModel cam = mxr::pinhole_camera(size.width * 0.8, size.width * 0.8, size.width / 2.0, size.height / 2.0);
   std::vector<float> scratch;
   mxr::Spheres3d spheres;
-  mxr::bounding_spheres(blobs, disparity, cam, {}, scratch, spheres);  // warm the scratch
+  mxr::bounding_spheres(blobs, disparity, cam, 0.1, {}, scratch, spheres);  // warm the scratch
   for (auto _ : state) {
-    mxr::bounding_spheres(blobs, disparity, cam, {}, scratch, spheres);
+    mxr::bounding_spheres(blobs, disparity, cam, 0.1, {}, scratch, spheres);
     benchmark::DoNotOptimize(spheres.data());
   }
   state.counters["bbox_px"] = blobs.empty() ? 0 : blobs[0].bbox.area();

@@ -30,7 +30,7 @@ namespace {
 
 using namespace mxr::marker;
 
-const CameraIntrinsics kCamera = make_intrinsics(800, 800, 319.5, 239.5);
+const mxr::CameraModel kCamera = mxr::pinhole_camera(800, 800, 319.5, 239.5);
 
 // 1 tag of 16 cm at 1 m (128 px), or 10 tags of 9 cm at 1.2 m (~60 px) in a 5 x 2 grid, on
 // white paper (ArUco needs the quiet zone), blurred and noisy like a webcam frame.

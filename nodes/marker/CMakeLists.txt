@@ -4,7 +4,6 @@ add_library(mxr_marker STATIC
   aruco_detector.cpp
   aruco_node.cpp
   border.cpp
-  camera.cpp
   draw.cpp
   image_input.cpp
   pose.cpp

@@ -8,7 +8,8 @@ namespace mxr::marker {
 
 NodeSpec AprilTagNode::spec() {
   NodeSpec s("marker.apriltag", "AprilTag 3 fiducial markers with 6-DOF pose");
-  s.input(kImage, kAnyType, "image.gray8 or image.bgr8 to search")
+  s.input(kImage, "image", "image.gray8 or image.bgr8 to search")
+      .latest_input(kRig, "rig", "the camera: the rig's rectified left one (else the camera params)")
       .output(kMarkers, "markers", "detected tags, corners in marker order, OpenCV pixels")
       .param(kFamily, "tag36h11", "tag family")
       .choices(apriltag_families())
@@ -30,7 +31,6 @@ NodeSpec AprilTagNode::spec() {
 }
 
 void AprilTagNode::open(const Params& params, OpenContext& ctx) {
-  (void)ctx;
   AprilTagConfig c;
   c.family = params.get(kFamily);
   c.decimate = params.get(kDecimate);
@@ -41,6 +41,7 @@ void AprilTagNode::open(const Params& params, OpenContext& ctx) {
   c.min_margin = params.get(kMinMargin);
   c.max_hamming = params.get(kMaxHamming);
   pose_ = Pose::read(params);
+  open_pose_camera(pose_, ctx, kRig.index, camera_);
   detector_ = std::make_unique<AprilTagDetector>(c);
   refine_pool_ = std::make_unique<BandPool>(c.threads);
 }
@@ -54,10 +55,11 @@ void AprilTagNode::process(Context& ctx) {
   }
   Markers markers;
   detector_->detect(*gray, markers);
-  if (pose_.sizes) set_marker_poses(markers, *pose_.sizes, pose_.camera);
+  const CameraModel* camera = camera_.get(ctx.get(kRig));
+  if (pose_.sizes) set_marker_poses(markers, *pose_.sizes, *camera);
   if (pose_.sizes && pose_.refine) {
     const auto kept = refine_marker_poses(
-        markers, *gray, *pose_.sizes, pose_.camera, *pose_.refine,
+        markers, *gray, *pose_.sizes, *camera, *pose_.refine,
         [this](int id) -> const MarkerTemplate& {
           auto [it, added] = templates_.try_emplace(id);
           if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);

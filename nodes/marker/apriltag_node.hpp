@@ -1,7 +1,8 @@
 // marker.apriltag: AprilTag 3 fiducials and their pose (thesis 3.5.2, 5.2.3: the marker
 // tracker; the thesis wrapped ALVAR).
 //
-//   inputs:  image    image.gray8 or image.bgr8 (any)
+//   inputs:  image    image: image.gray8 or image.bgr8
+//            rig      rig, optional (newest): the camera, its rectified left one (P1)
 //   outputs: markers  markers: id, family, corners (marker order: top-left, top-right,
 //                     bottom-right, bottom-left as the tag is drawn; OpenCV pixel
 //                     convention), centre, hamming, decision margin; with tag_size and
@@ -9,7 +10,7 @@
 //                     reprojection error (px, RMS over the corners)
 //   params:  family, decimate, sigma, threads, refine_edges, sharpening, min_margin,
 //            max_hamming (libapriltag's detector settings), tag_size (see pose_params.hpp),
-//            camera or fx, fy, cx, cy, dist, refine_pose (none | photometric, the default),
+//            camera or fx, fy, cx, cy, dist (without a rig), refine_pose (none | photometric, the default),
 //            refine_blur (px, the camera's blur that refine_pose models)
 //
 //   {"id": "tags", "type": "marker.apriltag",
@@ -42,7 +43,8 @@ namespace mxr::marker {
 class AprilTagNode : public NodeBase<AprilTagNode> {
  public:
   using Pose = PoseParams<AprilTagNode>;
-  static constexpr In<Packet> kImage{0, "image"};
+  static constexpr In<cv::Mat> kImage{0, "image"};
+  static constexpr In<Rig> kRig{1, "rig"};
   static constexpr Out<Markers> kMarkers{0, "markers"};
   static inline const Param<std::string> kFamily{"family"};
   static inline const Param<double> kDecimate{"decimate"}, kSigma{"sigma"}, kSharpening{"sharpening"},
@@ -58,6 +60,7 @@ class AprilTagNode : public NodeBase<AprilTagNode> {
  private:
   std::unique_ptr<AprilTagDetector> detector_;
   PoseRequest pose_;
+  CameraInput camera_;
   std::map<int, MarkerTemplate> templates_;
   WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // the detector's thread count

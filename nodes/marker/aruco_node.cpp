@@ -8,7 +8,8 @@ namespace mxr::marker {
 
 NodeSpec ArucoNode::spec() {
   NodeSpec s("marker.aruco", "OpenCV ArUco fiducial markers with 6-DOF pose");
-  s.input(kImage, kAnyType, "image.gray8 or image.bgr8 to search")
+  s.input(kImage, "image", "image.gray8 or image.bgr8 to search")
+      .latest_input(kRig, "rig", "the camera: the rig's rectified left one (else the camera params)")
       .output(kMarkers, "markers", "detected markers, corners in marker order, OpenCV pixels")
       .param(kDictionary, "DICT_6X6_250", "predefined ArUco dictionary")
       .choices(aruco_dictionaries())
@@ -18,11 +19,11 @@ NodeSpec ArucoNode::spec() {
 }
 
 void ArucoNode::open(const Params& params, OpenContext& ctx) {
-  (void)ctx;
   ArucoConfig c;
   c.dictionary = params.get(kDictionary);
   c.corner_refinement = params.get(kCornerRefinement);
   pose_ = Pose::read(params);
+  open_pose_camera(pose_, ctx, kRig.index, camera_);
   detector_ = std::make_unique<ArucoDetector>(c);
   refine_pool_ = std::make_unique<BandPool>(cv::getNumThreads());
 }
@@ -31,7 +32,8 @@ void ArucoNode::process(Context& ctx) {
   const cv::Mat& image = gray_or_bgr_input(ctx, kImage);
   Markers markers;
   detector_->detect(image, markers);
-  if (pose_.sizes) set_marker_poses(markers, *pose_.sizes, pose_.camera);
+  const CameraModel* camera = camera_.get(ctx.get(kRig));
+  if (pose_.sizes) set_marker_poses(markers, *pose_.sizes, *camera);
   if (pose_.sizes && pose_.refine) {
     const cv::Mat* gray = &image;
     if (image.channels() == 3) {
@@ -39,7 +41,7 @@ void ArucoNode::process(Context& ctx) {
       gray = &gray_;
     }
     const auto kept = refine_marker_poses(
-        markers, *gray, *pose_.sizes, pose_.camera, *pose_.refine,
+        markers, *gray, *pose_.sizes, *camera, *pose_.refine,
         [this](int id) -> const MarkerTemplate& {
           auto [it, added] = templates_.try_emplace(id);
           if (added) it->second = detector_->marker_template(id);

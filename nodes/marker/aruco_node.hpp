@@ -1,14 +1,15 @@
 // marker.aruco: OpenCV ArUco fiducials, the same `markers` output as marker.apriltag so a
 // graph can swap one for the other.
 //
-//   inputs:  image    image.gray8 or image.bgr8 (any)
+//   inputs:  image    image: image.gray8 or image.bgr8
+//            rig      rig, optional (newest): the camera, its rectified left one (P1)
 //   outputs: markers  markers: id, family (the dictionary name), corners (marker order:
 //                     top-left, top-right, bottom-right, bottom-left as the marker is
 //                     drawn; OpenCV pixels), centre (diagonals' crossing), hamming = -1
 //                     (OpenCV 4.6 does not report it); pose as marker.apriltag
 //   params:  dictionary (DICT_4X4_50 ... DICT_APRILTAG_36h11), corner_refinement
 //            (none = OpenCV's default, whole-pixel corners; subpix, contour, apriltag),
-//            tag_size, camera or fx, fy, cx, cy, dist, refine_pose, refine_blur (as
+//            tag_size, camera or fx, fy, cx, cy, dist (without a rig), refine_pose, refine_blur (as
 //            marker.apriltag's: photometric alignment of the marker's image, the default)
 //
 // For pose set corner_refinement: subpix; whole-pixel corners cost ~0.5 px per corner.
@@ -36,7 +37,8 @@ namespace mxr::marker {
 class ArucoNode : public NodeBase<ArucoNode> {
  public:
   using Pose = PoseParams<ArucoNode>;
-  static constexpr In<Packet> kImage{0, "image"};
+  static constexpr In<cv::Mat> kImage{0, "image"};
+  static constexpr In<Rig> kRig{1, "rig"};
   static constexpr Out<Markers> kMarkers{0, "markers"};
   static inline const Param<std::string> kDictionary{"dictionary"}, kCornerRefinement{"corner_refinement"};
   static NodeSpec spec();
@@ -48,6 +50,7 @@ class ArucoNode : public NodeBase<ArucoNode> {
  private:
   std::unique_ptr<ArucoDetector> detector_;
   PoseRequest pose_;
+  CameraInput camera_;
   std::map<int, MarkerTemplate> templates_;
   WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // as many threads as ArUco's own search

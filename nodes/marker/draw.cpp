@@ -15,7 +15,7 @@ constexpr int kShift = 4;
 cv::Point fixed(cv::Point2f p) { return cv::Point(cvRound(p.x * 16), cvRound(p.y * 16)); }
 }  // namespace
 
-void draw_markers(cv::Mat& bgr, const Markers& markers, const CameraIntrinsics* camera,
+void draw_markers(cv::Mat& bgr, const Markers& markers, const CameraModel* camera,
                   double axis_length, int thickness) {
   const cv::Scalar green(0, 255, 0), red(0, 0, 255), blue(255, 0, 0);
   for (const Marker& m : markers) {
@@ -48,8 +48,9 @@ void draw_markers(cv::Mat& bgr, const Markers& markers, const CameraIntrinsics* 
 
 NodeSpec DrawNode::spec() {
   NodeSpec s("marker.draw", "Draws markers (outline, first corner, id, pose axes) over their image");
-  s.input(kImage, kAnyType, "image.gray8 or image.bgr8 the markers were found in")
+  s.input(kImage, "image", "image.gray8 or image.bgr8 the markers were found in")
       .input(kMarkers, "markers", "markers to draw")
+      .latest_input(kRig, "rig", "the camera for the axes: the rig's rectified left one")
       .output(kOut, "image.bgr8", "copy of the image with the markers drawn")
       .param(kAxisLength, 0.05, "length of the drawn pose axes (0 = none)")
       .range(0, std::nullopt)
@@ -57,12 +58,11 @@ NodeSpec DrawNode::spec() {
       .param(kThickness, 2, "line thickness")
       .range(1, 20)
       .unit("px");
-  return Intrinsics::declare(s);
+  return Camera::declare(s);
 }
 
 void DrawNode::open(const Params& params, OpenContext& ctx) {
-  (void)ctx;
-  camera_ = Intrinsics::read(params);
+  camera_.open(Camera::read(params), ctx, kRig.index, false);
   axis_length_ = params.get(kAxisLength);
   thickness_ = params.get(kThickness);
 }
@@ -74,7 +74,7 @@ void DrawNode::process(Context& ctx) {
     cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
   else
     out = image.clone();
-  draw_markers(out, ctx.in(kMarkers), camera_ ? &*camera_ : nullptr, axis_length_, thickness_);
+  draw_markers(out, ctx.in(kMarkers), camera_.get(ctx.get(kRig)), axis_length_, thickness_);
   ctx.emit(kOut, std::move(out));
 }
 

@@ -4,13 +4,8 @@
 
 namespace mxr::marker {
 
-const cv::Mat& gray_or_bgr_input(const Context& ctx, In<Packet> port) {
-  const Packet* p = ctx.packet(port.index);
-  if (p == nullptr) throw Error(std::string("input '") + port.name + "' has no packet");
-  if (!p->holds<cv::Mat>())
-    throw Error(std::string("input '") + port.name + "' expects an image.gray8 or image.bgr8, got a " +
-                p->type().name());
-  const cv::Mat& m = p->get<cv::Mat>();
+const cv::Mat& gray_or_bgr_input(const Context& ctx, In<cv::Mat> port) {
+  const cv::Mat& m = ctx.in(port);
   if (m.type() != CV_8UC1 && m.type() != CV_8UC3)
     throw Error(std::string("input '") + port.name +
                 "' expects CV_8UC1 (image.gray8) or CV_8UC3 (image.bgr8), got type " +

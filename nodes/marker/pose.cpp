@@ -34,7 +34,7 @@ std::array<cv::Point3d, 4> marker_object_points(double size) {
 }
 
 MarkerPose estimate_marker_pose(const std::array<cv::Point2f, 4>& corners, double size,
-                                const CameraIntrinsics& camera) {
+                                const CameraModel& camera) {
   // General planar IPPE on the marker frame's own points, not SOLVEPNP_IPPE_SQUARE: that
   // one's frame has y up and z out, and OpenCV 4.6 returns rotation = identity there (90 px
   // reprojection error) for an exactly head-on marker, whose true rotation is 180 deg.
@@ -66,12 +66,12 @@ MarkerPose estimate_marker_pose(const std::array<cv::Point2f, 4>& corners, doubl
 
 double corner_reprojection_error(const std::array<cv::Point2f, 4>& corners, double size,
                                  const cv::Matx33d& rotation, const cv::Vec3d& translation,
-                                 const CameraIntrinsics& camera) {
+                                 const CameraModel& camera) {
   std::array<cv::Point2f, 4> p = project_marker(size, rotation, translation, camera);
   return rms_distance(std::vector<cv::Point2d>(p.begin(), p.end()), corners);
 }
 
-void set_marker_pose(Marker& marker, double size, const CameraIntrinsics& camera) {
+void set_marker_pose(Marker& marker, double size, const CameraModel& camera) {
   MarkerPose pose = estimate_marker_pose(marker.corners, size, camera);
   marker.has_pose = std::isfinite(pose.reprojection_error);
   if (!marker.has_pose) return;
@@ -82,7 +82,7 @@ void set_marker_pose(Marker& marker, double size, const CameraIntrinsics& camera
 
 std::array<cv::Point2f, 4> project_marker(double size, const cv::Matx33d& rotation,
                                           const cv::Vec3d& translation,
-                                          const CameraIntrinsics& camera) {
+                                          const CameraModel& camera) {
   std::array<cv::Point3d, 4> obj = marker_object_points(size);
   std::vector<cv::Point3d> object(obj.begin(), obj.end());
   cv::Vec3d rvec;

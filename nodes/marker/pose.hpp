@@ -11,7 +11,7 @@
 #include <array>
 #include <opencv2/core.hpp>
 
-#include "nodes/marker/camera.hpp"
+#include "nodes/camera_model.hpp"
 #include "nodes/types.hpp"
 
 namespace mxr::marker {
@@ -26,19 +26,19 @@ struct MarkerPose {
 std::array<cv::Point3d, 4> marker_object_points(double size);
 
 MarkerPose estimate_marker_pose(const std::array<cv::Point2f, 4>& corners, double size,
-                                const CameraIntrinsics& camera);
+                                const CameraModel& camera);
 
 // RMS distance (px) between `corners` and where the pose projects the marker's corners.
 double corner_reprojection_error(const std::array<cv::Point2f, 4>& corners, double size,
                                  const cv::Matx33d& rotation, const cv::Vec3d& translation,
-                                 const CameraIntrinsics& camera);
+                                 const CameraModel& camera);
 
 // Fills rotation, translation, reprojection_error and has_pose of `marker`.
-void set_marker_pose(Marker& marker, double size, const CameraIntrinsics& camera);
+void set_marker_pose(Marker& marker, double size, const CameraModel& camera);
 
 // Where the marker's corners land in the image for a pose (the forward model of the above).
 std::array<cv::Point2f, 4> project_marker(double size, const cv::Matx33d& rotation,
                                           const cv::Vec3d& translation,
-                                          const CameraIntrinsics& camera);
+                                          const CameraModel& camera);
 
 }  // namespace mxr::marker

@@ -36,28 +36,10 @@ std::string check_tag_size(const json& v) {
 }
 
 
-std::string check_dist(const json& v) {
-  std::size_t n = v.size();
-  return n == 0 || n == 4 || n == 5 || n == 8 || n == 12 || n == 14
-             ? std::string()
-             : "must hold 0, 4, 5, 8, 12 or 14 coefficients (got " + std::to_string(n) + ")";
-}
-
-std::string intrinsics_rule(const std::string& file, double fx, double fy, const std::vector<double>& dist) {
-  bool manual = fx > 0 || fy > 0;
-  if (!file.empty() && manual) return "give either 'camera' (" + file + ") or fx / fy / cx / cy, not both";
-  if (file.empty() && !manual && !dist.empty()) return "'dist' is given without fx / fy / cx / cy";
-  if (manual && (fx <= 0 || fy <= 0))
-    return "fx and fy must both be > 0 (got fx = " + json(fx).dump() + ", fy = " + json(fy).dump() + ")";
-  return "";
-}
-
-std::optional<CameraIntrinsics> intrinsics_from(const std::string& file, double fx, double fy, double cx,
-                                                double cy, const std::vector<double>& dist) {
-  if (std::string err = intrinsics_rule(file, fx, fy, dist); !err.empty()) throw Error(err);
-  if (!file.empty()) return read_camera_file(file);
-  if (fx <= 0) return std::nullopt;
-  return make_intrinsics(fx, fy, cx, cy, dist);
+void open_pose_camera(const PoseRequest& request, const OpenContext& ctx, int rig_port, CameraInput& camera) {
+  camera.open(request.camera, ctx, rig_port, false);  // a bad file fails even without a size
+  if (request.sizes && !camera.from_rig() && camera.fixed() == nullptr)
+    throw Error("tag_size asks for a pose but no intrinsics are given: connect a rig, or set 'camera' or fx, fy, cx, cy");
 }
 
 TagSizes::TagSizes(const json& tag_size) {
@@ -80,7 +62,7 @@ double TagSizes::of(int id) const {
 }
 
 std::vector<std::pair<int, RefineFallback>> refine_marker_poses(
-    Markers& markers, const cv::Mat& gray, const TagSizes& sizes, const CameraIntrinsics& camera,
+    Markers& markers, const cv::Mat& gray, const TagSizes& sizes, const CameraModel& camera,
     const PoseRefineConfig& config, const std::function<const MarkerTemplate&(int id)>& template_of,
     BandPool& pool) {
   std::vector<std::size_t> posed;
@@ -112,7 +94,7 @@ std::vector<std::pair<int, RefineFallback>> refine_marker_poses(
   return kept;
 }
 
-void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraIntrinsics& camera) {
+void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraModel& camera) {
   for (Marker& m : markers)
     if (double size = sizes.of(m.id); size > 0) set_marker_pose(m, size, camera);
 }

@@ -509,8 +509,8 @@ class Alignment {
  public:
   Alignment(const cv::Mat& gray, Samples& samples) : gray_(gray), m_(samples) { m_.allocate(); }
 
-  // The lens at each sample's start pixel (CameraIntrinsics' K and D).
-  void linearise_lens(const State& s, const CameraIntrinsics& camera) {
+  // The lens at each sample's start pixel (CameraModel' K and D).
+  void linearise_lens(const State& s, const CameraModel& camera) {
     const std::size_t n = m_.size();
     const bool distorted = !camera.D.empty() && cv::countNonZero(camera.D) > 0;
     if (!distorted) {
@@ -649,7 +649,7 @@ const char* describe(RefineFallback why) {
 }
 
 MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, double size,
-                              const CameraIntrinsics& camera, const MarkerPose& start,
+                              const CameraModel& camera, const MarkerPose& start,
                               const PoseRefineConfig& config, RefineFallback* fallback) {
   const auto keep_start = [&](RefineFallback why) {
     if (fallback) *fallback = why;

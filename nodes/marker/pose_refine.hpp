@@ -10,7 +10,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "nodes/marker/camera.hpp"
+#include "nodes/camera_model.hpp"
 #include "nodes/marker/pose.hpp"
 
 namespace mxr::marker {
@@ -39,7 +39,7 @@ const char* describe(RefineFallback why);
 // runs away from the start; `fallback`, when given, receives which (None when refined).
 // The result's reprojection_error is left as in `start` (it is about the detected corners).
 MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, double size,
-                              const CameraIntrinsics& camera, const MarkerPose& start,
+                              const CameraModel& camera, const MarkerPose& start,
                               const PoseRefineConfig& config = {}, RefineFallback* fallback = nullptr);
 
 }  // namespace mxr::marker

@@ -38,6 +38,12 @@ void depth_from_disparity(const cv::Mat& disparity, const cv::Mat& Q, double min
   }
 }
 
+cv::Mat q_matrix(const CameraModel& camera, double baseline) {
+  // Z = f B / d; X = (x - cx) Z / f; Y = (y - cy) Z / f.
+  return (cv::Mat_<double>(4, 4) << 1, 0, 0, -camera.cx(), 0, 1, 0, -camera.cy(), 0, 0, 0,
+          camera.fx(), 0, 0, 1 / baseline, 0);
+}
+
 void colorize_disparity(const cv::Mat& disparity, double lo, double hi, int colormap,
                         cv::Mat& scaled, cv::Mat& valid, cv::Mat& out) {
   if (disparity.type() != CV_32FC1) throw Error("colorize needs a float disparity map (CV_32FC1)");
@@ -53,37 +59,51 @@ void colorize_disparity(const cv::Mat& disparity, double lo, double hi, int colo
 }
 
 NodeSpec DepthNode::spec() {
-  return NodeSpec("stereo.depth", "Disparity + rig -> depth Z = f B / d (thesis 2.5.5) and 3D points")
-      .input(kDisparity, "disparity", "left-view disparity, float px")
-      .latest_input(kRig, "rig", "the rig the disparity was computed in (stereo.rectify.rig)")
+  NodeSpec s("stereo.depth", "Disparity + rig -> depth Z = f B / d (thesis 2.5.5) and 3D points");
+  s.input(kDisparity, "disparity", "left-view disparity, float px")
+      .latest_input(kRig, "rig", "the rig the disparity was computed in (stereo.rectify.rig); its Q")
       .output(kDepth, "depth", "depth along z, metres, NaN = unknown")
       .output(kPoints, "points3d", "3D point per pixel, metres (only when points = true)")
       .param(kMinDisparity, 0.0,
              "disparities at or below this give no depth (0: points at infinity)")
       .unit("px")
       .param(kEmitPoints, false, "also emit the 3D points");
+  Camera::declare(s)
+      .param(kBaseline, 0.0, "stereo baseline, with the camera params (no rig)")
+      .range(0, std::nullopt)
+      .unit("m");
+  return s;
 }
 
-void DepthNode::open(const Params& p, OpenContext&) {
+void DepthNode::open(const Params& p, OpenContext& ctx) {
   min_disparity_ = p.get(kMinDisparity);
   points_ = p.get(kEmitPoints);
+  camera_.open(Camera::read(p), ctx, kRig.index, true);
+  const double baseline = p.get(kBaseline);
+  if (camera_.from_rig() && baseline > 0)
+    throw Error("give the baseline once: the 'rig' input is connected, so drop the 'baseline' param");
+  if (!camera_.from_rig()) {
+    if (baseline <= 0) throw Error("the camera params need a baseline > 0 (or connect a rig)");
+    params_Q_ = q_matrix(*camera_.fixed(), baseline);
+  }
 }
 
 void DepthNode::process(Context& ctx) {
   const cv::Mat& disparity = ctx.in(kDisparity);
   const Rig* rig = ctx.get(kRig);
-  if (rig == nullptr) throw Error("no rig received yet: connect stereo.rectify.rig to rig");
-  if (rig->image_size != disparity.size())
+  const CameraModel& camera = *camera_.get(rig);
+  if (camera.size.area() > 0 && camera.size != disparity.size())
     throw Error("disparity is " + std::to_string(disparity.cols) + "x" + std::to_string(disparity.rows) +
-                " but the rig is for " + std::to_string(rig->image_size.width) + "x" +
-                std::to_string(rig->image_size.height));
+                " but the " + (rig != nullptr ? "rig" : "camera file") + " is for " +
+                std::to_string(camera.size.width) + "x" + std::to_string(camera.size.height));
+  const cv::Mat& Q = rig != nullptr ? rig->Q : params_Q_;
   cv::Mat depth = depth_pool_.acquire(disparity.size(), CV_32FC1);
   if (points_) {
     cv::Mat points = points_pool_.acquire(disparity.size(), CV_32FC3);
-    depth_from_disparity(disparity, rig->Q, min_disparity_, depth, &points);
+    depth_from_disparity(disparity, Q, min_disparity_, depth, &points);
     ctx.emit(kPoints, std::move(points));
   } else {
-    depth_from_disparity(disparity, rig->Q, min_disparity_, depth);
+    depth_from_disparity(disparity, Q, min_disparity_, depth);
   }
   ctx.emit(kDepth, std::move(depth));
 }

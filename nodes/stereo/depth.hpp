@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "nodes/camera_model.hpp"
 #include "nodes/types.hpp"
 
 namespace mxr::stereo {
@@ -13,6 +14,10 @@ namespace mxr::stereo {
 // rectified left camera's frame, NaN where depth is.
 void depth_from_disparity(const cv::Mat& disparity, const cv::Mat& Q, double min_disparity,
                           cv::Mat& depth, cv::Mat* points = nullptr);
+
+// Bouguet's Q of a rectified pair whose left camera is `camera` (fx = fy assumed, as
+// rectification makes them) and whose right camera sits `baseline` metres to its right.
+cv::Mat q_matrix(const CameraModel& camera, double baseline);
 
 // CV_8UC3: disparities from lo to hi through `colormap` (cv::COLORMAP_*); NaN is black.
 // hi <= lo: use the frame's own largest valid disparity.

@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
+#include "nodes/camera_model.hpp"
 #include "nodes/mat_pool.hpp"
 #include "nodes/stereo/block_match.hpp"
 #include "nodes/stereo/calibrate.hpp"
@@ -153,7 +154,8 @@ class CalibrateNode : public NodeBase<CalibrateNode> {
 //           points points3d (only when `points` is true)
 class DepthNode : public NodeBase<DepthNode> {
  public:
-  static inline const Param<double> kMinDisparity{"min_disparity"};
+  using Camera = CameraParams<DepthNode>;
+  static inline const Param<double> kMinDisparity{"min_disparity"}, kBaseline{"baseline"};
   static inline const Param<bool> kEmitPoints{"points"};
   static constexpr In<cv::Mat> kDisparity{0, "disparity"};
   static constexpr In<Rig> kRig{1, "rig"};
@@ -164,8 +166,9 @@ class DepthNode : public NodeBase<DepthNode> {
   void process(Context& ctx) override;
 
  private:
-  Rig rig_;
-  bool have_rig_ = false, points_ = false;
+  CameraInput camera_;
+  cv::Mat params_Q_;  // Q of the camera params and baseline (without a rig)
+  bool points_ = false;
   double min_disparity_ = 0;
   MatPool depth_pool_, points_pool_;
 };

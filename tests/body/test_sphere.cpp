@@ -30,8 +30,8 @@ mxr::Rig make_rig() {
   return rig;
 }
 
-// A sphere seen through the rig: its silhouette as a mask, and a disparity map with the
-// sphere's depth (f B / Z) on the silhouette and NaN elsewhere.
+// A solid sphere seen through the rig: its silhouette as a mask, and a disparity map of
+// its front surface (f B / Z at each pixel's ray) on the silhouette, NaN elsewhere.
 struct SphereView {
   cv::Point3d centre;
   double radius;
@@ -40,10 +40,17 @@ struct SphereView {
   SphereView(cv::Point3d c, double r) : centre(c), radius(r) {
     pixel = {kF * c.x / c.z + kCx, kF * c.y / c.z + kCy};
     mask = cv::Mat::zeros(480, 640, CV_8UC1);
-    cv::circle(mask, cv::Point(static_cast<int>(std::lround(pixel.x)), static_cast<int>(std::lround(pixel.y))),
-               static_cast<int>(std::lround(kF * r / c.z)), cv::Scalar(255), cv::FILLED);
     disparity = cv::Mat(480, 640, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-    disparity.setTo(cv::Scalar(kF * kB / c.z), mask);
+    const cv::Vec3d cc(c.x, c.y, c.z);
+    for (int y = 0; y < 480; ++y)
+      for (int x = 0; x < 640; ++x) {
+        const cv::Vec3d d((x - kCx) / kF, (y - kCy) / kF, 1);
+        const double dc = d.dot(cc), disc = dc * dc - d.dot(d) * (cc.dot(cc) - r * r);
+        if (disc < 0) continue;
+        const double z = (dc - std::sqrt(disc)) / d.dot(d);  // d's z is 1: t is Z
+        mask.at<std::uint8_t>(y, x) = 255;
+        disparity.at<float>(y, x) = static_cast<float>(kF * kB / z);
+      }
   }
 };
 
@@ -55,7 +62,10 @@ TEST_CASE("bounding sphere: a sphere through a known rig is recovered") {
   REQUIRE(blobs.size() == 1);
   std::vector<float> scratch;
   mxr::Spheres3d spheres;
-  mxr::bounding_spheres(blobs, view.disparity, mxr::pinhole_from_rig(make_rig()), {}, scratch, spheres);
+  mxr::SphereOptions o;
+  o.behind = mxr::behind_surface(o.sample);
+  mxr::bounding_spheres(blobs, view.disparity, mxr::rectified_left_camera(make_rig()), kB, o, scratch,
+                        spheres);
   REQUIRE(spheres.size() == 1);
   const mxr::Sphere3d& s = spheres[0];
   CHECK(s.blob == 0);
@@ -65,6 +75,39 @@ TEST_CASE("bounding sphere: a sphere through a known rig is recovered") {
   CHECK(std::abs(kF * s.centre.y / s.centre.z + kCy - view.pixel.y) <= 1.0);
   // The radius: the silhouette's half-width at that depth (one pixel of rasterisation).
   CHECK(s.radius == doctest::Approx(view.radius).epsilon(0.03));
+}
+
+TEST_CASE("bounding sphere: the centre lies behind the visible surface, where a solid's is") {
+  // Seen only through its front surface, the default (centre: volume) puts the centre
+  // where the sphere's is; centre: surface stops at the surface, short by ~0.9 radii.
+  const SphereView view({-0.15, 0.08, 0.87}, 0.07);
+  const mxr::Blobs2d blobs = mxr::find_blobs(view.mask, {});
+  std::vector<float> scratch;
+  mxr::Spheres3d volume, surface;
+  mxr::SphereOptions o;
+  o.behind = mxr::behind_surface(o.sample);
+  CHECK(o.behind == doctest::Approx(0.915).epsilon(0.01));
+  const mxr::CameraModel cam = mxr::rectified_left_camera(make_rig());
+  mxr::bounding_spheres(blobs, view.disparity, cam, kB, o, scratch, volume);
+  mxr::bounding_spheres(blobs, view.disparity, cam, kB, {}, scratch, surface);
+  REQUIRE(volume.size() == 1);
+  REQUIRE(surface.size() == 1);
+  const double true_range = cv::norm(view.centre);
+  CHECK(std::abs(cv::norm(volume[0].centre) - true_range) < 0.005 * true_range);
+  CHECK(cv::norm(volume[0].centre - view.centre) < 0.004);
+  CHECK(volume[0].radius == doctest::Approx(0.07).epsilon(0.03));
+  CHECK(true_range - cv::norm(surface[0].centre) > 0.85 * 0.07);  // the old answer, short
+  // On the node: the default is the volume; depth_ratio scales how far behind.
+  const mxr::Registry reg = body_registry();
+  for (const double ratio : {1.0, 0.5}) {
+    mxr::NodeRunner r(reg, "body.bounding_sphere", {{"depth_ratio", ratio}}, {"rig"});
+    r.push("rig", make_rig(), 0);
+    r.push("blobs", blobs, 1);
+    r.push("disparity", view.disparity, 1);
+    r.run();
+    const double behind = cv::norm(r.output<mxr::Spheres3d>("spheres", 0)[0].centre) - cv::norm(surface[0].centre);
+    CHECK(behind == doctest::Approx(ratio * (cv::norm(volume[0].centre) - cv::norm(surface[0].centre))).epsilon(0.05));
+  }
 }
 
 TEST_CASE("median_disparity ignores NaN, zero, negative and a few outliers") {
@@ -82,15 +125,15 @@ TEST_CASE("median_disparity ignores NaN, zero, negative and a few outliers") {
 }
 
 TEST_CASE("depth models: rig and thesis eq. 4.2.5") {
-  mxr::Pinhole cam{kF, kF, kCx, kCy, kB};
+  const mxr::CameraModel cam = mxr::pinhole_camera(kF, kF, kCx, kCy);
   mxr::SphereOptions o;
-  CHECK(mxr::depth_from_disparity(50, cam, o) == doctest::Approx(1.0));
-  CHECK(std::isnan(mxr::depth_from_disparity(0, cam, o)));
+  CHECK(mxr::depth_from_disparity(50, cam, kB, o) == doctest::Approx(1.0));
+  CHECK(std::isnan(mxr::depth_from_disparity(0, cam, kB, o)));
   o.model = mxr::DepthModel::Thesis;
   o.k1 = 200;
   o.k2 = 0.1;
-  CHECK(mxr::depth_from_disparity(155, cam, o) == doctest::Approx(2.1));
-  CHECK(std::isnan(mxr::depth_from_disparity(255, cam, o)));
+  CHECK(mxr::depth_from_disparity(155, cam, kB, o) == doctest::Approx(2.1));
+  CHECK(std::isnan(mxr::depth_from_disparity(255, cam, kB, o)));
 }
 
 TEST_CASE("bounding sphere: blobs without valid disparity give no sphere") {
@@ -98,22 +141,23 @@ TEST_CASE("bounding sphere: blobs without valid disparity give no sphere") {
   const mxr::Blobs2d blobs = mxr::find_blobs(view.mask, {});
   std::vector<float> scratch;
   mxr::Spheres3d spheres;
-  const mxr::Pinhole cam = mxr::pinhole_from_rig(make_rig());
+  const mxr::CameraModel cam = mxr::rectified_left_camera(make_rig());
   cv::Mat nan(480, 640, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  mxr::bounding_spheres(blobs, nan, cam, {}, scratch, spheres);
+  mxr::bounding_spheres(blobs, nan, cam, kB, {}, scratch, spheres);
   CHECK(spheres.empty());
-  mxr::bounding_spheres(blobs, cv::Mat::zeros(480, 640, CV_32FC1), cam, {}, scratch, spheres);
+  mxr::bounding_spheres(blobs, cv::Mat::zeros(480, 640, CV_32FC1), cam, kB, {}, scratch, spheres);
   CHECK(spheres.empty());
-  mxr::bounding_spheres({}, view.disparity, cam, {}, scratch, spheres);
+  mxr::bounding_spheres({}, view.disparity, cam, kB, {}, scratch, spheres);
   CHECK(spheres.empty());
   // A blob partly outside the disparity map is clipped, not read out of bounds.
   mxr::Blob2d edge;
   edge.bbox = cv::Rect(620, 460, 40, 40);
-  mxr::bounding_spheres({edge}, cv::Mat(480, 640, CV_32FC1, cv::Scalar(25)), cam, {}, scratch, spheres);
+  mxr::bounding_spheres({edge}, cv::Mat(480, 640, CV_32FC1, cv::Scalar(25)), cam, kB, {}, scratch,
+                        spheres);
   REQUIRE(spheres.size() == 1);
   CHECK(spheres[0].centre.z == doctest::Approx(2.0));
-  CHECK_THROWS_AS(mxr::bounding_spheres(blobs, cv::Mat(480, 640, CV_8UC1, cv::Scalar(0)), cam, {},
-                                        scratch, spheres),
+  CHECK_THROWS_AS(mxr::bounding_spheres(blobs, cv::Mat(480, 640, CV_8UC1, cv::Scalar(0)), cam, kB,
+                                        {}, scratch, spheres),
                   mxr::Error);
 }
 
@@ -122,7 +166,7 @@ TEST_CASE("body.bounding_sphere node: rig input or intrinsics params") {
   const SphereView view({-0.2, 0.1, 1.5}, 0.08);
   const mxr::Blobs2d blobs = mxr::find_blobs(view.mask, {});
 
-  mxr::NodeRunner with_rig(reg, "body.bounding_sphere");
+  mxr::NodeRunner with_rig(reg, "body.bounding_sphere", mxr::json::object(), {"rig"});
   with_rig.push("rig", make_rig(), 0);
   with_rig.push("blobs", blobs, 1);
   with_rig.push("disparity", view.disparity, 1);
@@ -141,10 +185,15 @@ TEST_CASE("body.bounding_sphere node: rig input or intrinsics params") {
   REQUIRE(b.size() == 1);
   CHECK(b[0].centre.z == doctest::Approx(a[0].centre.z));
 
-  mxr::NodeRunner no_camera(reg, "body.bounding_sphere");
-  no_camera.push("blobs", blobs, 1);
-  no_camera.push("disparity", view.disparity, 1);
-  CHECK_THROWS_AS(no_camera.run(), mxr::Error);
+  // The camera is given once: none at all, or a rig edge and params, fail at open.
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(reg, "body.bounding_sphere"), doctest::Contains("no intrinsics"),
+                       mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(reg, "body.bounding_sphere", {{"fx", kF}, {"baseline", kB}}, {"rig"}),
+                       doctest::Contains("give the camera once"), mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(reg, "body.bounding_sphere", {{"baseline", kB}}, {"rig"}),
+                       doctest::Contains("give the baseline once"), mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(reg, "body.bounding_sphere", {{"fx", kF}}),
+                       doctest::Contains("needs a baseline"), mxr::Error);
   CHECK_THROWS_AS(mxr::NodeRunner(reg, "body.bounding_sphere", {{"depth_model", "thesis"}}),
                   mxr::Error);
   CHECK_THROWS_AS(mxr::NodeRunner(reg, "body.bounding_sphere", {{"sample", 0}}), mxr::Error);

@@ -104,7 +104,7 @@ TEST_CASE("thesis 5.2.3 on a synthetic scene: marker moved 0.5 m to 1.5 m in 100
   // with 0.25 px noise and StereoBM's 1/16 px steps; the truth is the reference.
   mxr::Registry registry = calib_registry();
   const double f = 800, baseline = 0.06;
-  CameraIntrinsics cam = make_intrinsics(f, f, 319.5, 239.5);
+  mxr::CameraModel cam = mxr::pinhole_camera(f, f, 319.5, 239.5);
   mxr::NodeRunner tags(registry, "marker.apriltag",
                        {{"refine_edges", true}, {"tag_size", 0.16}, {"fx", f}, {"fy", f}, {"cx", 319.5}, {"cy", 239.5}});
   std::string out = temp_file("mxr_marker_depth.json");

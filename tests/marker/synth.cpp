@@ -39,7 +39,7 @@ TagPlacement aruco(int id, double size, const cv::Matx33d& rotation, const cv::V
   return t;
 }
 
-void draw(cv::Mat& image, const TagPlacement& tag, const CameraIntrinsics& camera) {
+void draw(cv::Mat& image, const TagPlacement& tag, const CameraModel& camera) {
   // Tag image pixel-edge coordinates (u, v) -> marker plane (X, Y) -> OpenCV pixels.
   double scale = tag.size / (tag.black_hi - tag.black_lo);
   double mid = (tag.black_lo + tag.black_hi) / 2;

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "nodes/marker/camera.hpp"
+#include "nodes/camera_model.hpp"
 
 namespace mxr::marker::synth {
 
@@ -28,7 +28,7 @@ TagPlacement aruco(int id, double size, const cv::Matx33d& rotation, const cv::V
                    int dictionary);
 
 // Draws `tag` into `image` (CV_8UC1) in place. Distortion in `camera` is ignored.
-void draw(cv::Mat& image, const TagPlacement& tag, const CameraIntrinsics& camera);
+void draw(cv::Mat& image, const TagPlacement& tag, const CameraModel& camera);
 
 // Gaussian blur (sigma px, none if 0) then Gaussian noise (sigma grey levels), seeded.
 void degrade(cv::Mat& image, double blur_sigma, double noise_sigma, std::uint64_t seed);

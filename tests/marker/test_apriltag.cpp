@@ -23,7 +23,7 @@ using namespace mxr::marker;
 
 namespace {
 
-const CameraIntrinsics kCamera = make_intrinsics(800, 800, 319.5, 239.5);
+const mxr::CameraModel kCamera = mxr::pinhole_camera(800, 800, 319.5, 239.5);
 const std::string kData = "../shared/data/markers/";
 
 cv::Mat blank() { return cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)); }
@@ -186,9 +186,9 @@ TEST_CASE("pose refinement through a distorted lens, near the image corner") {
   // OpenCV's sample ArUco camera (k1 0.10, k2 -0.21, p1, p2): the tag is drawn through a
   // pinhole, then the image is warped by the distortion, so every pixel is where the
   // distorted camera puts it.
-  const CameraIntrinsics lens = make_intrinsics(628.158, 628.156, 324.099, 260.908,
-                                                {0.0995485, -0.206384, 0.00754589, 0.00336531, 0});
-  const CameraIntrinsics pinhole = make_intrinsics(628.158, 628.156, 324.099, 260.908);
+  const mxr::CameraModel lens = mxr::pinhole_camera(628.158, 628.156, 324.099, 260.908, {},
+                                                   {0.0995485, -0.206384, 0.00754589, 0.00336531, 0});
+  const mxr::CameraModel pinhole = mxr::pinhole_camera(628.158, 628.156, 324.099, 260.908);
   cv::Mat ideal = blank();
   const cv::Matx33d r = synth::rotation_deg(25, -20, 10);
   const cv::Vec3d t(0.22, 0.16, 0.9);

@@ -18,7 +18,7 @@ using namespace mxr::marker;
 
 namespace {
 
-const CameraIntrinsics kCamera = make_intrinsics(800, 800, 319.5, 239.5);
+const mxr::CameraModel kCamera = mxr::pinhole_camera(800, 800, 319.5, 239.5);
 const std::string kData = "../shared/data/markers/aruco_photos/";
 
 mxr::Registry marker_registry() {

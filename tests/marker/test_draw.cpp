@@ -28,7 +28,7 @@ TEST_CASE("marker.draw: outline on the edges, axes from the pose, gray input bec
   mxr::Registry registry;
   mxr::register_vision_types(registry.port_types());
   mxr::register_marker_nodes(registry);
-  CameraIntrinsics cam = make_intrinsics(500, 500, 160, 120);
+  mxr::CameraModel cam = mxr::pinhole_camera(500, 500, 160, 120);
 
   mxr::Marker m;
   m.id = 42;

@@ -13,7 +13,7 @@
 using namespace mxr::marker;
 
 namespace {
-const CameraIntrinsics kCamera = make_intrinsics(800, 800, 319.5, 239.5);
+const mxr::CameraModel kCamera = mxr::pinhole_camera(800, 800, 319.5, 239.5);
 }
 
 TEST_CASE("a marker seen head-on and upright has rotation = identity") {
@@ -70,7 +70,7 @@ TEST_CASE("the lower-error IPPE solution is kept, not the mirrored one") {
 }
 
 TEST_CASE("distortion is part of the model: round trip through k1, k2, p1, p2") {
-  CameraIntrinsics cam = make_intrinsics(628.158, 628.156, 324.099, 260.908,
+  mxr::CameraModel cam = mxr::pinhole_camera(628.158, 628.156, 324.099, 260.908, {},
                                          {0.0995485, -0.206384, 0.00754589, 0.00336531, 0});
   cv::Matx33d r = synth::rotation_deg(20, 30, 10);
   cv::Vec3d t(0.12, 0.08, 0.6);  // off-centre, where distortion matters
@@ -79,7 +79,7 @@ TEST_CASE("distortion is part of the model: round trip through k1, k2, p1, p2") 
   CHECK(synth::rotation_error_deg(p.rotation, r) < 1e-3);
   CHECK(cv::norm(p.translation - t) < 1e-6);
   // Ignoring distortion must do measurably worse (so the test can fail).
-  CameraIntrinsics pinhole = make_intrinsics(628.158, 628.156, 324.099, 260.908);
+  mxr::CameraModel pinhole = mxr::pinhole_camera(628.158, 628.156, 324.099, 260.908);
   MarkerPose q = estimate_marker_pose(corners, 0.05, pinhole);
   CHECK(cv::norm(q.translation - t) > 1e-3);
 }
@@ -97,14 +97,14 @@ TEST_CASE("camera files: OpenCV calibration output, stereo_calib's M1 / D1, and 
     MESSAGE("skipped: " << dir << " absent");
     return;
   }
-  CameraIntrinsics left = read_camera_file(dir + "left_intrinsics.yml");
+  mxr::CameraModel left = mxr::read_camera_file(dir + "left_intrinsics.yml");
   CHECK(left.K(0, 0) == doctest::Approx(535.91573396163199));
   CHECK(left.K(1, 2) == doctest::Approx(235.57082909788173));
   CHECK(left.D.cols == 5);
-  CameraIntrinsics m1 = read_camera_file(dir + "intrinsics.yml");
+  mxr::CameraModel m1 = mxr::read_camera_file(dir + "intrinsics.yml");
   CHECK(m1.valid());
   CHECK(m1.K(2, 2) == 1);
-  CHECK_THROWS_WITH_AS(read_camera_file(dir + "calibration.yml"), doctest::Contains("holds none of"), mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::read_camera_file(dir + "calibration.yml"), doctest::Contains("holds none of"), mxr::Error);
 }
 
 TEST_CASE("hostile camera files are errors naming the file and the key") {
@@ -112,7 +112,7 @@ TEST_CASE("hostile camera files are errors naming the file and the key") {
   auto error_for = [&](const std::string& text) {
     std::ofstream(path) << text;
     try {
-      read_camera_file(path);
+      mxr::read_camera_file(path);
     } catch (const mxr::Error& e) {
       return std::string(e.what());
     }

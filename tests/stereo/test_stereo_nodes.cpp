@@ -210,7 +210,7 @@ TEST_CASE("stereo.depth: Z = f B / d through Q, NaN where no disparity") {
   cv::Mat d(240, 320, CV_32FC1, cv::Scalar(10));
   d.at<float>(5, 7) = std::numeric_limits<float>::quiet_NaN();
   d.at<float>(6, 7) = 0;
-  mxr::NodeRunner r(registry(), "stereo.depth", {{"points", true}});
+  mxr::NodeRunner r(registry(), "stereo.depth", {{"points", true}}, {"rig"});
   r.push("rig", rig, 0);
   r.push("disparity", d, 0);
   r.run();
@@ -224,10 +224,24 @@ TEST_CASE("stereo.depth: Z = f B / d through Q, NaN where no disparity") {
   CHECK(p[0] == doctest::Approx(1.0).epsilon(1e-5));
   CHECK(p[1] == doctest::Approx(0.0));
   CHECK(p[2] == doctest::Approx(5.0).epsilon(1e-6));
-  mxr::NodeRunner wrong(registry(), "stereo.depth");
+  mxr::NodeRunner wrong(registry(), "stereo.depth", mxr::json::object(), {"rig"});
   wrong.push("rig", rig, 0);
   wrong.push("disparity", cv::Mat(100, 100, CV_32FC1, cv::Scalar(1)), 0);
   CHECK(error_of([&] { wrong.run(); }).find("rig is for 320x240") != std::string::npos);
+
+  // Without a rig: the camera params and a baseline give the same depth and points.
+  const cv::Mat P1 = rig.P1;
+  mxr::NodeRunner params(registry(), "stereo.depth",
+                         {{"points", true}, {"fx", P1.at<double>(0, 0)}, {"cx", P1.at<double>(0, 2)},
+                          {"cy", P1.at<double>(1, 2)}, {"baseline", rig.baseline()}});
+  params.push("disparity", d, 0);
+  params.run();
+  CHECK(params.output<cv::Mat>("depth", 0).at<float>(100, 100) == doctest::Approx(z.at<float>(100, 100)));
+  const cv::Vec3f q = params.output<cv::Mat>("points", 0).at<cv::Vec3f>(120, 260);
+  for (int i = 0; i < 3; ++i) CHECK(q[i] == doctest::Approx(p[i]));
+  CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.depth"); }).find("no intrinsics") != std::string::npos);
+  CHECK(error_of([] { mxr::NodeRunner(registry(), "stereo.depth", {{"fx", 500.0}}); }).find("baseline") !=
+        std::string::npos);
 }
 
 TEST_CASE("stereo.colorize: colour map from min to max, NaN black") {
