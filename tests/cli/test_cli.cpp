@@ -174,6 +174,33 @@ TEST_CASE("run: --set, --frames, --stats-json and --trace" * doctest::timeout(60
   CHECK(fs::file_size(video) > 0);
 }
 
+TEST_CASE("run: a join of two sources of different lengths ends, exit 0, the longer source stopped" * doctest::timeout(60)) {
+  // Issue 11 section 3 as reported: count 10 into one input of the block matcher, count 100
+  // into the other. It used to end with "scheduler stalled with no queue to relieve", exit 1.
+  fs::path f = write("unequal_join.json", R"({"format": "mxr.graph", "version": 1,
+"partitions": {"pool": {"threads": 2}},
+"nodes": [{"id": "l", "type": "source.test_pattern", "partition": "pool", "params": {"width": 64, "height": 48, "count": 10}},
+          {"id": "r", "type": "source.test_pattern", "partition": "pool", "params": {"width": 64, "height": 48, "count": 100}},
+          {"id": "bm", "type": "stereo.block_match", "partition": "pool"},
+          {"id": "out", "type": "sink.null", "partition": "pool"}],
+"edges": [{"from": "l.image", "to": "bm.left"}, {"from": "r.image", "to": "bm.right"},
+          {"from": "bm.disparity", "to": "out.in"}]})");
+  fs::path stats = scratch() / "unequal_stats.json";
+  Result r = graphrun({"run", f.string(), "--quiet", "--stats-json", stats.string()});
+  CHECK(r.err.empty());
+  REQUIRE(r.code == 0);
+  json s = json::parse(slurp(stats));
+  CHECK(s["nodes"]["bm"]["fired"] == 10);
+  CHECK(s["nodes"]["out"]["fired"] == 10);
+  CHECK(s["nodes"]["r"]["fired"].get<int>() < 100);
+  // What the longer source sent after seq 9 is dropped at the join, and counted there.
+  json right = s["edges"][1];
+  CHECK(right["from"] == "r.image");
+  CHECK(right["queued"] == 0);
+  CHECK(right["dropped"].get<int>() == right["pushed"].get<int>() - 10);
+  CHECK(s["nodes"]["bm"]["dropped"] == right["dropped"]);
+}
+
 TEST_CASE("run: an invalid --set is exit 2, a node failing to open is exit 1 naming it" * doctest::timeout(60)) {
   Result bad = graphrun({"run", "graphs/test_pattern.json", "--set", "src.width=huge"});
   CHECK(bad.code == 2);

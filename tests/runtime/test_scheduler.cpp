@@ -278,4 +278,52 @@ TEST_CASE("stats: per-node counts and a latency per frame" * doctest::timeout(30
   CHECK(j["latency_ms"].contains("p99"));
 }
 
+// Issue 11 section 3: each case reproduced as it was reported, then fixed.
+
+TEST_CASE("a join of two sources of different lengths ends and stops the longer one and closes every node" * doctest::timeout(30)) {
+  // The reported case: count 10 into one input, count 100 into the other, then a sink.
+  json doc = graph_doc(json::array({{{"id", "short"}, {"type", "source.counter"}, {"params", {{"count", 10}}}},
+                                    {{"id", "long"}, {"type", "source.counter"}, {"params", {{"count", 100}}}},
+                                    {{"id", "add"}, {"type", "test.add"}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "short.value"}, {"to", "add.a"}},
+                                    {{"from", "long.value"}, {"to", "add.b"}},
+                                    {{"from", "add.sum"}, {"to", "rec.in"}}}),
+                       2);
+  for (int run = 0; run < 20; ++run) {
+    CAPTURE(run);
+    RunStats s = run_doc(doc);
+    Recorded r = Recorder::get().at("rec");
+    CHECK(r.seqs == iota(0, 10));
+    CHECK(r.closed);
+    // The longer source stopped soon after the join closed: what it still emitted is
+    // dropped and counted, not queued for ever.
+    CHECK(node_stats(s, "long").fired < 100);
+    const EdgeStats& b = s.edges[1];
+    CHECK(b.to == "add.b");
+    CHECK(b.queued == 0);
+    CHECK(b.dropped == b.pushed - 10);
+    CHECK(node_stats(s, "add").dropped == b.dropped);
+  }
+}
+
+TEST_CASE("a source fanning out to a short join and a sink keeps going for the sink" * doctest::timeout(30)) {
+  //   short(5) --> add.a
+  //   long(50) --> add.b --> rec
+  //        \-----> all (test.record)
+  json doc = graph_doc(json::array({{{"id", "short"}, {"type", "source.counter"}, {"params", {{"count", 5}}}},
+                                    {{"id", "long"}, {"type", "source.counter"}, {"params", {{"count", 50}}}},
+                                    {{"id", "add"}, {"type", "test.add"}},
+                                    {{"id", "rec"}, {"type", "test.record"}},
+                                    {{"id", "all"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "short.value"}, {"to", "add.a"}},
+                                    {{"from", "long.value"}, {"to", "add.b"}},
+                                    {{"from", "long.value"}, {"to", "all.in"}},
+                                    {{"from", "add.sum"}, {"to", "rec.in"}}}),
+                       2);
+  run_doc(doc);
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 5));
+  CHECK(Recorder::get().at("all").seqs == iota(0, 50));
+}
+
 }  // TEST_SUITE
