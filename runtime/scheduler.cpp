@@ -52,7 +52,8 @@ struct Scheduler::Impl {
     int producer = 0, consumer = 0, port = 0;
     QueueSpec spec;
     RingQueue<Packet> items;
-    bool ended = false;  // the producer has closed
+    bool ended = false;   // the producer has closed
+    bool closed = false;  // the consumer has closed: nothing is queued any more
     EdgeStats stats;
   };
 
@@ -84,6 +85,8 @@ struct Scheduler::Impl {
     std::unique_ptr<Inbox> inbox;             // a source fed from outside
     std::vector<Packet> sticky;               // per input: newest packet of a Latest input
     bool has_seq_inputs = false;
+    int out_edges = 0, open_out_edges = 0;  // out queues, and those whose consumer is open
+    bool has_taps = false;
     bool source = false, sink = false;
 
     bool running = false, queued = false, closing = false, finished = false;
@@ -272,6 +275,8 @@ void Scheduler::Impl::build() {
     q.stats.capacity = edge.queue.capacity;
     nodes[edge.to.node].in_queue[edge.to.port] = static_cast<int>(e);
     nodes[edge.from.node].out_queues[edge.from.port].push_back(static_cast<int>(e));
+    ++nodes[edge.from.node].out_edges;
+    ++nodes[edge.from.node].open_out_edges;
     if (graph.nodes[edge.to.node].type->spec.inputs[edge.to.port].sync == Sync::Seq)
       nodes[edge.to.node].has_seq_inputs = true;
   }
@@ -367,6 +372,12 @@ void Scheduler::Impl::make_ready(int n) {
 void Scheduler::Impl::evaluate(int n) {
   NodeState& s = nodes[n];
   if (s.running || s.queued || s.finished || done) return;
+  if (s.out_edges > 0 && s.open_out_edges == 0 && !s.has_taps) {
+    // Every consumer has closed: nothing it makes is wanted (a longer source into a join
+    // that has ended stops).
+    s.closing = true;
+    return make_ready(n);
+  }
   if (s.source) {
     bool capped = options.max_frames >= 0 && s.next_seq >= options.max_frames;
     bool fed_out = s.inbox && s.inbox->ended && s.inbox->items.empty();
@@ -463,6 +474,12 @@ void Scheduler::Impl::fire(int n) {
 
 void Scheduler::Impl::push(Queue& q, const Packet& p) {
   NodeState& consumer = nodes[q.consumer];
+  if (q.closed) {  // the consumer has closed: counted, never queued, never holds back
+    ++q.stats.pushed;
+    ++q.stats.dropped;
+    ++consumer.stats.dropped;
+    return;
+  }
   bool latest_port = consumer.inst->type->spec.inputs[q.port].sync == Sync::Latest;
   std::size_t cap = static_cast<std::size_t>(q.spec.capacity);
   if (q.spec.policy == QueuePolicy::Latest || (latest_port && q.spec.policy == QueuePolicy::DropOldest)) {
@@ -548,6 +565,19 @@ void Scheduler::Impl::finish(int n) {
       queues[qi].ended = true;
       evaluate(queues[qi].consumer);
     }
+  // Its producers stop waiting on it: what is queued is dropped, and so is what comes later.
+  for (int qi : s.in_queue) {
+    if (qi < 0) continue;
+    Queue& q = queues[qi];
+    q.closed = true;
+    while (!q.items.empty()) {
+      q.items.pop();
+      ++q.stats.dropped;
+      ++s.stats.dropped;
+    }
+    --nodes[q.producer].open_out_edges;
+    evaluate(q.producer);
+  }
   if (finished_count == static_cast<int>(nodes.size())) {
     done = true;
     ended = now_ns();
@@ -756,6 +786,7 @@ std::shared_ptr<Tap> Scheduler::tap(Endpoint output, QueueSpec spec) {
   auto tap = std::make_shared<Tap>(impl.graph.port_name(output, true), spec, std::move(wake));
   std::lock_guard<std::mutex> lock(impl.mutex);
   impl.nodes[output.node].out_taps[output.port].push_back(tap);
+  impl.nodes[output.node].has_taps = true;
   return tap;
 }
 

@@ -7,7 +7,9 @@
 //   `drop_oldest` and `latest` queues never hold back their producer.
 // - One firing of a node at a time; different nodes work on different frames at once.
 // - End of stream flows from the sources: a node whose Seq input has ended runs close()
-//   and ends its outputs; the run ends when every node has closed.
+//   and ends its outputs; the run ends when every node has closed. A node whose every
+//   consumer has closed closes too (a longer source into a join that has ended stops);
+//   what it still sends them is dropped and counted.
 // - A node that throws stops the run (RunError names node, type and seq), unless its
 //   on_error is "skip": then that firing's outputs are dropped and counted.
 #pragma once
