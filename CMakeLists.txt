@@ -9,6 +9,10 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The area libraries are linked into the shared libmxr_nodes.so, so all code is PIC. mxr's
+# own functions are never interposed, so calls inside a library stay direct and inlinable.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+include(GNUInstallDirs)
 
 option(MXR_BUILD_TESTS "Build the tests" ON)
 option(MXR_BUILD_BENCH "Build the benchmarks" ON)
@@ -16,6 +20,9 @@ option(MXR_FUZZ "Build the libFuzzer harnesses (clang; scripts/fuzz.sh)" OFF)
 set(MXR_SANITIZE "" CACHE STRING "Sanitizers: address,undefined or thread")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-fno-semantic-interposition)
+endif()
 # GCC 12 warns about std::string's own memcpy on "literal" + std::string at -O2
 # (GCC bug 105329, a false positive inside libstdc++).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
@@ -27,7 +34,10 @@ if(MXR_SANITIZE)
 endif()
 
 find_package(Threads REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video calib3d features2d aruco)
+# The OpenCV modules the nodes' public headers and libmxr_nodes use (cmake/mxrConfig.cmake.in
+# finds the same for a user of the installed package).
+set(MXR_OPENCV_COMPONENTS core imgproc imgcodecs videoio video calib3d features2d aruco)
+find_package(OpenCV 4 REQUIRED COMPONENTS ${MXR_OPENCV_COMPONENTS})
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -41,7 +51,9 @@ pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # runtime/: packets, ports, specs, params, loader, scheduler. No OpenCV algorithms, no GL.
-add_library(mxr_runtime STATIC
+# Shared, as is mxr_nodes: graphrun and the plugins it loads must share one runtime (one
+# registry, one set of port types and inline statics), not each carry a copy.
+add_library(mxr_runtime SHARED
   runtime/graph.cpp
   runtime/graph_format.cpp
   runtime/json_pos.cpp
@@ -57,7 +69,8 @@ add_library(mxr_runtime STATIC
   runtime/stats.cpp
   runtime/tap.cpp
 )
-target_include_directories(mxr_runtime PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(mxr_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
+target_compile_features(mxr_runtime PUBLIC cxx_std_20)
 target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads)
 
 # nodes/: one folder per area; each adds its sources to mxr_nodes.
@@ -66,8 +79,8 @@ add_library(mxr_types STATIC nodes/band_pool.cpp nodes/camera_model.cpp nodes/st
 target_link_libraries(mxr_types PUBLIC mxr_runtime ${OpenCV_LIBS})
 
 # nodes/<area>/: one static library per area (mxr_io, mxr_stereo, ...), so an area's
-# tests build without the others; an area is the prefix of its node types (io holds
-# source.* and sink.*). This list is the only one: tests/, bench/ and register_all()
+# tests and benchmarks build without the others; an area is the prefix of its node types
+# (io holds source.* and sink.*). This list is the only one: tests/, bench/ and register_all()
 # (through the generated nodes/areas.inc) follow it.
 set(MXR_AREAS io util extract mask morph body stereo marker calib interact eval)
 set(MXR_AREAS_INC "")
@@ -79,17 +92,24 @@ file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/nodes/areas.inc CONTENT "${M
 # render/: GLFW + OpenGL render node(s) (mxr_render).
 add_subdirectory(render)
 
-add_library(mxr_nodes STATIC nodes/register_all.cpp)
+add_library(mxr_nodes SHARED nodes/register_all.cpp)
+# Whole archives: the installed headers promise every algorithm, not only what the
+# registration list happens to reach. (Given as link options, before the objects: CMake's
+# WHOLE_ARCHIVE feature refuses mxr_types, which the areas also link plainly.)
+set(nodes_archives mxr_types mxr_render)
+list(TRANSFORM MXR_AREAS PREPEND mxr_ OUTPUT_VARIABLE area_libs)
+list(APPEND nodes_archives ${area_libs})
+list(TRANSFORM nodes_archives REPLACE "(.+)" "$<TARGET_FILE:\\1>" OUTPUT_VARIABLE archive_files)
 target_include_directories(mxr_nodes PRIVATE ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(mxr_nodes PUBLIC mxr_render)
-foreach(area ${MXR_AREAS})
-  target_link_libraries(mxr_nodes PUBLIC mxr_${area})
-endforeach()
+target_link_options(mxr_nodes PRIVATE LINKER:--whole-archive ${archive_files} LINKER:--no-whole-archive)
+target_link_libraries(mxr_nodes PUBLIC mxr_runtime ${OpenCV_LIBS} PRIVATE ${nodes_archives})
 
 add_executable(graphrun tools/graphrun/main.cpp tools/graphrun/serve.cpp)
 target_link_libraries(graphrun PRIVATE mxr_nodes CLI11::CLI11 PkgConfig::HTTPLIB)
 # `graphrun serve` serves the editor that scripts/setup.sh builds into web/dist.
 target_compile_definitions(graphrun PRIVATE MXR_WEB_DIR="${CMAKE_SOURCE_DIR}/web/dist")
+
+include(cmake/install.cmake)
 
 # add_subdirectory for each folder named that has a CMakeLists.txt; a folder that has one
 # but is not named stops the configure instead of being silently left unbuilt.
