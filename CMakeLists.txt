@@ -62,6 +62,7 @@ add_library(mxr_runtime SHARED
   runtime/node_runner.cpp
   runtime/params.cpp
   runtime/pipeline.cpp
+  runtime/plugin.cpp
   runtime/port_types.cpp
   runtime/registry.cpp
   runtime/schema.cpp
@@ -71,7 +72,7 @@ add_library(mxr_runtime SHARED
 )
 target_include_directories(mxr_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
 target_compile_features(mxr_runtime PUBLIC cxx_std_20)
-target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads)
+target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads PRIVATE ${CMAKE_DL_LIBS})
 
 # nodes/: one folder per area; each adds its sources to mxr_nodes.
 # The value types shared by nodes and the renderer (nodes/types.hpp).

@@ -3,7 +3,10 @@
 namespace mxr {
 
 void PortTypeRegistry::add_erased(PortType type) {
-  if (types_.count(type.name)) throw Error("port type '" + type.name + "' registered twice");
+  if (auto it = types_.find(type.name); it != types_.end())
+    throw Error("port type '" + type.name + "' registered twice: by " + describe_origin(it->second.origin) +
+                " and by " + describe_origin(origin_));
+  type.origin = origin_;
   std::string name = type.name;
   types_.emplace(std::move(name), std::move(type));
 }
@@ -28,6 +31,10 @@ bool PortTypeRegistry::compatible(const std::string& from, const std::string& to
     t = type ? type->parent : "";
   }
   return false;
+}
+
+std::string describe_origin(const std::string& origin) {
+  return origin.empty() ? "built in" : "plugin " + origin;
 }
 
 }  // namespace mxr

@@ -25,6 +25,7 @@ struct PortType {
   std::type_index cpp_type;
   std::string parent;  // "" or the name of a type this one can stand in for
   std::function<json(const Packet&)> to_json;
+  std::string origin{};  // "" for mxr's own, else the plugin file that registered it
 };
 
 class PortTypeRegistry {
@@ -36,6 +37,7 @@ class PortTypeRegistry {
                         [f = std::move(to_json)](const Packet& p) { return f(p.get<T>()); }});
   }
   void add_erased(PortType type);
+  void set_origin(std::string origin) { origin_ = std::move(origin); }  // see Registry
 
   const PortType* find(const std::string& name) const;
   std::vector<const PortType*> all() const;
@@ -45,6 +47,11 @@ class PortTypeRegistry {
 
  private:
   std::map<std::string, PortType> types_;
+  std::string origin_;
 };
+
+// "built in" for "", else "plugin FILE": where a port or node type comes from, for
+// messages and `graphrun nodes`.
+std::string describe_origin(const std::string& origin);
 
 }  // namespace mxr

@@ -14,7 +14,8 @@ void Registry::add_erased(NodeType type) {
   const NodeSpec& s = type.spec;
   auto fail = [&](const std::string& what) { throw Error("node type '" + s.type + "': " + what); };
   if (s.type.find('.') == std::string::npos) fail("type names are 'area.name'");
-  if (nodes_.count(s.type)) fail("registered twice");
+  if (auto it = nodes_.find(s.type); it != nodes_.end())
+    fail("registered twice: by " + describe_origin(it->second.origin) + " and by " + describe_origin(origin_));
   auto check_ports = [&](const std::vector<PortSpec>& ports, const char* dir) {
     for (const PortSpec& port : ports) {
       if (port.type == kAnyType) {
@@ -49,6 +50,7 @@ void Registry::add_erased(NodeType type) {
       if (std::string err = p.validate(p.default_value); !err.empty())
         fail("default of param '" + p.name + "' " + err);
   }
+  type.origin = origin_;
   std::string name = s.type;
   nodes_.emplace(std::move(name), std::move(type));
 }
@@ -63,6 +65,11 @@ void Registry::check_param_handles(const NodeSpec& s, const std::vector<const Pa
   for (const ParamHandleBase* h : declared)
     if (std::none_of(s.params.begin(), s.params.end(), [&](const ParamSpec& p) { return p.handle == h; }))
       fail("param handle '" + h->name() + "' is not declared in the spec, so reading it would fail at run time");
+}
+
+void Registry::set_origin(std::string origin) {
+  origin_ = origin;
+  port_types_.set_origin(std::move(origin));
 }
 
 const NodeType* Registry::find(const std::string& type) const {

@@ -1,5 +1,6 @@
 // The registry: port types and node types known to a program. Registration is explicit
-// (nodes/register_all.cpp lists every area), so nothing disappears at link time.
+// (nodes/register_all.cpp lists every area, a plugin its own; runtime/plugin.hpp), so
+// nothing disappears at link time.
 #pragma once
 
 #include <functional>
@@ -16,6 +17,7 @@ namespace mxr {
 struct NodeType {
   NodeSpec spec;
   std::function<std::unique_ptr<Node>()> make;
+  std::string origin{};  // "" for mxr's own, else the plugin file that registered it
 };
 
 class Registry {
@@ -37,6 +39,11 @@ class Registry {
   // defaults satisfy their own rules); throws mxr::Error naming the node type if not.
   void add_erased(NodeType type);
 
+  // Where the types added from now on come from: "" for mxr's own, else a plugin file.
+  // A second registration of a type names both origins.
+  void set_origin(std::string origin);
+  const std::string& origin() const { return origin_; }
+
   const NodeType* find(const std::string& type) const;
   std::vector<const NodeType*> all() const;  // sorted by type name
 
@@ -45,6 +52,7 @@ class Registry {
 
   PortTypeRegistry port_types_;
   std::map<std::string, NodeType> nodes_;
+  std::string origin_;
 };
 
 }  // namespace mxr

@@ -5,13 +5,16 @@
 //   graphrun describe stereo.block_match
 //   graphrun fmt graphs/*.json
 //   graphrun serve graphs/hand_ar.json      (the browser editor, http://127.0.0.1:8420/)
+//   graphrun --plugin build/libmxr_skin.so nodes     (or MXR_PLUGIN_PATH=dir:file.so)
 //
 // Exit codes: 0 success, 1 runtime failure, 2 invalid graph or usage.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -22,6 +25,7 @@
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
 #include "runtime/log.hpp"
+#include "runtime/plugin.hpp"
 #include "runtime/scheduler.hpp"
 #include "runtime/schema.hpp"
 #include "tools/graphrun/serve.hpp"
@@ -116,14 +120,13 @@ mxr::LogConfig log_config(const RunArgs& a) {
   return c;
 }
 
-int run(const RunArgs& a) {
+int run(const mxr::Registry& registry, const RunArgs& a) {
   try {
     mxr::configure_logging(log_config(a));
   } catch (const std::exception& e) {
     std::cerr << "graphrun: " << e.what() << '\n';
     return kInvalid;
   }
-  const mxr::Registry& registry = mxr::builtin_registry();
   mxr::Graph graph;
   try {
     graph = mxr::load_graph_file(a.graph, registry, a.sets);
@@ -163,11 +166,11 @@ int run(const RunArgs& a) {
   return code;
 }
 
-int validate(const std::vector<std::string>& files) {
+int validate(const mxr::Registry& registry, const std::vector<std::string>& files) {
   int code = kOk;
   for (const auto& f : files) {
     try {
-      mxr::load_graph_file(f, mxr::builtin_registry());
+      mxr::load_graph_file(f, registry);
       std::cout << f << ": ok\n";
     } catch (const mxr::GraphError& e) {
       for (const auto& m : e.messages()) std::cerr << m << '\n';
@@ -225,30 +228,47 @@ int format_files(const std::vector<std::string>& files, bool check) {
   return code;
 }
 
-int list_nodes(bool as_json) {
-  const auto all = mxr::builtin_registry().all();
+// The describe object with where the type comes from.
+mxr::json describe_with_origin(const mxr::NodeType& t) {
+  mxr::json j = t.spec.describe();
+  j["origin"] = mxr::describe_origin(t.origin);
+  return j;
+}
+
+// Grouped by origin: the built-in types, then each plugin's.
+int list_nodes(const mxr::Registry& registry, bool as_json) {
+  const auto all = registry.all();
   if (as_json) {
     mxr::json j = mxr::json::array();
-    for (const auto* t : all) j.push_back(t->spec.describe());
+    for (const auto* t : all) j.push_back(describe_with_origin(*t));
     std::cout << j.dump(2) << '\n';
     return kOk;
   }
-  for (const auto* t : all) std::printf("%-24s %s\n", t->spec.type.c_str(), t->spec.doc.c_str());
+  std::vector<std::string> origins;
+  for (const auto* t : all)
+    if (std::find(origins.begin(), origins.end(), t->origin) == origins.end()) origins.push_back(t->origin);
+  std::sort(origins.begin(), origins.end());  // "" (built in) first
+  for (const auto& origin : origins) {
+    std::cout << mxr::describe_origin(origin) << ":\n";
+    for (const auto* t : all)
+      if (t->origin == origin) std::printf("  %-24s %s\n", t->spec.type.c_str(), t->spec.doc.c_str());
+  }
   return kOk;
 }
 
-int describe(const std::string& type, bool as_json) {
-  const mxr::NodeType* t = mxr::builtin_registry().find(type);
+int describe(const mxr::Registry& registry, const std::string& type, bool as_json) {
+  const mxr::NodeType* t = registry.find(type);
   if (!t) {
     std::cerr << "graphrun: unknown node type '" << type << "' (graphrun nodes lists them)\n";
     return kInvalid;
   }
-  mxr::json j = t->spec.describe();
   if (as_json) {
-    std::cout << j.dump(2) << '\n';
+    std::cout << describe_with_origin(*t).dump(2) << '\n';
     return kOk;
   }
-  std::cout << t->spec.type << ": " << t->spec.doc << "\n\ninputs:\n";
+  std::cout << t->spec.type << ": " << t->spec.doc << "\n";
+  if (!t->origin.empty()) std::cout << "from " << mxr::describe_origin(t->origin) << "\n";
+  std::cout << "\ninputs:\n";
   for (const auto& in : t->spec.inputs)
     std::printf("  %-16s %-14s %s%s%s\n", in.name.c_str(), in.type.c_str(), in.required ? "" : "(optional) ",
                 in.sync == mxr::Sync::Latest ? "(latest) " : "", in.doc.c_str());
@@ -270,10 +290,10 @@ int describe(const std::string& type, bool as_json) {
   return kOk;
 }
 
-int dot(const std::string& file) {
+int dot(const mxr::Registry& registry, const std::string& file) {
   mxr::Graph g;
   try {
-    g = mxr::load_graph_file(file, mxr::builtin_registry());
+    g = mxr::load_graph_file(file, registry);
   } catch (const mxr::GraphError& e) {
     for (const auto& m : e.messages()) std::cerr << m << '\n';
     return kInvalid;
@@ -304,6 +324,9 @@ int main(int argc, char** argv) {
 
   CLI::App app{"graphrun: run and inspect mxr dataflow graphs"};
   app.require_subcommand(1);
+  std::vector<std::string> plugins;
+  app.add_option("--plugin", plugins, "load node types from a plugin FILE (repeatable; also MXR_PLUGIN_PATH)");
+  app.fallthrough();  // inherited by the subcommands: --plugin may also follow one
   RunArgs r;
   auto* run_cmd = app.add_subcommand("run", "run a graph");
   run_cmd->add_option("graph", r.graph, "graph file")->required();
@@ -362,16 +385,28 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kInvalid;
   }
+  // mxr's node types, then MXR_PLUGIN_PATH's plugins, then --plugin's.
+  mxr::Registry registry;
+  mxr::register_all(registry);
   try {
-    if (*run_cmd) return run(r);
-    if (*validate_cmd) return validate(files);
+    std::vector<std::string> plugin_files;
+    if (const char* path = std::getenv("MXR_PLUGIN_PATH")) plugin_files = mxr::plugin_search_path(path);
+    plugin_files.insert(plugin_files.end(), plugins.begin(), plugins.end());
+    mxr::load_plugins(registry, plugin_files);
+  } catch (const mxr::Error& e) {
+    std::cerr << e.what() << '\n';
+    return kInvalid;
+  }
+  try {
+    if (*run_cmd) return run(registry, r);
+    if (*validate_cmd) return validate(registry, files);
     if (*fmt_cmd) return format_files(fmt_files, fmt_check);
-    if (*serve_cmd) return mxr::serve::serve(so, mxr::builtin_registry(), g_interrupts);
-    if (*nodes_cmd) return list_nodes(as_json);
-    if (*describe_cmd) return describe(type, as_json);
-    if (*dot_cmd) return dot(dot_file);
+    if (*serve_cmd) return mxr::serve::serve(so, registry, g_interrupts);
+    if (*nodes_cmd) return list_nodes(registry, as_json);
+    if (*describe_cmd) return describe(registry, type, as_json);
+    if (*dot_cmd) return dot(registry, dot_file);
     if (*schema_cmd) {
-      std::cout << mxr::graph_schema(base ? nullptr : &mxr::builtin_registry()).dump(2) << '\n';
+      std::cout << mxr::graph_schema(base ? nullptr : &registry).dump(2) << '\n';
       return kOk;
     }
   } catch (const std::exception& e) {
