@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Every test: install, build (Release), run the whole suite, check that the set-up script
-# installs every package the build uses; then the whole suite again under ASan + UBSan,
-# and the scheduler tests under TSan.
+# installs every package the build uses and that an installed mxr works from another
+# project; then the whole suite again under ASan + UBSan, and the scheduler tests under TSan.
 #   scripts/run_tests.sh           all of it
-#   scripts/run_tests.sh --quick   the Release suite and that check
+#   scripts/run_tests.sh --quick   the Release suite and those two checks
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -14,6 +14,8 @@ scripts/setup.sh build
 ctest --test-dir build --output-on-failure -j"$jobs"
 echo "== Every package the build uses is installed by scripts/setup.sh"
 scripts/check_setup_deps.py build
+echo "== Installed: find_package(mxr), pkg-config, examples/plugin through MXR_PLUGIN_PATH"
+scripts/check_install.sh build
 ((quick)) && exit 0
 
 echo "== ASan + UBSan: the whole suite"

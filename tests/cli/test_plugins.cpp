@@ -167,7 +167,7 @@ TEST_CASE("plugin: built against another ABI version is an error naming both ver
 
 TEST_CASE("plugin: one that cannot be loaded is an error naming the file and dlerror's reason" * doctest::timeout(60)) {
   fs::path text = scratch() / "libtext.so";
-  std::ofstream(text) << "not an ELF file\n";
+  std::ofstream(text) << std::string(200, 'x') << "\n";  // longer than an ELF header
   Result not_elf = graphrun({"nodes", "--plugin", text.string()});
   CHECK(not_elf.code == 2);
   CHECK(not_elf.err.rfind(text.string() + ": cannot load plugin: ", 0) == 0);

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# mxr as another project meets it: installs a build into a temporary prefix, builds and tests
+# examples/plugin against the installed package (find_package), runs a graph with the
+# plugin's node through MXR_PLUGIN_PATH with the installed graphrun, and compiles and runs a
+# program that includes every installed header, built with pkg-config's flags.
+#   scripts/check_install.sh [BUILD_DIR]      (default build; run from anywhere)
+set -euo pipefail
+repo=$(cd "$(dirname "$0")/.." && pwd)
+build=$(cd "${1:-$repo/build}" && pwd)
+work=$(mktemp -d "${TMPDIR:-/tmp}/mxr_check_install.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+prefix=$work/prefix
+libdir=$prefix/$(sed -n 's/^CMAKE_INSTALL_LIBDIR:PATH=//p' "$build/CMakeCache.txt")
+jobs=$(nproc)
+fail() {
+  echo "check_install: $*" >&2
+  exit 1
+}
+
+cmake --install "$build" --prefix "$prefix" >/dev/null
+
+# The example plugin, configured against the prefix alone.
+cmake -S "$repo/examples/plugin" -B "$work/plugin" -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+cmake --build "$work/plugin" -j"$jobs" >/dev/null
+ctest --test-dir "$work/plugin" --output-on-failure >/dev/null || {
+  ctest --test-dir "$work/plugin" --output-on-failure
+  fail "examples/plugin's test failed"
+}
+
+# Its node in a graph, found through MXR_PLUGIN_PATH (the build folder) by the installed
+# graphrun, run from elsewhere.
+(cd "$work" && MXR_PLUGIN_PATH="$work/plugin" "$prefix/bin/graphrun" run "$repo/examples/plugin/skin.json" \
+  --set out.path="$work/skin.jsonl" --frames 10 --quiet) || fail "the plugin graph failed"
+masks=$(grep -c '"type":"mask","value":{"rows":240,"cols":320,"type":"8UC1"' "$work/skin.jsonl" || true)
+[ "$masks" -eq 10 ] || fail "the plugin graph wrote $masks masks of 320x240, not 10: $(head -c 300 "$work/skin.jsonl")"
+MXR_PLUGIN_PATH="$work/plugin" "$prefix/bin/graphrun" nodes | grep -q "^plugin $work/plugin/libmxr_skin.so:" ||
+  fail "graphrun nodes does not name the plugin"
+
+# Every installed header, through pkg-config: they need only the package's dependencies.
+export PKG_CONFIG_PATH="$libdir/pkgconfig${PKG_CONFIG_PATH:+:$PKG_CONFIG_PATH}"
+{
+  (cd "$prefix/include" && find mxr -name '*.hpp' | sort | sed 's|.*|#include <&>|')
+  cat <<'EOF'
+#include <iostream>
+int main() { std::cout << mxr::builtin_registry().all().size() << " node types\n"; }
+EOF
+} >"$work/headers.cpp"
+# OpenCV 4.6's headers warn under C++20 (-Wdeprecated-enum-enum-conversion) where CMake would
+# include them as system headers.
+# shellcheck disable=SC2046  # pkg-config's flags are words
+c++ -std=c++20 -Wno-deprecated-enum-enum-conversion "$work/headers.cpp" -o "$work/headers" $(pkg-config --cflags --libs mxr) || fail "the installed headers do not compile with pkg-config's flags"
+LD_LIBRARY_PATH="$libdir" "$work/headers" | grep -q " node types" || fail "a program built with pkg-config's flags does not run"
+
+echo "check_install: installed into a prefix; examples/plugin built and tested against it, its graph run; every header compiles with pkg-config's flags"
