@@ -14,29 +14,23 @@ void skin_mask(const cv::Mat& bgr, const ChromaRange& range, cv::Mat& ycrcb, cv:
 }
 
 mxr::NodeSpec SkinClassifier::spec() {
-  using mxr::ParamKind;
   return mxr::NodeSpec("skin.ycrcb", "Skin pixels by their chroma in YCrCb (Chai and Ngan 1999)")
       .input(kImage, "image.bgr8", "image to classify")
       .output(kMask, "mask", "255 where the pixel's colour is a skin tone")
-      .param("cr_min", ParamKind::Int, 133, "lowest Cr (red-difference chroma) kept")
+      .param(kCrMin, 133, "lowest Cr (red-difference chroma) kept")
       .range(0, 255)
-      .param("cr_max", ParamKind::Int, 173, "highest Cr kept")
+      .param(kCrMax, 173, "highest Cr kept")
       .range(0, 255)
-      .param("cb_min", ParamKind::Int, 77, "lowest Cb (blue-difference chroma) kept")
+      .param(kCbMin, 77, "lowest Cb (blue-difference chroma) kept")
       .range(0, 255)
-      .param("cb_max", ParamKind::Int, 127, "highest Cb kept")
-      .range(0, 255);
+      .param(kCbMax, 127, "highest Cb kept")
+      .range(0, 255)
+      .rule(kCrMax, "cr_min <= cr_max", [](const mxr::Params& p) { return mxr::ordered(p, kCrMin, kCrMax); })
+      .rule(kCbMax, "cb_min <= cb_max", [](const mxr::Params& p) { return mxr::ordered(p, kCbMin, kCbMax); });
 }
 
 void SkinClassifier::open(const mxr::Params& params, mxr::OpenContext&) {
-  range_.cr_min = static_cast<int>(params.integer("cr_min"));
-  range_.cr_max = static_cast<int>(params.integer("cr_max"));
-  range_.cb_min = static_cast<int>(params.integer("cb_min"));
-  range_.cb_max = static_cast<int>(params.integer("cb_max"));
-  if (range_.cr_min > range_.cr_max)
-    throw mxr::Error("cr_min (" + std::to_string(range_.cr_min) + ") is above cr_max (" + std::to_string(range_.cr_max) + ")");
-  if (range_.cb_min > range_.cb_max)
-    throw mxr::Error("cb_min (" + std::to_string(range_.cb_min) + ") is above cb_max (" + std::to_string(range_.cb_max) + ")");
+  range_ = {params.get(kCrMin), params.get(kCrMax), params.get(kCbMin), params.get(kCbMax)};
 }
 
 void SkinClassifier::process(mxr::Context& ctx) {

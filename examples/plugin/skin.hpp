@@ -28,10 +28,12 @@ struct ChromaRange {
 // `ycrcb` is scratch space, `mask` is (re)created as CV_8UC1 of the same size.
 void skin_mask(const cv::Mat& bgr, const ChromaRange& range, cv::Mat& ycrcb, cv::Mat& mask);
 
-class SkinClassifier : public mxr::Node {
+class SkinClassifier : public mxr::NodeBase<SkinClassifier> {
  public:
   static constexpr mxr::In<cv::Mat> kImage{0, "image"};
   static constexpr mxr::Out<cv::Mat> kMask{0, "mask"};
+  static inline const Param<int> kCrMin{"cr_min"}, kCrMax{"cr_max"};
+  static inline const Param<int> kCbMin{"cb_min"}, kCbMax{"cb_max"};
   static mxr::NodeSpec spec();
 
   void open(const mxr::Params& params, mxr::OpenContext& ctx) override;

@@ -79,10 +79,10 @@ TEST_CASE("skin.ycrcb: the ranges are params") {
   CHECK(cv::norm(r.output<cv::Mat>("mask", 0), expected, cv::NORM_INF) == 0);
 }
 
-TEST_CASE("skin.ycrcb: an empty range and a grey image are errors that say what") {
+TEST_CASE("skin.ycrcb: an empty range (a rule across params) and a grey image are errors that say what") {
   const mxr::Registry registry = registry_with_skin();
   CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "skin.ycrcb", {{"cb_min", 120}, {"cb_max", 90}}),
-                       doctest::Contains("cb_min (120) is above cb_max (90)"), mxr::Error);
+                       doctest::Contains("/params/cb_max: must be >= cb_min (got 90, cb_min is 120)"), mxr::Error);
   CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry, "skin.ycrcb", {{"cr_max", 300}}), doctest::Contains("cr_max"),
                        mxr::Error);
   mxr::NodeRunner r(registry, "skin.ycrcb");

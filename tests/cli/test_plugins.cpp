@@ -85,6 +85,16 @@ TEST_CASE("plugin: its node runs in a graph, from --plugin before or after the s
   REQUIRE(after.code == 0);
   CHECK(squares_written(out) == kSquares);
 
+  // Its param, through its typed handle.
+  out = scratch() / "plus.jsonl";
+  Result plus = graphrun({"--plugin", plugin("square"), "run", squares_graph(out).string(), "--set", "sq.plus=1", "--quiet"});
+  INFO(plus.err);
+  REQUIRE(plus.code == 0);
+  CHECK(squares_written(out) == std::vector<std::int64_t>{1, 2, 5, 10, 17});
+  Result bad_plus = graphrun({"--plugin", plugin("square"), "run", squares_graph(out).string(), "--set", "sq.plus=x"});
+  CHECK(bad_plus.code == 2);
+  CHECK(bad_plus.err.find("/nodes/1/params/plus") != std::string::npos);
+
   Result without = graphrun({"validate", squares_graph(out).string()});
   CHECK(without.code == 2);
   CHECK(without.err.find("unknown node type 'plugin_test.square'") != std::string::npos);
