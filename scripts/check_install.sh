@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # mxr as another project meets it: installs a build into a temporary prefix, builds and tests
 # examples/plugin against the installed package (find_package), runs a graph with the
-# plugin's node through MXR_PLUGIN_PATH with the installed graphrun, and compiles and runs a
-# program that includes every installed header, built with pkg-config's flags.
+# plugin's node through MXR_PLUGIN_PATH with the installed graphrun, builds and runs
+# examples/embed (the README's embedding example: Pipeline and a tap), and compiles and runs
+# a program that includes every installed header, built with pkg-config's flags.
 #   scripts/check_install.sh [BUILD_DIR]      (default build; run from anywhere)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
@@ -36,6 +37,14 @@ masks=$(grep -c '"type":"mask","value":{"rows":240,"cols":320,"type":"8UC1"' "$w
 MXR_PLUGIN_PATH="$work/plugin" "$prefix/bin/graphrun" nodes | grep -q "^plugin $work/plugin/libmxr_skin.so:" ||
   fail "graphrun nodes does not name the plugin"
 
+# The README's embedding example, against the prefix, on an installed graph.
+cmake -S "$repo/examples/embed" -B "$work/embed" -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+cmake --build "$work/embed" -j"$jobs" >/dev/null
+(cd "$work" && "$work/embed/embed" "$prefix/share/mxr/graphs/test_pattern.json" >"$work/embed.txt") ||
+  fail "examples/embed failed: $(cat "$work/embed.txt")"
+grep -q "^30 frames read from src.image, " "$work/embed.txt" && [ -s "$work/embed.avi" ] ||
+  fail "examples/embed did not write its video and read 30 frames: $(cat "$work/embed.txt")"
+
 # Every installed header, through pkg-config: they need only the package's dependencies.
 export PKG_CONFIG_PATH="$libdir/pkgconfig${PKG_CONFIG_PATH:+:$PKG_CONFIG_PATH}"
 {
@@ -51,4 +60,4 @@ EOF
 c++ -std=c++20 -Wno-deprecated-enum-enum-conversion "$work/headers.cpp" -o "$work/headers" $(pkg-config --cflags --libs mxr) || fail "the installed headers do not compile with pkg-config's flags"
 LD_LIBRARY_PATH="$libdir" "$work/headers" | grep -q " node types" || fail "a program built with pkg-config's flags does not run"
 
-echo "check_install: installed into a prefix; examples/plugin built and tested against it, its graph run; every header compiles with pkg-config's flags"
+echo "check_install: installed into a prefix; examples/plugin built and tested against it, its graph run; examples/embed built and run; every header compiles with pkg-config's flags"
