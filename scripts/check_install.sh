@@ -37,7 +37,11 @@ masks=$(grep -c '"type":"mask","value":{"rows":240,"cols":320,"type":"8UC1"' "$w
 MXR_PLUGIN_PATH="$work/plugin" "$prefix/bin/graphrun" nodes | grep -q "^plugin $work/plugin/libmxr_skin.so:" ||
   fail "graphrun nodes does not name the plugin"
 
-# The README's embedding example, against the prefix, on an installed graph.
+# The README's embedding example, against the prefix, on an installed graph. The README
+# quotes it from its first #include on.
+sed -n '/^## Install and use from another project/,/^## /p' "$repo/README.md" | sed -n '/^```cpp$/,/^```$/p' | sed '1d;$d' >"$work/readme_embed.cpp"
+sed -n '/^#include/,$p' "$repo/examples/embed/embed.cpp" | cmp -s - "$work/readme_embed.cpp" ||
+  fail "the README's embedding example is not examples/embed/embed.cpp: $(sed -n '/^#include/,$p' "$repo/examples/embed/embed.cpp" | diff - "$work/readme_embed.cpp" | head -5)"
 cmake -S "$repo/examples/embed" -B "$work/embed" -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
 cmake --build "$work/embed" -j"$jobs" >/dev/null
 (cd "$work" && "$work/embed/embed" "$prefix/share/mxr/graphs/test_pattern.json" >"$work/embed.txt") ||
