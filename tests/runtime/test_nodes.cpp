@@ -1,6 +1,8 @@
 #include "tests/runtime/test_nodes.hpp"
 
 #include <chrono>
+#include <random>
+#include <atomic>
 #include <opencv2/core.hpp>
 
 #include "nodes/register_all.hpp"
@@ -219,6 +221,192 @@ class Stopper : public NodeBase<Stopper> {
   std::string id_;
 };
 
+// test.slow: forwards ints after sleeping; records each firing's span (steady clock), so
+// a test can see which firings of two nodes ran at the same time.
+class Slow : public NodeBase<Slow> {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static constexpr Out<Int> kOut{0, "out"};
+  static inline const Param<Int> kSleepUs{"sleep_us"};
+  static NodeSpec spec() {
+    return NodeSpec("test.slow", "forwards ints after a sleep, recording when it ran")
+        .input(kIn, "int", "in")
+        .output(kOut, "int", "out")
+        .param(kSleepUs, 1000, "sleep per firing");
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    sleep_ = p.get(kSleepUs);
+    id_ = ctx.node_id();
+  }
+  void process(Context& ctx) override {
+    auto start = std::chrono::steady_clock::now();
+    std::this_thread::sleep_for(std::chrono::microseconds(sleep_));
+    auto end = std::chrono::steady_clock::now();
+    Recorder::get().with(id_, [&](Recorded& r) { r.spans.emplace_back(start, end); });
+    ctx.emit(kOut, ctx.in(kIn));
+  }
+
+ private:
+  Int sleep_ = 0;
+  std::string id_;
+};
+
+// The test.probe* nodes check, from inside, what the scheduler promises every node: one
+// open() and one close(), never two firings at once, seqs that increase on every Seq
+// input (and never go back on a Latest one). What they see goes to the Recorder.
+class Probe {
+ protected:
+  void probe_open(const OpenContext& ctx, std::size_t inputs) {
+    id_ = ctx.node_id();
+    last_.assign(inputs, -1);
+    Recorder::get().with(id_, [](Recorded& r) { ++r.opens; });
+  }
+  void violation(const std::string& what) {
+    Recorder::get().with(id_, [&](Recorded& r) { r.violations.push_back(what); });
+  }
+  // Checks one input's seq; Latest inputs may repeat the newest packet.
+  void check_seq(std::size_t port, std::int64_t seq, bool latest) {
+    if (seq < last_[port] || (!latest && seq == last_[port]))
+      violation("input #" + std::to_string(port) + ": seq " + std::to_string(seq) + " after " +
+                std::to_string(last_[port]));
+    last_[port] = seq;
+  }
+  void enter() {
+    if (busy_.exchange(true)) violation("two firings at once");
+  }
+  void leave() { busy_.store(false); }
+  void record(std::int64_t seq, std::int64_t value) {
+    Recorder::get().with(id_, [&](Recorded& r) {
+      r.seqs.push_back(seq);
+      r.values.push_back(value);
+    });
+  }
+  void probe_close() {
+    Recorder::get().with(id_, [](Recorded& r) {
+      ++r.closes;
+      r.closed = true;
+    });
+  }
+  static void spin(std::int64_t us) {
+    auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(us);
+    while (std::chrono::steady_clock::now() < until) {
+    }
+  }
+
+  std::string id_;
+
+ private:
+  std::vector<std::int64_t> last_;
+  std::atomic<bool> busy_{false};
+};
+
+// test.probe_source: emits 0, 1, ... count-1 (value = seq), optionally paced.
+class ProbeSource : public NodeBase<ProbeSource>, Probe {
+ public:
+  static constexpr Out<Int> kOut{0, "out"};
+  static inline const Param<Int> kCount{"count"};
+  static inline const Param<double> kFps{"fps"};
+  static NodeSpec spec() {
+    return NodeSpec("test.probe_source", "a checked source of ints")
+        .output(kOut, "int", "value = seq")
+        .param(kCount, 10, "packets; -1 = endless")
+        .param(kFps, 0.0, "pace; 0 = as fast as taken");
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    probe_open(ctx, 0);
+    count_ = p.get(kCount);
+    ctx.set_fps(p.get(kFps));
+    ctx.set_length(count_);
+  }
+  void process(Context& ctx) override {
+    enter();
+    if (count_ >= 0 && ctx.seq() >= count_) {
+      ctx.end_of_stream();
+    } else {
+      record(ctx.seq(), ctx.seq());
+      ctx.emit(kOut, ctx.seq());
+    }
+    leave();
+  }
+  void close(Context&) override { probe_close(); }
+
+ private:
+  Int count_ = 0;
+};
+
+// test.probe: joins up to four Seq inputs (a required) and one Latest input, emits the
+// sum; may cost time and fail at random.
+class ProbeNode : public NodeBase<ProbeNode>, Probe {
+ public:
+  static constexpr In<Int> kA{0, "a"};
+  static constexpr In<Int> kB{1, "b"};
+  static constexpr In<Int> kC{2, "c"};
+  static constexpr In<Int> kD{3, "d"};
+  static constexpr In<Int> kL{4, "l"};
+  static constexpr Out<Int> kOut{0, "out"};
+  static inline const Param<Int> kCostUs{"cost_us"}, kSeed{"seed"};
+  static inline const Param<double> kThrowP{"throw_p"};
+  static NodeSpec spec() {
+    return NodeSpec("test.probe", "a checked join of ints")
+        .input(kA, "int", "a")
+        .optional_input(kB, "int", "b")
+        .optional_input(kC, "int", "c")
+        .optional_input(kD, "int", "d")
+        .latest_input(kL, "int", "the newest value")
+        .output(kOut, "int", "the sum")
+        .param(kCostUs, 0, "busy time per firing")
+        .param(kThrowP, 0.0, "probability of throwing per firing")
+        .param(kSeed, 0, "seed of the throws");
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    probe_open(ctx, 5);
+    cost_ = p.get(kCostUs);
+    throw_p_ = p.get(kThrowP);
+    random_.seed(static_cast<std::uint64_t>(p.get(kSeed)));
+  }
+  void process(Context& ctx) override {
+    enter();
+    Int sum = 0;
+    for (In<Int> port : {kA, kB, kC, kD, kL})
+      if (const Packet* packet = ctx.packet(port.index)) {
+        check_seq(static_cast<std::size_t>(port.index), packet->seq(), port.index == kL.index);
+        if (port.index != kL.index && packet->seq() != ctx.seq())
+          violation("input " + std::string(port.name) + " has seq " + std::to_string(packet->seq()) +
+                    " in a firing of seq " + std::to_string(ctx.seq()));
+        sum += packet->get<Int>();
+      }
+    if (cost_ > 0) spin(cost_);
+    bool fail = throw_p_ > 0 && std::uniform_real_distribution<double>(0, 1)(random_) < throw_p_;
+    if (!fail) {
+      record(ctx.seq(), sum);
+      ctx.emit(kOut, sum);
+    }
+    leave();
+    if (fail) throw Error("probe failure");
+  }
+  void close(Context&) override { probe_close(); }
+
+ private:
+  Int cost_ = 0;
+  double throw_p_ = 0;
+  std::mt19937_64 random_;
+};
+
+// test.probe_sink: records what reaches it.
+class ProbeSink : public NodeBase<ProbeSink>, Probe {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static NodeSpec spec() { return NodeSpec("test.probe_sink", "a checked sink").input(kIn, "int", "values"); }
+  void open(const Params&, OpenContext& ctx) override { probe_open(ctx, 1); }
+  void process(Context& ctx) override {
+    enter();
+    check_seq(0, ctx.seq(), false);
+    record(ctx.seq(), ctx.in(kIn));
+    leave();
+  }
+  void close(Context&) override { probe_close(); }
+};
+
 }  // namespace
 
 const Registry& test_registry() {
@@ -235,6 +423,10 @@ const Registry& test_registry() {
     r.add<Filter>();
     r.add<Throw>();
     r.add<Stopper>();
+    r.add<Slow>();
+    r.add<ProbeSource>();
+    r.add<ProbeNode>();
+    r.add<ProbeSink>();
     return r;
   }();
   return registry;

@@ -2,6 +2,7 @@
 // recorders, and nodes that fail on purpose.
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <mutex>
 #include <string>
@@ -19,6 +20,11 @@ struct Recorded {
   std::vector<const void*> data;  // cv::Mat data pointers (test.mat_recorder)
   std::vector<std::thread::id> threads;
   bool closed = false;
+  // test.slow: when each firing ran.
+  std::vector<std::pair<std::chrono::steady_clock::time_point, std::chrono::steady_clock::time_point>> spans;
+  // test.probe*: lifecycle counts and broken scheduler promises, for the random graphs.
+  int opens = 0, closes = 0;
+  std::vector<std::string> violations;
 };
 
 class Recorder {

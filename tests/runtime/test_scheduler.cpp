@@ -326,4 +326,61 @@ TEST_CASE("a source fanning out to a short join and a sink keeps going for the s
   CHECK(Recorder::get().at("all").seqs == iota(0, 50));
 }
 
+
+// Issue 11 section 3, fault injection.
+
+TEST_CASE("util.fault behind a latest edge never backs up the source" * doctest::timeout(60)) {
+  //   src --> fast (every frame)
+  //     \--latest--> fault (5 ms a frame) --> slow_rec
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 200}}}},
+                                    {{"id", "fast"}, {"type", "test.record"}},
+                                    {{"id", "fault"}, {"type", "util.fault"}, {"params", {{"sleep_us", 5000}}}},
+                                    {{"id", "slow_rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "fast.in"}},
+                                    {{"from", "src.value"}, {"to", "fault.in"}, {"queue", {{"policy", "latest"}}}},
+                                    {{"from", "fault.out"}, {"to", "slow_rec.in"}}}),
+                       2);
+  RunStats s = run_doc(doc);
+  CHECK(Recorder::get().at("fast").seqs == iota(0, 200));
+  // While the fault node slept through a few frames the source went on; the frames it
+  // missed were replaced in its mailbox and counted.
+  std::int64_t slow = node_stats(s, "fault").fired;
+  CHECK(slow < 100);
+  CHECK(slow + node_stats(s, "fault").dropped == 200);
+}
+
+TEST_CASE("util.fault throws at a seq or at random with a seed and skips with on_error" * doctest::timeout(30)) {
+  auto doc = [](json params, bool skip) {
+    json fault = {{"id", "fault"}, {"type", "util.fault"}, {"params", params}};
+    if (skip) fault["on_error"] = "skip";
+    return graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 100}}}},
+                                  fault,
+                                  {{"id", "rec"}, {"type", "test.record"}}}),
+                     json::array({{{"from", "src.value"}, {"to", "fault.in"}}, {{"from", "fault.out"}, {"to", "rec.in"}}}), 2);
+  };
+  CHECK_THROWS_WITH_AS(run_doc(doc({{"throw_at", 7}}, false)), "node 'fault' (util.fault) failed at seq 7: util.fault: throw_at 7", Error);
+  RunStats s = run_doc(doc({{"throw_at", 7}}, true));
+  std::vector<std::int64_t> without7 = iota(0, 100);
+  without7.erase(without7.begin() + 7);
+  CHECK(Recorder::get().at("rec").seqs == without7);
+  CHECK(node_stats(s, "fault").errors == 1);
+  // The same seed gives the same failures.
+  run_doc(doc({{"throw_p", 0.3}, {"seed", 42}}, true));
+  std::vector<std::int64_t> first = Recorder::get().at("rec").seqs;
+  run_doc(doc({{"throw_p", 0.3}, {"seed", 42}}, true));
+  CHECK(Recorder::get().at("rec").seqs == first);
+  CHECK(first.size() > 40);
+  CHECK(first.size() < 95);
+}
+
+TEST_CASE("util.fault stalls once at a seq and the graph goes on after it" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 20}}}},
+                                    {{"id", "fault"}, {"type", "util.fault"}, {"params", {{"stall_at", 5}, {"stall_ms", 50}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "fault.in"}}, {{"from", "fault.out"}, {"to", "rec.in"}}}), 2);
+  RunStats s = run_doc(doc);
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 20));
+  CHECK(node_stats(s, "fault").process.percentile_ms(1.0) >= 45);
+}
+
 }  // TEST_SUITE
