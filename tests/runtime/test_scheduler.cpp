@@ -8,10 +8,12 @@
 #include <numeric>
 #include <thread>
 
+#include "runtime/pipeline.hpp"
 #include "tests/runtime/graph_helpers.hpp"
 
 using namespace mxr;
 using namespace mxr::testing;
+using namespace std::chrono_literals;
 
 namespace {
 
@@ -326,6 +328,117 @@ TEST_CASE("a source fanning out to a short join and a sink keeps going for the s
   CHECK(Recorder::get().at("all").seqs == iota(0, 50));
 }
 
+
+TEST_CASE("a paced source in one partition feeding a slower consumer in another does not hang" * doctest::timeout(60)) {
+  // The reported shape of every live-camera graph: a source at 200 Hz in partition A, a
+  // consumer taking 6 ms a frame in partition B, lossless edges of capacity 1.
+  json doc = graph_doc(json::array({{{"id", "cam"}, {"type", "source.counter"}, {"partition", "a"},
+                                     {"params", {{"count", 40}, {"fps", 200}}}},
+                                    {{"id", "slow"}, {"type", "test.filter"}, {"partition", "b"}, {"params", {{"sleep_us", 6000}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}, {"partition", "b"}}}),
+                       json::array({{{"from", "cam.value"}, {"to", "slow.in"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "slow.out"}, {"to", "rec.in"}, {"queue", {{"capacity", 1}}}}}),
+                       1);
+  doc["partitions"] = {{"a", {{"threads", 1}}}, {"b", {{"threads", 1}}}};
+  Recorder::get().clear();
+  Pipeline p = Pipeline::from_text(doc.dump(), "test.json", test_registry());
+  p.start();
+  bool ended = p.wait_for(30s);  // 40 frames of 6 ms: a quarter of a second when nothing hangs
+  CHECK(ended);
+  if (!ended) p.stop();
+  p.wait();
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 40));
+}
+
+TEST_CASE("under back-pressure the nodes of one partition run on both of its threads" * doctest::timeout(60)) {
+  // src -> a -> b -> rec, capacity 1, a and b sleep 3 ms: b working on frame n while a
+  // works on n + 1 needs the thread that takes b's input to wake the other for a.
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 30}}}},
+                                    {{"id", "a"}, {"type", "test.slow"}, {"params", {{"sleep_us", 3000}}}},
+                                    {{"id", "b"}, {"type", "test.slow"}, {"params", {{"sleep_us", 3000}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "a.in"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "a.out"}, {"to", "b.in"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "b.out"}, {"to", "rec.in"}, {"queue", {{"capacity", 1}}}}}),
+                       2);
+  run_doc(doc);
+  Recorded a = Recorder::get().at("a"), b = Recorder::get().at("b");
+  REQUIRE(a.spans.size() == 30);
+  REQUIRE(b.spans.size() == 30);
+  // How many of b's firings ran while a was firing too.
+  int overlapping = 0;
+  for (auto [b0, b1] : b.spans)
+    for (auto [a0, a1] : a.spans)
+      if (a0 < b1 && b0 < a1) {
+        ++overlapping;
+        break;
+      }
+  CAPTURE(overlapping);
+  CHECK(overlapping >= 15);  // serialized on one thread it is 0
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 30));
+}
+
+TEST_CASE("a join fed by a latest edge fires only for sets whose seqs match" * doctest::timeout(30)) {
+  // Found by the random graphs: the source replaced the packet waiting on the latest edge
+  // after the join's set was matched and before its thread took it.
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "test.probe_source"}, {"partition", "a"}, {"params", {{"count", 300}}}},
+                                    {{"id", "join"}, {"type", "test.probe"}, {"partition", "b"}},
+                                    {{"id", "rec"}, {"type", "test.probe_sink"}, {"partition", "b"}}}),
+                       json::array({{{"from", "src.out"}, {"to", "join.a"}, {"queue", {{"policy", "latest"}}}},
+                                    {{"from", "src.out"}, {"to", "join.b"}, {"queue", {{"capacity", 2}}}},
+                                    {{"from", "join.out"}, {"to", "rec.in"}}}),
+                       1);
+  doc["partitions"] = {{"a", {{"threads", 1}}}, {"b", {{"threads", 1}}}};
+  for (int run = 0; run < 10; ++run) {
+    CAPTURE(run);
+    RunStats s = run_doc(doc);
+    Recorded join = Recorder::get().at("join");
+    CHECK(join.violations.empty());
+    if (!join.violations.empty()) MESSAGE(join.violations.front());
+    // Each value is the sum of two equal seqs.
+    std::size_t mismatched = 0;
+    for (std::size_t i = 0; i < join.seqs.size(); ++i) mismatched += join.values[i] != 2 * join.seqs[i];
+    CHECK(mismatched == 0);
+    CHECK(node_stats(s, "join").fired == static_cast<std::int64_t>(join.seqs.size()));
+  }
+}
+
+TEST_CASE("a full block edge into a join's latest input does not stall the graph" * doctest::timeout(30)) {
+  // Found by the random graphs: src is held back by the full edge into join.l while the
+  // join waits for its Seq input, which only src can feed (the filter passes odd seqs).
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 20}}}},
+                                    {{"id", "odd"}, {"type", "test.filter"}, {"params", {{"every", 2}}}},
+                                    {{"id", "join"}, {"type", "test.probe"}},
+                                    {{"id", "rec"}, {"type", "test.probe_sink"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "odd.in"}},
+                                    {{"from", "odd.out"}, {"to", "join.a"}},
+                                    {{"from", "src.value"}, {"to", "join.l"}, {"queue", {{"capacity", 1}}}},
+                                    {{"from", "join.out"}, {"to", "rec.in"}}}),
+                       2);
+  for (int run = 0; run < 10; ++run) {
+    CAPTURE(run);
+    RunStats s = run_doc(doc);
+    std::vector<std::int64_t> odd;
+    for (std::int64_t i = 1; i < 20; i += 2) odd.push_back(i);
+    CHECK(Recorder::get().at("rec").seqs == odd);
+    const EdgeStats& l = s.edges[2];
+    CHECK(l.to == "join.l");
+    CHECK(l.pushed == 20);
+  }
+}
+
+TEST_CASE("latency counts each frame once however many sinks it reaches" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 100}}}},
+                                    {{"id", "k1"}, {"type", "test.record"}},
+                                    {{"id", "k2"}, {"type", "test.record"}},
+                                    {{"id", "k3"}, {"type", "test.record"}}}),
+                       json::array({{{"from", "src.value"}, {"to", "k1.in"}},
+                                    {{"from", "src.value"}, {"to", "k2.in"}},
+                                    {{"from", "src.value"}, {"to", "k3.in"}}}),
+                       2);
+  RunStats s = run_doc(doc);
+  CHECK(s.latency.count() == 100);
+}
 
 // Issue 11 section 3, fault injection.
 
