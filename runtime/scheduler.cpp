@@ -1,6 +1,7 @@
 #include "runtime/scheduler.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -44,8 +45,38 @@ void lock_spinning(std::unique_lock<std::mutex>& lock) {
 
 }  // namespace
 
-// Everything below is guarded by Impl::mutex, except what a node's own firing touches
-// (its Node object and its firing buffers), which only the thread running it uses.
+// The scheduler's state and the promises it keeps.
+//
+// Locking: everything here is guarded by Impl::mutex (one lock), except
+//   - what a node's firing touches (its Node object, inputs, outputs, seq, capture,
+//     pushed, end_requested): only the thread running it, between taking it from the ready
+//     list and publishing, which both happen under the lock;
+//   - Partition::ready_count, read without the lock by threads spinning for work.
+//
+// A node is in exactly one of these states, changed only under the lock:
+//   waiting   (!queued, !running, !finished): evaluate() decides whether it can fire;
+//   queued    on its partition's ready list, at most once (make_ready); the thread that
+//             takes a join checks its matched set again, since a lossy queue may have
+//             replaced one of its packets meanwhile;
+//   running   taken by one thread of its partition; one firing at a time;
+//   finished  close() has run, once; it never fires again.
+// evaluate(n) runs whenever what n depends on may have changed: a packet arrived on one of
+// its inputs, one of its out queues freed room or closed, a tap freed room, the stop, a
+// push, its timer. Whoever makes a node ready wakes a thread of its partition, unless the
+// caller is that partition's thread publishing and takes the node itself next.
+//
+// Queues (one per edge):
+//   - pushed = delivered + dropped + queued, always; delivered counts what the consumer
+//     took, dropped what a policy, a stale join input, a stall relief or a closed consumer
+//     threw away. A node's dropped is the sum over its input edges (and its inbox).
+//   - A `block` queue holds back its producer (not ready) while it holds capacity packets;
+//     no thread ever waits on a queue.
+//   - ended: the producer has closed; closed: the consumer has closed, what was queued is
+//     dropped and so is whatever is pushed later, and the producer is never held back.
+//   - A node whose every out edge is closed (and that has no tap) is closed too: a source
+//     ends its stream, so a longer source stops when the join it feeds has ended.
+// Seqs increase along every edge. A paced source's partition sleeps no longer than its
+// next fire time while the source can fire, and is woken when room frees for it.
 struct Scheduler::Impl {
   struct Queue {
     int edge = 0;
@@ -53,7 +84,7 @@ struct Scheduler::Impl {
     QueueSpec spec;
     RingQueue<Packet> items;
     bool ended = false;   // the producer has closed
-    bool closed = false;  // the consumer has closed: nothing is queued any more
+    bool closed = false;  // the consumer has closed
     EdgeStats stats;
   };
 
@@ -85,9 +116,9 @@ struct Scheduler::Impl {
     std::unique_ptr<Inbox> inbox;             // a source fed from outside
     std::vector<Packet> sticky;               // per input: newest packet of a Latest input
     bool has_seq_inputs = false;
+    bool source = false, sink = false;
     int out_edges = 0, open_out_edges = 0;  // out queues, and those whose consumer is open
     bool has_taps = false;
-    bool source = false, sink = false;
 
     bool running = false, queued = false, closing = false, finished = false;
     // Sources.
@@ -113,9 +144,18 @@ struct Scheduler::Impl {
     std::deque<int> ready;
     std::atomic<int> ready_count{0};  // ready.size(), for threads spinning without the lock
     std::condition_variable wake;
-    int idle = 0;
+    int idle = 0;         // threads waiting on `wake`
+    Nanos armed = kNever;  // no sleeping thread wakes by itself before this (kNever: maybe none does)
     std::vector<int> sources;
   };
+
+  // Latency per frame, capture to the last sink that finished it: a frame's worst latency
+  // so far waits in its slot until a newer frame needs the slot.
+  struct LatencySlot {
+    std::int64_t seq = -1;
+    Nanos worst = 0;
+  };
+  static constexpr std::size_t kLatencySlots = 64;
 
   class FiringContext;
   class NodeOpenContext;
@@ -136,9 +176,12 @@ struct Scheduler::Impl {
   std::string failure;
   Nanos started = 0, ended = 0;
   Histogram latency;
+  std::array<LatencySlot, kLatencySlots> pending_latency{};
   std::int64_t frames = 0;
   std::vector<TraceEvent> trace;
   std::shared_ptr<Waker> waker = std::make_shared<Waker>();
+  WarnOnce stale_drops{"a join dropped packets that can never be matched on a lossless (block) edge"};
+  WarnOnce stalls{"the scheduler relieved a stall: every node waited, a full input queue gave up its oldest packets"};
 
   Impl(const Graph& g, RunOptions o, Scheduler& s) : graph(g), options(o), owner(s) { waker->impl = this; }
   ~Impl() {
@@ -148,6 +191,7 @@ struct Scheduler::Impl {
 
   static thread_local int current_partition;
   static thread_local int current_thread;
+  static thread_local bool publishing;  // this thread is in publish(); it takes the next ready node itself
 
   void build();
   void open_all();
@@ -165,6 +209,9 @@ struct Scheduler::Impl {
   void fire(int n);
   void publish(int n, Nanos start, Nanos duration, bool ok);
   void push(Queue& q, const Packet& p);
+  void drop(Queue& q);
+  void record_latency(std::int64_t seq, Nanos latency);
+  void flush_latency();
   void finish(int n);
   void resolve_stall();
   void fail(std::string message);
@@ -175,6 +222,7 @@ struct Scheduler::Impl {
 
 thread_local int Scheduler::Impl::current_partition = -1;
 thread_local int Scheduler::Impl::current_thread = 0;
+thread_local bool Scheduler::Impl::publishing = false;
 
 class Scheduler::Impl::FiringContext final : public Context, public FeedContext {
  public:
@@ -333,9 +381,9 @@ bool Scheduler::Impl::align_inputs(NodeState& s) {
       if (s.in_queue[p] < 0 || ins[p].sync != Sync::Seq) continue;
       Queue& q = queues[s.in_queue[p]];
       while (!q.items.empty() && q.items.front().seq() < newest) {
-        q.items.pop();
-        ++q.stats.dropped;
-        ++s.stats.dropped;
+        if (q.spec.policy == QueuePolicy::Block)
+          stale_drops(runtime_log(), "{} -> {}, seq {}", q.stats.from, q.stats.to, q.items.front().seq());
+        drop(q);
         dropped = true;
         evaluate(q.producer);  // room freed upstream
       }
@@ -364,17 +412,18 @@ void Scheduler::Impl::make_ready(int n) {
   Partition& p = *partitions[s.partition];
   p.ready.push_back(n);
   p.ready_count.store(static_cast<int>(p.ready.size()), std::memory_order_release);
-  // The thread publishing in this partition takes the next ready node itself.
-  bool self = current_partition == s.partition && p.ready.size() == 1;
+  // The thread publishing in this partition takes the next ready node itself; any other
+  // caller (a thread taking inputs for the node it is about to run, another partition, a
+  // push) must wake one.
+  bool self = publishing && current_partition == s.partition && p.ready.size() == 1;
   if (p.idle > 0 && !self) p.wake.notify_one();
 }
 
 void Scheduler::Impl::evaluate(int n) {
   NodeState& s = nodes[n];
   if (s.running || s.queued || s.finished || done) return;
-  if (s.out_edges > 0 && s.open_out_edges == 0 && !s.has_taps) {
-    // Every consumer has closed: nothing it makes is wanted (a longer source into a join
-    // that has ended stops).
+  const bool unwanted = s.out_edges > 0 && s.open_out_edges == 0 && !s.has_taps;
+  if (unwanted) {  // every consumer has closed
     s.closing = true;
     return make_ready(n);
   }
@@ -387,7 +436,13 @@ void Scheduler::Impl::evaluate(int n) {
     }
     if (s.inbox && s.inbox->items.empty()) return;  // the next push evaluates it
     if (!outputs_have_room(s)) return;
-    if (s.fps > 0 && now_ns() < s.next_fire) return;  // the partition's timer wakes it
+    if (s.fps > 0 && now_ns() < s.next_fire) {
+      // The partition's timer fires it; a thread asleep without that timer (the source
+      // had no room when it went to sleep) is woken to set it.
+      Partition& p = *partitions[s.partition];
+      if (p.idle > 0 && s.next_fire < p.armed) p.wake.notify_one();
+      return;
+    }
     return make_ready(n);
   }
   if (!s.has_seq_inputs) {
@@ -429,11 +484,17 @@ void Scheduler::Impl::take_inputs(NodeState& s) {
     Queue& q = queues[qi];
     if (ins[p].sync == Sync::Seq) {
       s.inputs[p] = q.items.pop();
+      ++q.stats.delivered;
       s.seq = s.inputs[p].seq();
       s.capture = std::min(s.capture, s.inputs[p].capture());
       have_seq = true;
     } else {
-      while (!q.items.empty()) s.sticky[p] = q.items.pop();
+      // A Latest input takes the newest; what it replaced unseen is dropped.
+      while (q.items.size() > 1) drop(q);
+      if (!q.items.empty()) {
+        s.sticky[p] = q.items.pop();
+        ++q.stats.delivered;
+      }
       s.inputs[p] = s.sticky[p];
       if (!s.sticky[p].empty()) newest_latest = std::max(newest_latest, s.sticky[p].seq());
     }
@@ -473,33 +534,43 @@ void Scheduler::Impl::fire(int n) {
 }
 
 void Scheduler::Impl::push(Queue& q, const Packet& p) {
-  NodeState& consumer = nodes[q.consumer];
-  if (q.closed) {  // the consumer has closed: counted, never queued, never holds back
-    ++q.stats.pushed;
+  ++q.stats.pushed;
+  if (q.closed) {  // the consumer has closed: counted, never queued
     ++q.stats.dropped;
-    ++consumer.stats.dropped;
+    ++nodes[q.consumer].stats.dropped;
     return;
   }
-  bool latest_port = consumer.inst->type->spec.inputs[q.port].sync == Sync::Latest;
-  std::size_t cap = static_cast<std::size_t>(q.spec.capacity);
-  if (q.spec.policy == QueuePolicy::Latest || (latest_port && q.spec.policy == QueuePolicy::DropOldest)) {
-    while (q.items.size() >= cap) {
-      q.items.pop();
-      ++q.stats.dropped;
-      ++consumer.stats.dropped;
-    }
-  } else if (q.spec.policy == QueuePolicy::DropOldest) {
-    while (q.items.size() >= cap) {
-      q.items.pop();
-      ++q.stats.dropped;
-      ++consumer.stats.dropped;
-    }
-  }
+  if (q.spec.policy != QueuePolicy::Block)
+    while (q.items.size() >= static_cast<std::size_t>(q.spec.capacity)) drop(q);
   // `block` holds back the producer before it fires; a firing that emits several packets
   // may still overfill the queue by those.
   q.items.push(p);
-  ++q.stats.pushed;
   q.stats.high_water = std::max(q.stats.high_water, q.items.size());
+}
+
+void Scheduler::Impl::drop(Queue& q) {
+  q.items.pop();
+  ++q.stats.dropped;
+  ++nodes[q.consumer].stats.dropped;
+}
+
+void Scheduler::Impl::record_latency(std::int64_t seq, Nanos ns) {
+  LatencySlot& slot = pending_latency[static_cast<std::size_t>(seq) % kLatencySlots];
+  if (slot.seq == seq) {
+    slot.worst = std::max(slot.worst, ns);
+    return;
+  }
+  if (slot.seq > seq) return;  // a frame counted already (a sink more than kLatencySlots behind)
+  if (slot.seq >= 0) latency.add(slot.worst);
+  slot = {seq, ns};
+}
+
+void Scheduler::Impl::flush_latency() {
+  for (LatencySlot& slot : pending_latency)
+    if (slot.seq >= 0) {
+      latency.add(slot.worst);
+      slot = {};
+    }
 }
 
 void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
@@ -508,6 +579,7 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
   --running_count;
   if (options.trace) trace.push_back({n, current_thread, s.seq, start, duration, s.closing});
   if (done) return;
+  publishing = true;
   bool emitted = false;
   for (std::size_t port = 0; port < s.outputs.size(); ++port) {
     for (Packet& p : s.outputs[port]) {
@@ -527,7 +599,7 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
   if (fired) {
     ++s.stats.fired;
     s.stats.process.add(duration);
-    if (s.sink && !s.source) latency.add(now_ns() - s.capture);
+    if (s.sink && !s.source && s.seq >= 0) record_latency(s.seq, now_ns() - s.capture);
   }
   if (s.source && !s.closing) {
     if (ok && emitted) ++s.next_seq;
@@ -540,17 +612,21 @@ void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
       if (s.next_fire < now_ns() - period) s.next_fire = now_ns();  // fell behind: no burst
     }
   }
-  if (s.closing) return finish(n);
-  // A node other than a source ending the stream (a window closed) stops the run: the
-  // sources end and the rest drains.
-  if (!s.source && s.end_requested && !stop_requested) {
-    stop_requested = true;
-    for (std::size_t i = 0; i < nodes.size(); ++i)
-      if (nodes[i].source) evaluate(static_cast<int>(i));
+  if (s.closing) {
+    finish(n);
+  } else {
+    // A node other than a source ending the stream (a window closed) stops the run: the
+    // sources end and the rest drains.
+    if (!s.source && s.end_requested && !stop_requested) {
+      stop_requested = true;
+      for (std::size_t i = 0; i < nodes.size(); ++i)
+        if (nodes[i].source) evaluate(static_cast<int>(i));
+    }
+    for (const auto& port : s.out_queues)
+      for (int qi : port) evaluate(queues[qi].consumer);
+    evaluate(n);
   }
-  for (const auto& port : s.out_queues)
-    for (int qi : port) evaluate(queues[qi].consumer);
-  evaluate(n);
+  publishing = false;
 }
 
 void Scheduler::Impl::finish(int n) {
@@ -565,44 +641,56 @@ void Scheduler::Impl::finish(int n) {
       queues[qi].ended = true;
       evaluate(queues[qi].consumer);
     }
-  // Its producers stop waiting on it: what is queued is dropped, and so is what comes later.
+  // Its producers stop waiting on it: what is queued is dropped, so is what comes later.
   for (int qi : s.in_queue) {
     if (qi < 0) continue;
     Queue& q = queues[qi];
     q.closed = true;
-    while (!q.items.empty()) {
-      q.items.pop();
-      ++q.stats.dropped;
-      ++s.stats.dropped;
-    }
+    while (!q.items.empty()) drop(q);
     --nodes[q.producer].open_out_edges;
     evaluate(q.producer);
   }
   if (finished_count == static_cast<int>(nodes.size())) {
     done = true;
     ended = now_ns();
+    flush_latency();
     for (auto& p : partitions) p->wake.notify_all();
     done_cv.notify_all();
   }
 }
 
-// Every node is waiting and nothing runs: a join waits on one branch while the other
-// branch's queue is full (a node upstream emitted less than it took). Dropping the oldest
-// packet of the fullest waiting input frees the producer; it is counted as dropped.
+// Every node is waiting and nothing runs. Either a join waits on one branch while the other
+// branch's queue is full (a node upstream emitted less than it took), or a producer is held
+// back by a full `block` queue into a Latest input of a join that waits on that producer.
+// A join's Latest inputs give up their queues first, losing nothing: the newest packet is
+// kept as the input's value and older ones are dropped, as its next firing would. Else the
+// oldest packet of the fullest waiting Seq input is dropped. Both count as relieved stalls.
 void Scheduler::Impl::resolve_stall() {
-  int best = -1;
-  std::size_t best_size = 0;
+  bool absorbed = false;
   for (Queue& q : queues) {
-    const NodeState& c = nodes[q.consumer];
-    if (c.finished || c.queued || c.running) continue;
-    if (c.inst->type->spec.inputs[q.port].sync != Sync::Seq) continue;
-    if (q.items.size() > best_size) best_size = q.items.size(), best = q.edge;
+    NodeState& c = nodes[q.consumer];
+    if (c.finished || c.queued || c.running || !c.has_seq_inputs || q.items.empty()) continue;
+    if (c.inst->type->spec.inputs[q.port].sync != Sync::Latest) continue;
+    stalls(runtime_log(), "{} -> {} (latest input), seq {}", q.stats.from, q.stats.to, q.items.back().seq());
+    while (q.items.size() > 1) drop(q);
+    c.sticky[q.port] = q.items.pop();
+    ++q.stats.delivered;
+    absorbed = true;
   }
-  if (best < 0) return fail("scheduler stalled with no queue to relieve (a bug in mxr)");
-  Queue& q = queues[best];
-  q.items.pop();
-  ++q.stats.dropped;
-  ++nodes[q.consumer].stats.dropped;
+  if (!absorbed) {
+    int best = -1;
+    std::size_t best_size = 0;
+    for (Queue& q : queues) {
+      const NodeState& c = nodes[q.consumer];
+      if (c.finished || c.queued || c.running) continue;
+      if (c.inst->type->spec.inputs[q.port].sync != Sync::Seq) continue;
+      if (q.items.size() > best_size) best_size = q.items.size(), best = q.edge;
+    }
+    if (best < 0) return fail("scheduler stalled with no queue to relieve (a bug in mxr)");
+    Queue& q = queues[best];
+    stalls(runtime_log(), "{} -> {}, seq {} dropped", q.stats.from, q.stats.to, q.items.front().seq());
+    drop(q);
+  }
   for (std::size_t n = 0; n < nodes.size(); ++n) evaluate(static_cast<int>(n));
 }
 
@@ -638,6 +726,7 @@ void Scheduler::Impl::fail(std::string message) {
   if (failure.empty()) failure = std::move(message);
   done = true;
   ended = now_ns();
+  flush_latency();
   end_taps();
   for (NodeState& s : nodes)
     if (s.inbox) end_inbox(s);
@@ -659,6 +748,11 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
       p.ready_count.store(static_cast<int>(p.ready.size()), std::memory_order_relaxed);
       NodeState& s = nodes[n];
       s.queued = false;
+      // A lossy queue may have replaced a packet of the matched set since it was found.
+      if (!s.source && !s.closing && s.has_seq_inputs && !align_inputs(s)) {
+        evaluate(n);
+        continue;
+      }
       s.running = true;
       ++running_count;
       s.end_requested = false;
@@ -706,11 +800,12 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
       continue;
     }
     ++p.idle;
-    if (timer == kNever || next_timer(p) == kNever) {
+    if (Nanos mine = next_timer(p); mine == kNever) {
       p.wake.wait(lock);
     } else {
-      auto until = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next_timer(p)));
-      p.wake.wait_until(lock, until);
+      p.armed = std::min(p.armed, mine);
+      p.wake.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(mine)));
+      p.armed = kNever;  // another sleeper's timer may be lost: it is woken again, harmlessly
     }
     --p.idle;
   }
@@ -743,6 +838,8 @@ void Scheduler::Impl::run() {
     done_cv.wait(lock, [&] { return done; });
   }
   for (auto& t : threads) t.join();
+  stale_drops.summary(runtime_log());
+  stalls.summary(runtime_log());
   if (!failure.empty()) throw Error(failure);
 }
 
@@ -847,6 +944,8 @@ RunStats Scheduler::stats() const {
     r.edges.back().queued = q.items.size();
   }
   r.latency = impl_->latency;
+  for (const auto& slot : impl_->pending_latency)
+    if (slot.seq >= 0) r.latency.add(slot.worst);
   return r;
 }
 

@@ -61,6 +61,7 @@ json RunStats::to_json() const {
     j["edges"].push_back({{"from", e.from},
                           {"to", e.to},
                           {"pushed", e.pushed},
+                          {"delivered", e.delivered},
                           {"dropped", e.dropped},
                           {"queued", e.queued},
                           {"high_water", e.high_water},

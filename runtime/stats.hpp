@@ -38,7 +38,9 @@ struct NodeStats {
 
 struct EdgeStats {
   std::string from, to;
-  std::int64_t pushed = 0, dropped = 0;
+  // pushed = delivered + dropped + queued: what the consumer took, what was thrown away
+  // (policy, stale join input, stall relief, closed consumer), what waits.
+  std::int64_t pushed = 0, delivered = 0, dropped = 0;
   std::size_t queued = 0;      // packets waiting when the snapshot was taken
   std::size_t high_water = 0;  // the most that ever waited
   int capacity = 0;

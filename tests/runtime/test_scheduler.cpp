@@ -306,6 +306,7 @@ TEST_CASE("a join of two sources of different lengths ends and stops the longer 
     CHECK(b.queued == 0);
     CHECK(b.dropped == b.pushed - 10);
     CHECK(node_stats(s, "add").dropped == b.dropped);
+    for (const auto& e : s.edges) CHECK(e.pushed == e.delivered + e.dropped);
   }
 }
 
@@ -424,6 +425,7 @@ TEST_CASE("a full block edge into a join's latest input does not stall the graph
     const EdgeStats& l = s.edges[2];
     CHECK(l.to == "join.l");
     CHECK(l.pushed == 20);
+    CHECK(l.pushed == l.delivered + l.dropped);
   }
 }
 
