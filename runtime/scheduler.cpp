@@ -51,7 +51,8 @@ void lock_spinning(std::unique_lock<std::mutex>& lock) {
 //   - what a node's firing touches (its Node object, inputs, outputs, seq, capture,
 //     pushed, end_requested): only the thread running it, between taking it from the ready
 //     list and publishing, which both happen under the lock;
-//   - Partition::ready_count, read without the lock by threads spinning for work.
+//   - Partition::ready_count, read without the lock by threads spinning for work;
+//   - the trace writer, which has its own lock, so no file is written under this one.
 //
 // A node is in exactly one of these states, changed only under the lock:
 //   waiting   (!queued, !running, !finished): evaluate() decides whether it can fire;
@@ -178,7 +179,7 @@ struct Scheduler::Impl {
   Histogram latency;
   std::array<LatencySlot, kLatencySlots> pending_latency{};
   std::int64_t frames = 0;
-  std::vector<TraceEvent> trace;
+  std::unique_ptr<TraceWriter> trace;  // its own lock; written from the firing thread
   std::shared_ptr<Waker> waker = std::make_shared<Waker>();
   WarnOnce stale_drops{"a join dropped packets that can never be matched on a lossless (block) edge"};
   WarnOnce stalls{"the scheduler relieved a stall: every node waited, a full input queue gave up its oldest packets"};
@@ -207,7 +208,7 @@ struct Scheduler::Impl {
   Nanos next_timer(const Partition& p);
   void take_inputs(NodeState& s);
   void fire(int n);
-  void publish(int n, Nanos start, Nanos duration, bool ok);
+  void publish(int n, Nanos duration, bool ok);
   void push(Queue& q, const Packet& p);
   void drop(Queue& q);
   void record_latency(std::int64_t seq, Nanos latency);
@@ -332,6 +333,11 @@ void Scheduler::Impl::build() {
 
 void Scheduler::Impl::open_all() {
   const Nanos start = now_ns();
+  if (!options.trace.empty()) {
+    std::vector<std::pair<std::string, std::string>> names;
+    for (const NodeState& s : nodes) names.emplace_back(s.inst->id, s.inst->type->spec.type);
+    trace = std::make_unique<TraceWriter>(options.trace, std::move(names));
+  }
   for (NodeState& s : nodes) {
     s.node = s.inst->type->make();
     NodeOpenContext ctx(s, graph);
@@ -528,9 +534,10 @@ void Scheduler::Impl::fire(int n) {
     }
   }
   Nanos duration = now_ns() - start;
+  if (trace) trace->add({n, current_thread, s.seq, start, duration, s.closing});
   std::unique_lock<std::mutex> lock(mutex, std::defer_lock);
   lock_spinning(lock);
-  publish(n, start, duration, ok);
+  publish(n, duration, ok);
 }
 
 void Scheduler::Impl::push(Queue& q, const Packet& p) {
@@ -573,11 +580,10 @@ void Scheduler::Impl::flush_latency() {
     }
 }
 
-void Scheduler::Impl::publish(int n, Nanos start, Nanos duration, bool ok) {
+void Scheduler::Impl::publish(int n, Nanos duration, bool ok) {
   NodeState& s = nodes[n];
   s.running = false;
   --running_count;
-  if (options.trace) trace.push_back({n, current_thread, s.seq, start, duration, s.closing});
   if (done) return;
   publishing = true;
   bool emitted = false;
@@ -815,6 +821,7 @@ void Scheduler::Impl::run() {
   {
     std::lock_guard<std::mutex> lock(mutex);
     started = now_ns();
+    if (trace) trace->set_origin(started);
     if (nodes.empty()) {
       done = true;
       ended = started;
@@ -840,6 +847,7 @@ void Scheduler::Impl::run() {
   for (auto& t : threads) t.join();
   stale_drops.summary(runtime_log());
   stalls.summary(runtime_log());
+  if (trace) trace->finish();
   if (!failure.empty()) throw Error(failure);
 }
 
@@ -947,13 +955,6 @@ RunStats Scheduler::stats() const {
   for (const auto& slot : impl_->pending_latency)
     if (slot.seq >= 0) r.latency.add(slot.worst);
   return r;
-}
-
-json Scheduler::trace_json() const {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  std::vector<NodeStats> names;
-  for (const auto& s : impl_->nodes) names.push_back(s.stats);
-  return mxr::trace_json(impl_->trace, names, impl_->started);
 }
 
 }  // namespace mxr

@@ -27,7 +27,7 @@ namespace mxr {
 
 struct RunOptions {
   std::int64_t max_frames = -1;  // caps every source (graphrun --frames)
-  bool trace = false;            // keep one TraceEvent per firing
+  std::string trace;             // stream one trace event per firing to this file ("" = none)
 };
 
 enum class PushResult {
@@ -44,7 +44,7 @@ class Scheduler {
   Scheduler& operator=(const Scheduler&) = delete;
 
   // Builds and opens every node on the calling thread, in file order. Throws mxr::Error
-  // naming the node when one fails to open.
+  // naming the node when one fails to open, or when the trace file cannot be written.
   void open();
   // Runs to the end of every stream. Call from the main thread: the main-thread partition
   // runs here. Throws mxr::Error when a node failed.
@@ -64,7 +64,6 @@ class Scheduler {
   void end_stream(int node);
 
   RunStats stats() const;
-  json trace_json() const;
   // Packets emitted by the source that is furthest along, and the stream length when
   // every source knows it (-1 otherwise); for a progress bar.
   std::int64_t progress_done() const { return progress_done_.load(std::memory_order_relaxed); }

@@ -100,19 +100,50 @@ std::string RunStats::table() const {
   return out;
 }
 
-json trace_json(const std::vector<TraceEvent>& events, const std::vector<NodeStats>& nodes,
-                Nanos origin) {
-  json list = json::array();
-  for (const TraceEvent& e : events)
-    list.push_back({{"name", e.close ? nodes[e.node].id + " (close)" : nodes[e.node].id},
-                    {"cat", nodes[e.node].type},
-                    {"ph", "X"},
-                    {"pid", 1},
-                    {"tid", e.thread},
-                    {"ts", static_cast<double>(e.start - origin) / 1e3},
-                    {"dur", static_cast<double>(e.duration) / 1e3},
-                    {"args", {{"seq", e.seq}}}});
-  return {{"traceEvents", list}, {"displayTimeUnit", "ms"}};
+TraceWriter::TraceWriter(const std::string& path, std::vector<std::pair<std::string, std::string>> nodes)
+    : path_(path), out_(path, std::ios::binary | std::ios::trunc) {
+  if (!out_) throw Error("cannot write trace file '" + path + "'");
+  for (const auto& [id, type] : nodes) {
+    names_.push_back(json(id).dump());
+    close_names_.push_back(json(id + " (close)").dump());
+    types_.push_back(json(type).dump());
+  }
+  out_ << "{\"displayTimeUnit\": \"ms\", \"traceEvents\": [\n";
+}
+
+void TraceWriter::set_origin(Nanos origin) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  origin_ = origin;
+}
+
+void TraceWriter::add(const TraceEvent& e) {
+  // Written in blocks of about 64 kB, so the file lags the run by at most that.
+  char line[160];
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto n = static_cast<std::size_t>(e.node);
+  int len = std::snprintf(line, sizeof line, "\"ph\": \"X\", \"pid\": 1, \"tid\": %d, \"ts\": %.3f, \"dur\": %.3f, \"args\": {\"seq\": %lld}}",
+                          e.thread, static_cast<double>(e.start - origin_) / 1e3, static_cast<double>(e.duration) / 1e3,
+                          static_cast<long long>(e.seq));
+  buffer_ += first_ ? "{\"name\": " : ",\n{\"name\": ";
+  buffer_ += e.close ? close_names_[n] : names_[n];
+  buffer_ += ", \"cat\": ";
+  buffer_ += types_[n];
+  buffer_ += ", ";
+  buffer_.append(line, static_cast<std::size_t>(std::max(0, std::min(len, static_cast<int>(sizeof line) - 1))));
+  first_ = false;
+  if (buffer_.size() >= (1 << 16)) {
+    out_ << buffer_;
+    out_.flush();
+    buffer_.clear();
+  }
+}
+
+void TraceWriter::finish() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  out_ << buffer_ << "\n]}\n";
+  buffer_.clear();
+  out_.close();
+  if (!out_) throw Error("could not write all of trace file '" + path_ + "'");
 }
 
 }  // namespace mxr

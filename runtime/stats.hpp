@@ -5,7 +5,10 @@
 
 #include <array>
 #include <cstdint>
+#include <fstream>
+#include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "runtime/port_types.hpp"
@@ -66,7 +69,26 @@ struct TraceEvent {
   bool close = false;  // the node's close(), at end of stream
 };
 
-json trace_json(const std::vector<TraceEvent>& events, const std::vector<NodeStats>& nodes,
-                Nanos origin);
+// Streams trace events to a file as they happen, so a long run keeps none in memory.
+// Thread-safe (its own lock). The file is a whole trace once finish() has run; a run that
+// died before that leaves a truncated one.
+class TraceWriter {
+ public:
+  // {id, type} per node index. Throws mxr::Error when the file cannot be written.
+  TraceWriter(const std::string& path, std::vector<std::pair<std::string, std::string>> nodes);
+  void set_origin(Nanos origin);  // event times are written relative to this
+  void add(const TraceEvent& event);
+  // Ends the file; throws mxr::Error if anything could not be written.
+  void finish();
+
+ private:
+  std::mutex mutex_;
+  std::string path_;
+  std::ofstream out_;
+  std::vector<std::string> names_, close_names_, types_;  // JSON strings, quoted
+  std::string buffer_;
+  Nanos origin_ = 0;
+  bool first_ = true;
+};
 
 }  // namespace mxr

@@ -53,7 +53,7 @@ TEST_CASE("graphs/: every file validates, carries $schema, and runs (3 frames, o
       continue;
     }
     std::int64_t cap = frames_for(f);
-    mxr::Scheduler s(g, {cap, false});
+    mxr::Scheduler s(g, {cap});
     REQUIRE_NOTHROW(s.open());
     REQUIRE_NOTHROW(s.run());
     mxr::RunStats stats = s.stats();

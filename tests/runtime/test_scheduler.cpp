@@ -4,7 +4,11 @@
 // label, and the test would not run under TSan (ctest -L scheduler).
 #include <doctest/doctest.h>
 
+#include <unistd.h>
+
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <numeric>
 #include <thread>
 
@@ -58,7 +62,7 @@ TEST_CASE("a chain delivers every packet in order and closes (1 and 4 threads)" 
 }
 
 TEST_CASE("--frames caps every source" * doctest::timeout(30)) {
-  RunStats stats = run_doc(chain_doc(2, -1, 2), {25, false});
+  RunStats stats = run_doc(chain_doc(2, -1, 2), {25, ""});
   CHECK(Recorder::get().at("rec").seqs == iota(0, 25));
   CHECK(stats.frames == 25);
 }
@@ -440,6 +444,47 @@ TEST_CASE("latency counts each frame once however many sinks it reaches" * docte
                        2);
   RunStats s = run_doc(doc);
   CHECK(s.latency.count() == 100);
+}
+
+TEST_CASE("--trace streams to its file while the graph runs and the file is a whole trace" * doctest::timeout(60)) {
+  auto file = std::filesystem::temp_directory_path() / ("mxr-trace-" + std::to_string(::getpid()) + ".json");
+  RunOptions options;
+  options.trace = file.string();
+  Recorder::get().clear();
+  Graph g = load(chain_doc(3, -1, 2));
+  Scheduler s(g, options);
+  s.open();
+  std::thread stopper([&] {
+    // Events reach the file during the run, not only at its end.
+    while (!std::filesystem::exists(file) || std::filesystem::file_size(file) < 100000)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    s.request_stop();
+  });
+  s.run();
+  stopper.join();
+  RunStats stats = s.stats();
+  std::ifstream in(file);
+  json trace = json::parse(in);
+  std::int64_t firings = 0, closes = 0;
+  for (const auto& e : trace["traceEvents"]) {
+    if (e["ph"] != "X") continue;
+    if (e["name"].get<std::string>().ends_with("(close)")) ++closes;
+    else ++firings;
+  }
+  std::int64_t fired = 0;
+  for (const auto& n : stats.nodes) fired += n.fired;
+  CHECK(closes == 5);
+  CHECK(firings >= fired);  // plus a source's last call, which only ends its stream
+  CHECK(firings <= fired + 1);
+  std::filesystem::remove(file);
+}
+
+TEST_CASE("a trace file that cannot be written is an error at open" * doctest::timeout(30)) {
+  RunOptions options;
+  options.trace = "/nonexistent-folder/trace.json";
+  Graph g = load(chain_doc(1, 5, 1));
+  Scheduler s(g, options);
+  CHECK_THROWS_WITH_AS(s.open(), "cannot write trace file '/nonexistent-folder/trace.json'", Error);
 }
 
 // Issue 11 section 3, fault injection.

@@ -134,7 +134,7 @@ int run(const mxr::Registry& registry, const RunArgs& a) {
     for (const auto& m : e.messages()) std::cerr << m << '\n';
     return kInvalid;
   }
-  mxr::Scheduler scheduler(graph, {a.frames, !a.trace.empty()});
+  mxr::Scheduler scheduler(graph, {a.frames, a.trace});
   try {
     scheduler.open();
   } catch (const std::exception& e) {
@@ -155,7 +155,6 @@ int run(const mxr::Registry& registry, const RunArgs& a) {
   try {
     if (a.stats) std::cout << stats.table();
     if (!a.stats_json.empty()) write_json_file(a.stats_json, stats.to_json());
-    if (!a.trace.empty()) write_json_file(a.trace, scheduler.trace_json());
   } catch (const std::exception& e) {
     std::cerr << "graphrun: " << e.what() << '\n';
     return kRuntimeFailure;
@@ -334,7 +333,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--frames", r.frames, "cap every source at N frames")->check(CLI::NonNegativeNumber);
   run_cmd->add_flag("--stats", r.stats, "print per-node and per-edge statistics");
   run_cmd->add_option("--stats-json", r.stats_json, "write statistics as JSON to FILE");
-  run_cmd->add_option("--trace", r.trace, "write a Chrome trace-event JSON to FILE (Perfetto)");
+  run_cmd->add_option("--trace", r.trace, "stream Chrome trace events to FILE as the graph runs (Perfetto)");
   run_cmd->add_flag("--quiet", r.quiet, "no progress or summary on stderr; log errors only");
   run_cmd->add_option("--log-level", r.log_level, "trace, debug, info, warn, error or off (default: MXR_LOG_LEVEL, else info)")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
