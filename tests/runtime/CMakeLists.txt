@@ -4,4 +4,5 @@ mxr_add_test(test_runtime
   test_params.cpp
   test_scheduler.cpp
   test_pipeline.cpp
+  test_random_graphs.cpp
   LIBS mxr_io mxr_util)
