@@ -1,12 +1,16 @@
 // Runtime overhead, side by side with the plain loop that does the same work:
 //
 //   chain:   source.counter -> 10 x util.passthrough -> sink.null, 10^6 packets,
-//            threads 1 and 2; reported in microseconds per node firing.
+//            threads 1 and 2; reported in microseconds per node firing, of wall time
+//            and of the process's CPU time (all threads; steadier on a loaded machine).
+//   heavy:   two independent chains source -> 2 x util.fault (1 ms of work a packet) ->
+//            sink.null, 100 packets each, on 1 and 2 threads: the 2-thread speed-up.
 //   fan-out: one 640x480 BGR frame -> 4 x sink.null; per frame, beside copying the
 //            frame to 4 consumers (what a runtime without shared packets does).
 //
 //   build/bin/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <opencv2/core.hpp>
 
@@ -54,15 +58,50 @@ void run_graph(const json& doc) {
   s.run();
 }
 
+// User + system time of every thread of the process so far.
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  auto s = [](const timeval& t) { return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_usec) / 1e6; };
+  return s(u.ru_utime) + s(u.ru_stime);
+}
+
 void BM_Chain(benchmark::State& state) {
   const std::int64_t packets = state.range(0);
   const int threads = static_cast<int>(state.range(1));
   const json doc = chain(packets, threads, 10);
+  double cpu = 0;
+  for (auto _ : state) {
+    double before = process_cpu_s();
+    run_graph(doc);
+    cpu += process_cpu_s() - before;
+  }
+  const double firings = static_cast<double>(packets) * 12 * static_cast<double>(state.iterations());  // source + 10 + sink
+  state.counters["us_per_firing"] = benchmark::Counter(firings, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["cpu_us_per_firing"] = cpu * 1e6 / firings;
+}
+
+// Two chains that share nothing, each node firing 1 ms of work: on 2 threads they should
+// take half the time they take on 1.
+void BM_TwoHeavyChains(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  const std::int64_t packets = 100;
+  json nodes = json::array(), edges = json::array();
+  for (const char* c : {"a", "b"}) {
+    std::string src = std::string("src_") + c, prev = src + ".value";
+    nodes.push_back({{"id", src}, {"type", "source.counter"}, {"partition", "pool"}, {"params", {{"count", packets}}}});
+    for (int i = 0; i < 2; ++i) {
+      std::string id = std::string("work_") + c + std::to_string(i);
+      nodes.push_back({{"id", id}, {"type", "util.fault"}, {"partition", "pool"}, {"params", {{"busy_us", 1000}}}});
+      edges.push_back({{"from", prev}, {"to", id + ".in"}});
+      prev = id + ".out";
+    }
+    nodes.push_back({{"id", std::string("sink_") + c}, {"type", "sink.null"}, {"partition", "pool"}});
+    edges.push_back({{"from", prev}, {"to", std::string("sink_") + c + ".in"}});
+  }
+  json doc = {{"format", "mxr.graph"}, {"version", 1}, {"partitions", {{"pool", {{"threads", threads}}}}},
+              {"nodes", nodes}, {"edges", edges}};
   for (auto _ : state) run_graph(doc);
-  const double firings = static_cast<double>(packets) * 12;  // source + 10 + sink
-  state.counters["us_per_firing"] = benchmark::Counter(
-      static_cast<double>(firings) * static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 // The same work without a runtime: 12 virtual calls per packet passing a shared value.
@@ -125,6 +164,7 @@ void BM_FanOut4Copies(benchmark::State& state) {
 
 BENCHMARK(BM_Chain)->Args({1'000'000, 1})->Args({1'000'000, 2})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_ChainPlainLoop)->Arg(1'000'000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_TwoHeavyChains)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_FanOut4)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_FanOut4Copies)->Unit(benchmark::kMillisecond)->Iterations(1);
 
