@@ -76,7 +76,8 @@ target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::sp
 
 # nodes/: one folder per area; each adds its sources to mxr_nodes.
 # The value types shared by nodes and the renderer (nodes/types.hpp).
-add_library(mxr_types STATIC nodes/band_pool.cpp nodes/camera_model.cpp nodes/storage.cpp nodes/types.cpp)
+add_library(mxr_types STATIC nodes/band_pool.cpp nodes/camera_model.cpp nodes/scene.cpp nodes/storage.cpp
+            nodes/types.cpp)
 target_link_libraries(mxr_types PUBLIC mxr_runtime ${OpenCV_LIBS})
 
 # nodes/<area>/: one static library per area (mxr_io, mxr_stereo, ...), so an area's

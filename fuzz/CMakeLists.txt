@@ -39,9 +39,9 @@ if(MXR_FUZZ)
   target_compile_options(mxr_runtime PRIVATE ${coverage})
   target_compile_options(mxr_fuzz_support PRIVATE ${coverage})
   foreach(f nodes/storage.cpp nodes/io/image_files.cpp nodes/stereo/rig_io.cpp nodes/camera_model.cpp
-            nodes/marker/pose_params.cpp nodes/interact/collision.cpp render/scene.cpp render/mesh.cpp)
+            nodes/marker/pose_params.cpp nodes/scene.cpp render/mesh.cpp)
     get_filename_component(dir ${CMAKE_SOURCE_DIR}/${f} DIRECTORY)
-    if(f STREQUAL "nodes/storage.cpp" OR f STREQUAL "nodes/camera_model.cpp")
+    if(f MATCHES "^nodes/(storage|camera_model|scene)\\.cpp$")
       set(dir ${CMAKE_SOURCE_DIR})  # mxr_types is declared at the top
     endif()
     set_property(SOURCE ${CMAKE_SOURCE_DIR}/${f} DIRECTORY ${dir} APPEND PROPERTY COMPILE_OPTIONS ${coverage})

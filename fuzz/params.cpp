@@ -1,6 +1,6 @@
 // Param parsers: the input, as JSON, is given to every param of every built-in node type
-// (the spec's checks), and to the parsers that json params meet in open(): render.scene
-// and interact.collision `objects`, and the marker nodes' `tag_size`. Properties: a value
+// (the spec's checks), and to the parsers that json params meet in open(): the `scene` of
+// render.scene and interact.collision, and the marker nodes' `tag_size`. Properties: a value
 // the loader accepts (the param's checks, then the spec's rules) is one its node's parser
 // accepts, and what the parser makes of it is what the value says.
 #include <cmath>
@@ -8,10 +8,9 @@
 #include <set>
 
 #include "fuzz/fuzz.hpp"
-#include "nodes/interact/collision.hpp"
 #include "nodes/marker/pose_params.hpp"
 #include "nodes/register_all.hpp"
-#include "render/scene.hpp"
+#include "nodes/scene.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/json_pos.hpp"
 
@@ -26,54 +25,45 @@ bool accepts(const std::string& type, const std::string& name, const json& v) {
   return problems.empty();
 }
 
-bool in_unit(const glm::vec3& c) {
+bool in_unit(const cv::Vec3f& c) {
   for (int i = 0; i < 3; ++i)
     if (!(c[i] >= 0 && c[i] <= 1)) return false;
   return true;
 }
 
+// A scene list as render.scene and interact.collision take it in `scene` (a path names a
+// file: not fuzzed here, its objects go through the same parser).
 void check_scene(const json& v) {
-  const bool accepted = accepts("render.scene", "objects", v);
-  std::vector<mxr::render::SceneObject> scene;
+  if (!v.is_array()) return;
+  const bool render_accepts = accepts("render.scene", "scene", v);
+  FUZZ_CHECK(render_accepts == accepts("interact.collision", "scene", v),
+             "scene: render.scene and interact.collision judge one list differently");
+  mxr::Scene scene;
   try {
-    scene = mxr::render::parse_scene(v);
+    scene = mxr::load_scene(v);
   } catch (const mxr::Error&) {
-    FUZZ_CHECK(!accepted, "render.scene objects: the spec accepts what parse_scene rejects");
+    FUZZ_CHECK(!render_accepts, "scene: the spec accepts what load_scene rejects");
     return;
   }
-  FUZZ_CHECK(accepted, "render.scene objects: parse_scene accepts what the spec rejects");
-  FUZZ_CHECK(scene.size() == v.size(), "parse_scene: one object per element");
+  FUZZ_CHECK(render_accepts, "scene: load_scene accepts what the spec rejects");
+  FUZZ_CHECK(scene.objects.size() == v.size(), "load_scene: one object per element");
   std::set<std::string> names;
-  for (std::size_t i = 0; i < scene.size(); ++i) {
-    const auto& o = scene[i];
-    FUZZ_CHECK(!o.name.empty() && names.insert(o.name).second, "parse_scene: names are unique and not empty");
-    FUZZ_CHECK(o.name == v[i]["name"].get<std::string>(), "parse_scene: the name given");
-    FUZZ_CHECK(o.marker >= -1, "parse_scene: marker -1 or an id");
-    FUZZ_CHECK(o.marker == (v[i].contains("marker") ? v[i]["marker"].get<std::int64_t>() : -1), "parse_scene: the marker given");
-    FUZZ_CHECK(o.scale.x > 0 && o.scale.y > 0 && o.scale.z > 0, "parse_scene: scale > 0");
-    FUZZ_CHECK(in_unit(o.colour) && in_unit(o.highlight), "parse_scene: colours in 0..1");
-    FUZZ_CHECK((o.shape == mxr::render::Shape::Mesh) == !o.mesh.empty(), "parse_scene: a mesh path for meshes only");
-  }
-}
-
-void check_collision(const json& v) {
-  const bool accepted = accepts("interact.collision", "objects", v);
-  std::vector<mxr::CollisionObject> objects;
-  try {
-    objects = mxr::parse_collision_objects(v);
-  } catch (const mxr::Error&) {
-    FUZZ_CHECK(!accepted, "collision objects: the spec accepts what parse_collision_objects rejects");
-    return;
-  }
-  FUZZ_CHECK(accepted, "collision objects: parse_collision_objects accepts what the spec rejects");
-  FUZZ_CHECK(objects.size() == v.size(), "parse_collision_objects: one object per element");
-  std::set<std::string> names;
-  for (std::size_t i = 0; i < objects.size(); ++i) {
-    const auto& o = objects[i];
-    FUZZ_CHECK(!o.name.empty() && names.insert(o.name).second, "parse_collision_objects: unique names");
-    FUZZ_CHECK(o.radius > 0 && o.radius == v[i]["radius"].get<double>(), "parse_collision_objects: the radius given");
-    FUZZ_CHECK(o.marker == (v[i].contains("marker") ? v[i]["marker"].get<std::int64_t>() : -1),
-               "parse_collision_objects: the marker given");
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    const auto& o = scene.objects[i];
+    FUZZ_CHECK(!o.name.empty() && names.insert(o.name).second, "load_scene: names are unique and not empty");
+    FUZZ_CHECK(o.name == v[i]["name"].get<std::string>(), "load_scene: the name given");
+    FUZZ_CHECK(o.marker == (v[i].contains("marker") ? v[i]["marker"].get<std::int64_t>() : -1), "load_scene: the marker given");
+    if (o.shape == mxr::SceneShape::Axes)
+      FUZZ_CHECK(o.length > 0 && !o.collide, "load_scene: axes have a length and are never touched");
+    else
+      FUZZ_CHECK(o.half[0] > 0 && o.half[1] > 0 && o.half[2] >= 0, "load_scene: half extents > 0");
+    if (o.shape == mxr::SceneShape::Sphere) FUZZ_CHECK(o.radius > 0 && o.half[2] == o.radius, "load_scene: a sphere's box is its radius");
+    FUZZ_CHECK(in_unit(o.colour) && in_unit(o.highlight), "load_scene: colours in 0..1");
+    FUZZ_CHECK((o.shape == mxr::SceneShape::Mesh) == !o.mesh.empty(), "load_scene: a mesh path for meshes only");
+    for (const mxr::Reaction& r : o.while_touched) {
+      FUZZ_CHECK(r.target >= 0 && r.target < static_cast<int>(scene.objects.size()), "load_scene: a reaction's target is an object");
+      if (r.kind == mxr::Reaction::Kind::Turn) FUZZ_CHECK(std::abs(cv::norm(r.axis) - 1) < 1e-9, "load_scene: a unit turn axis");
+    }
   }
 }
 
@@ -106,7 +96,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const mxr::NodeType* t : mxr::builtin_registry().all())
     for (const mxr::ParamSpec& p : t->spec.params) (void)p.validate(*value);
   check_scene(*value);
-  check_collision(*value);
   check_tag_size(*value);
   return 0;
 }

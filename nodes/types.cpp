@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "nodes/scene.hpp"
+
 namespace mxr {
 
 double Rig::baseline() const {
@@ -125,6 +127,8 @@ void register_vision_types(PortTypeRegistry& types) {
                      [](const Markers& m) { return to_json(m); });
   types.add<Events>("events", "collisions between spheres and virtual objects",
                     [](const Events& e) { return to_json(e); });
+  types.add<SceneState>("scene_state", "the scene's objects this frame: pose, shown, touched, colour",
+                        [](const SceneState& s) { return to_json(s); });
 }
 
 }  // namespace mxr

@@ -10,7 +10,7 @@
 //   points3d     cv::Mat CV_32FC3, metres, invalid = NaN
 //   rig          mxr::Rig            blobs2d   mxr::Blobs2d
 //   spheres3d    mxr::Spheres3d      markers   mxr::Markers
-//   events       mxr::Events
+//   events       mxr::Events         scene_state  mxr::SceneState (nodes/scene.hpp)
 #pragma once
 
 #include <array>

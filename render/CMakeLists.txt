@@ -7,7 +7,6 @@ add_library(mxr_render STATIC
   register.cpp
   render_node.cpp
   renderer.cpp
-  scene.cpp
 )
 target_link_libraries(mxr_render PUBLIC mxr_types glfw OpenGL::GL OpenGL::EGL glm::glm
                       tinyobjloader::tinyobjloader)

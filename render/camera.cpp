@@ -7,23 +7,13 @@
 
 namespace mxr::render {
 
-Intrinsics intrinsics_from(const cv::Mat& K, cv::Size image_size) {
-  if (K.rows != 3 || K.cols != 3)
-    throw Error("camera matrix must be 3x3 (got " + std::to_string(K.rows) + "x" +
-                std::to_string(K.cols) + ")");
-  cv::Mat k;
-  K.convertTo(k, CV_64F);
-  return {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2),
-          image_size.width, image_size.height};
-}
-
-glm::dmat4 projection_from_K(const Intrinsics& K, double near, double far) {
-  const double w = K.width, h = K.height;
+glm::dmat4 projection_from_K(const CameraModel& camera, double near, double far) {
+  const double w = camera.size.width, h = camera.size.height;
   glm::dmat4 P(0.0);  // glm is column-major: P[column][row]
-  P[0][0] = 2 * K.fx / w;
-  P[2][0] = 2 * (K.cx + 0.5) / w - 1;
-  P[1][1] = 2 * K.fy / h;
-  P[2][1] = 2 * (K.cy + 0.5) / h - 1;
+  P[0][0] = 2 * camera.fx() / w;
+  P[2][0] = 2 * (camera.cx() + 0.5) / w - 1;
+  P[1][1] = 2 * camera.fy() / h;
+  P[2][1] = 2 * (camera.cy() + 0.5) / h - 1;
   P[2][2] = (far + near) / (far - near);
   P[3][2] = -2 * far * near / (far - near);
   P[2][3] = 1;  // w_clip = z: the camera looks down +z
@@ -48,17 +38,17 @@ glm::dmat4 rigid(const cv::Matx33d& R, const cv::Vec3d& t) {
   return M;
 }
 
-std::array<EyeCamera, 2> off_axis_eyes(const Intrinsics& centre, double interaxial,
+std::array<EyeCamera, 2> off_axis_eyes(const CameraModel& centre, double interaxial,
                                        double screen_depth) {
   // The left eye sits at x = -B/2, so a reference point is B/2 further right from it.
   // Shifting its principal point by -f B / (2 S) puts a point at depth S on the pixel
   // the reference camera sees it on; the right eye mirrors it.
-  const double shift = centre.fx * interaxial / (2 * screen_depth);
+  const double shift = centre.fx() * interaxial / (2 * screen_depth);
   std::array<EyeCamera, 2> eyes{EyeCamera{centre, glm::dmat4(1.0)},
                                 EyeCamera{centre, glm::dmat4(1.0)}};
-  eyes[0].K.cx -= shift;
+  eyes[0].camera.K(0, 2) -= shift;
   eyes[0].from_reference[3][0] = interaxial / 2;
-  eyes[1].K.cx += shift;
+  eyes[1].camera.K(0, 2) += shift;
   eyes[1].from_reference[3][0] = -interaxial / 2;
   return eyes;
 }
@@ -67,23 +57,21 @@ double parallax(double interaxial, double screen_depth, double depth) {
   return interaxial * (1 - screen_depth / depth);
 }
 
-double parallax_px(const Intrinsics& K, double interaxial, double screen_depth, double depth) {
+double parallax_px(const CameraModel& camera, double interaxial, double screen_depth, double depth) {
   // One metre on the screen plane (depth S) covers fx / S pixels.
-  return parallax(interaxial, screen_depth, depth) * K.fx / screen_depth;
+  return parallax(interaxial, screen_depth, depth) * camera.fx() / screen_depth;
 }
 
-std::array<EyeCamera, 2> rig_eyes(const cv::Mat& K1, const cv::Mat& K2, const cv::Mat& R,
-                                  const cv::Mat& T, cv::Size image_size) {
-  if (R.total() != 9 || T.total() != 3)
-    throw Error("rig needs R (3x3) and T (3x1) to place the right eye (got R " +
-                std::to_string(R.total()) + " values, T " + std::to_string(T.total()) + ")");
-  cv::Mat r, t;
-  R.convertTo(r, CV_64F);
-  T.convertTo(t, CV_64F);
-  const cv::Matx33d rot(r.ptr<double>());
-  const cv::Vec3d tr(t.ptr<double>());
-  return {EyeCamera{intrinsics_from(K1, image_size), glm::dmat4(1.0)},
-          EyeCamera{intrinsics_from(K2, image_size), rigid(rot, tr)}};
+std::array<EyeCamera, 2> rig_eyes(const Rig& rig) {
+  if (rig.P2.rows != 3 || rig.P2.cols != 4 || rig.P2.type() != CV_64F)
+    throw Error("rig has no 3x4 CV_64F P2 (rectified right projection) to place the right eye");
+  const cv::Matx34d P2(rig.P2.ptr<double>());
+  CameraModel right;
+  right.K = cv::Matx33d(P2(0, 0), P2(0, 1), P2(0, 2), P2(1, 0), P2(1, 1), P2(1, 2), 0, 0, 1);
+  right.size = rig.image_size;
+  const cv::Vec3d t = right.K.inv() * cv::Vec3d(P2(0, 3), P2(1, 3), P2(2, 3));
+  return {EyeCamera{rectified_left_camera(rig), glm::dmat4(1.0)},
+          EyeCamera{right, rigid(cv::Matx33d::eye(), t)}};
 }
 
 cv::Rect letterbox(cv::Size content, cv::Size window) {

@@ -13,26 +13,22 @@
 #include <glm/glm.hpp>
 #include <opencv2/core.hpp>
 
+#include "nodes/camera_model.hpp"
+#include "nodes/types.hpp"
+
 namespace mxr::render {
 
-// A pinhole camera as OpenCV calibrates it (distortion is left to rectification).
-struct Intrinsics {
-  double fx = 0, fy = 0, cx = 0, cy = 0;
-  int width = 0, height = 0;
-};
-
-// One eye: its intrinsics and where it is relative to the reference camera (the left
-// camera of a rig, or the centre of a virtual pair): X_eye = from_reference * X_ref.
+// One eye: its camera (K and image size; distortion is left to rectification) and where
+// it is relative to the reference camera (the left camera of a rig, or the centre of a
+// virtual pair): X_eye = from_reference * X_ref.
 struct EyeCamera {
-  Intrinsics K;
+  CameraModel camera;
   glm::dmat4 from_reference{1.0};
 };
 
-Intrinsics intrinsics_from(const cv::Mat& K, cv::Size image_size);
-
 // Clip-space projection of a camera-frame point: pixel (u, v) of cv::projectPoints lands
-// on window coordinate (u + 0.5, v + 0.5) of a viewport of K.width x K.height.
-glm::dmat4 projection_from_K(const Intrinsics& K, double near, double far);
+// on window coordinate (u + 0.5, v + 0.5) of a viewport of camera.size.
+glm::dmat4 projection_from_K(const CameraModel& camera, double near, double far);
 
 // Pixel coordinates (u, v) to clip space, for 2D overlays drawn in the image's pixels.
 glm::dmat4 projection_from_pixels(int width, int height);
@@ -43,17 +39,16 @@ glm::dmat4 rigid(const cv::Matx33d& R, const cv::Vec3d& t);
 // Off-axis stereo (thesis 2.6.2): two eyes B apart around the reference camera, their
 // frusta shifted (principal points moved) so they meet at screen depth S. A point at
 // depth W then has parallax P = B (1 - S / W) on the screen plane.
-std::array<EyeCamera, 2> off_axis_eyes(const Intrinsics& centre, double interaxial,
+std::array<EyeCamera, 2> off_axis_eyes(const CameraModel& centre, double interaxial,
                                        double screen_depth);
 
 // Parallax on the screen plane in metres (2.6.1), and in pixels of an eye's image.
 double parallax(double interaxial, double screen_depth, double depth);
-double parallax_px(const Intrinsics& K, double interaxial, double screen_depth, double depth);
+double parallax_px(const CameraModel& camera, double interaxial, double screen_depth, double depth);
 
-// AR stereo from a calibrated rig: each eye with its own camera's intrinsics; camera 2
-// sits at X2 = R X1 + T (OpenCV stereoCalibrate).
-std::array<EyeCamera, 2> rig_eyes(const cv::Mat& K1, const cv::Mat& K2, const cv::Mat& R,
-                                  const cv::Mat& T, cv::Size image_size);
+// AR stereo over a rig's rectified pair (the video mxr's graphs show): each eye with its
+// own rectified camera, P1 and P2; the right one sits at X2 = X1 + t with P2 = K2 [I | t].
+std::array<EyeCamera, 2> rig_eyes(const Rig& rig);
 
 // The largest rectangle of `content`'s aspect ratio centred in `window` (letterbox or
 // pillarbox), so resizing a window never stretches the picture.

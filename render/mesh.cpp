@@ -1,5 +1,6 @@
 #include "render/mesh.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -74,10 +75,10 @@ MeshData make_sphere(int stacks, int slices) {
 
 MeshData make_arrow() {
   MeshData m;
-  add_box(m, {-0.5f, -0.1f, -0.1f}, {0.1f, 0.1f, 0.1f}, kWhite);
+  add_box(m, {-0.5f, -0.2f, -0.2f}, {0.1f, 0.2f, 0.2f}, kWhite);
   const glm::vec3 tip{0.5f, 0, 0};
-  const glm::vec3 b[4] = {{0.1f, -0.25f, -0.25f}, {0.1f, 0.25f, -0.25f},
-                          {0.1f, 0.25f, 0.25f}, {0.1f, -0.25f, 0.25f}};
+  const glm::vec3 b[4] = {{0.1f, -0.5f, -0.5f}, {0.1f, 0.5f, -0.5f},
+                          {0.1f, 0.5f, 0.5f}, {0.1f, -0.5f, 0.5f}};
   for (int i = 0; i < 4; ++i) add_triangle(m, b[i], b[(i + 1) % 4], tip, kWhite);
   add_quad(m, b[0], b[1], b[2], b[3], kWhite);
   return m;
@@ -171,16 +172,51 @@ MeshData load_obj(const std::string& path) {
   return parse_obj(text.str(), path);
 }
 
-MeshData mesh_for(const SceneObject& object) {
-  switch (object.shape) {
-    case Shape::Cube: return make_cube();
-    case Shape::Sphere: return make_sphere();
-    case Shape::Arrow: return make_arrow();
-    case Shape::Plane: return make_plane();
-    case Shape::Axes: return make_axes();
-    case Shape::Mesh: return load_obj(object.mesh);
+namespace {
+
+// p -> scale * (p - centre); normals follow the inverse transpose of the scale.
+void transform(MeshData& m, glm::vec3 centre, glm::vec3 scale) {
+  for (auto& v : m.vertices) {
+    v.position = scale * (v.position - centre);
+    v.normal = glm::normalize(v.normal / scale);
   }
-  throw Error("unknown shape");
+}
+
+}  // namespace
+
+MeshData mesh_for(const SceneObject& object) {
+  const glm::vec3 box(2 * static_cast<float>(object.half[0]), 2 * static_cast<float>(object.half[1]),
+                      2 * static_cast<float>(object.half[2]));
+  MeshData m;
+  switch (object.shape) {
+    case SceneShape::Box:
+    case SceneShape::Cube: m = make_cube(); break;
+    case SceneShape::Sphere: m = make_sphere(); break;
+    case SceneShape::Arrow: m = make_arrow(); break;
+    case SceneShape::Plane:
+      m = make_plane();
+      transform(m, glm::vec3(0.0f), {box.x, box.y, 1.0f});
+      return m;
+    case SceneShape::Axes:
+      m = make_axes();
+      transform(m, glm::vec3(0.0f), glm::vec3(static_cast<float>(object.length)));
+      return m;
+    case SceneShape::Mesh: {
+      m = load_obj(object.mesh);
+      glm::vec3 lo(1e30f), hi(-1e30f);
+      for (const auto& v : m.vertices) {
+        lo = glm::min(lo, v.position);
+        hi = glm::max(hi, v.position);
+      }
+      float s = 1e30f;
+      for (int k = 0; k < 3; ++k)
+        if (hi[k] > lo[k]) s = std::min(s, box[k] / (hi[k] - lo[k]));
+      transform(m, 0.5f * (lo + hi), glm::vec3(s));
+      return m;
+    }
+  }
+  transform(m, glm::vec3(0.0f), box);
+  return m;
 }
 
 }  // namespace mxr::render

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "render/scene.hpp"
+#include "nodes/scene.hpp"
 
 namespace mxr::render {
 
@@ -24,7 +24,7 @@ struct MeshData {
 
 MeshData make_cube();                                    // edge 1, centred
 MeshData make_sphere(int stacks = 16, int slices = 24);  // diameter 1, centred
-MeshData make_arrow();  // along +x from -0.5 to 0.5, head 0.4 long, 0.5 wide
+MeshData make_arrow();  // along +x from -0.5 to 0.5, head 0.4 long and 1 wide, shaft 0.4
 MeshData make_plane();  // 1 x 1 in z = 0, centred, normal -z (out of a marker)
 MeshData make_axes();   // x red, y green, z blue, 0..1, 0.04 thick
 
@@ -35,7 +35,9 @@ MeshData load_obj(const std::string& path);
 // The same for OBJ text; `name` is what messages call it.
 MeshData parse_obj(const std::string& text, const std::string& name);
 
-// The mesh of an object's shape.
+// The mesh of an object's shape in the object's own frame and metres: a primitive scaled
+// to its box (2 half; a sphere 2 radius, axes `length`), an OBJ file scaled uniformly
+// into its box and centred in it. Drawing it needs only the object's rigid pose.
 MeshData mesh_for(const SceneObject& object);
 
 }  // namespace mxr::render

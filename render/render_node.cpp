@@ -2,7 +2,6 @@
 
 #include "render/gl_context.hpp"
 #include "render/renderer.hpp"
-#include "render/scene.hpp"
 
 namespace mxr::render {
 
@@ -23,22 +22,17 @@ glm::vec3 rgb(const std::vector<double>& v) {
 }  // namespace
 
 NodeSpec RenderScene::spec() {
-  return NodeSpec("render.scene",
-                  "Draws video, virtual objects at marker poses and hand spheres, mono or stereo")
-      .optional_input(kVideo, "image.bgr8", "camera frame: background of the (left) eye")
+  NodeSpec s("render.scene", "Draws video, virtual objects at marker poses and hand spheres, mono or stereo");
+  s.optional_input(kVideo, "image.bgr8", "camera frame: background of the (left) eye")
       .optional_input(kVideoRight, "image.bgr8", "right camera frame: background of the right eye")
       .optional_input(kMarkers, "markers", "marker poses that carry the scene's objects")
       .optional_input(kSpheres, "spheres3d", "hand bounding spheres, drawn see-through")
       .optional_input(kBlobs, "blobs2d", "boxes drawn in the left eye's pixels")
-      .optional_input(kEvents, "events", "collisions: touched objects are highlighted")
-      .latest_input(kRig, "rig", "stereo rig: each eye gets its own camera's K and pose")
+      .optional_input(kState, "scene_state", "the objects this frame, from interact.collision")
+      .latest_input(kRig, "rig", "stereo rig: each eye gets its own rectified camera (P1, P2)")
       .output(kImage, "image.bgr8", "the rendered frame, read back (both eyes in one image)")
       .param(kWidth, 640, "eye image width").range(16, 8192).unit("px")
       .param(kHeight, 480, "eye image height").range(16, 8192).unit("px")
-      .param(kFx, 525.0, "focal length x (used when no rig)").range(1, {}).unit("px")
-      .param(kFy, 525.0, "focal length y (used when no rig)").range(1, {}).unit("px")
-      .param(kCx, 319.5, "principal point x, OpenCV pixel centres").unit("px")
-      .param(kCy, 239.5, "principal point y, OpenCV pixel centres").unit("px")
       .param(kNear, 0.01, "near clipping depth").range(1e-6, {}).unit("m")
       .param(kFar, 100.0, "far clipping depth").range(1e-6, {}).unit("m")
       .rule(kFar, "near < far", [](const Params& p) {
@@ -54,8 +48,10 @@ NodeSpec RenderScene::spec() {
       .param(kScreenDepth, 1.0,
              "off-axis stereo (no rig): depth S where parallax is 0")
       .range(1e-6, {}).unit("m")
-      .param(kObjects, json::array(), "the scene: list of objects (render/scene.hpp); meshes relative to the graph file")
-      .rule(kObjects, "a valid scene", [](const Params& p) { return check_scene(p.get(kObjects), p.base_dir()); })
+      .param(kScene, json::array(),
+             "scene file (relative to the graph file) or the objects inline (nodes/scene.hpp): the one "
+             "interact.collision reads")
+      .rule(kScene, "a valid scene", [](const Params& p) { return check_scene_param(p.get(kScene), p.base_dir()); })
       .param(kWindow, false, "show a window (GLFW); else render headless (EGL)")
       .param(kTitle, "mxr", "window title")
       .param(kBackground, {0, 0, 0}, "RGB 0..1 where no video is")
@@ -77,6 +73,7 @@ NodeSpec RenderScene::spec() {
                    : "'quad_buffer' needs a window with a quad-buffered (stereo) OpenGL context, and "
                      "headless rendering has none; use side_by_side, top_bottom or anaglyph";
       });
+  return Camera::declare(s);
 }
 
 RenderScene::RenderScene() = default;
@@ -92,13 +89,12 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
   options.hand_colour = rgb(params.get(kHandColour));
   options.hand_alpha = static_cast<float>(params.get(kHandAlpha));
   options.blob_colour = rgb(params.get(kBlobColour));
-  const Intrinsics camera{params.get(kFx), params.get(kFy), params.get(kCx),
-                          params.get(kCy), options.eye_size.width, options.eye_size.height};
+  camera_.open(Camera::read(params), ctx, kRig.index, true);
   read_back_ = params.get(kReadBack);
   const bool window = params.get(kWindow);
 
-  std::vector<SceneObject> scene = parse_scene(params.get(kObjects), params.base_dir());
-  highlighted_.assign(scene.size(), false);
+  auto scene = std::make_shared<const Scene>(load_scene(params.get(kScene), params.base_dir()));
+  own_state_ = initial_state(scene);
   context_ = window ? GlContext::window(output_size(options.mode, options.eye_size),
                                         params.get(kTitle) + " (" + ctx.node_id() + ")",
                                         options.mode == StereoMode::QuadBuffer)
@@ -106,13 +102,23 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
   renderer_ = std::make_unique<Renderer>(options, std::move(scene));
   gl_thread_ = std::this_thread::get_id();
   // Without a rig: the params' camera, or off-axis eyes around it (2.6.2).
-  const EyeCamera centre{camera, glm::dmat4(1.0)};
-  eyes_ = eye_count(options.mode) == 2
-              ? off_axis_eyes(camera, params.get(kInteraxial), params.get(kScreenDepth))
-              : std::array<EyeCamera, 2>{centre, centre};
+  if (const CameraModel* fixed = camera_.fixed()) {
+    CameraModel camera = *fixed;
+    if (camera.size.area() > 0 && camera.size != options.eye_size)
+      throw Error("the camera file is for " + std::to_string(camera.size.width) + "x" +
+                  std::to_string(camera.size.height) + " images but the render's eye is " +
+                  std::to_string(options.eye_size.width) + "x" +
+                  std::to_string(options.eye_size.height) + " (params width, height)");
+    camera.size = options.eye_size;
+    const EyeCamera centre{camera, glm::dmat4(1.0)};
+    eyes_ = eye_count(options.mode) == 2
+                ? off_axis_eyes(camera, params.get(kInteraxial), params.get(kScreenDepth))
+                : std::array<EyeCamera, 2>{centre, centre};
+  }
 }
 
 const std::array<EyeCamera, 2>& RenderScene::eyes_for(const Packet* rig_packet) {
+  camera_.get(rig_packet != nullptr ? &rig_packet->get<Rig>() : nullptr);  // checks one has come
   // The eyes change only with a new rig packet: worked out once per packet.
   if (rig_packet == nullptr || rig_packet->raw() == rig_.raw()) return eyes_;
   rig_ = *rig_packet;
@@ -124,12 +130,23 @@ const std::array<EyeCamera, 2>& RenderScene::eyes_for(const Packet* rig_packet) 
                 std::to_string(eye.width) + "x" + std::to_string(eye.height) +
                 " (params width, height)");
   if (eye_count(renderer_->options().mode) == 2) {
-    eyes_ = rig_eyes(rig.K1, rig.K2, rig.R, rig.T, eye);
+    eyes_ = rig_eyes(rig);
   } else {
-    const EyeCamera left{intrinsics_from(rig.K1, eye), glm::dmat4(1.0)};
+    const EyeCamera left{rectified_left_camera(rig), glm::dmat4(1.0)};
     eyes_ = {left, left};
   }
   return eyes_;
+}
+
+void RenderScene::check_same_scene(const SceneState& state) const {
+  const Scene& mine = renderer_->scene();
+  bool same = state.scene != nullptr && state.scene->objects.size() == mine.objects.size() &&
+              state.objects.size() == mine.objects.size();
+  for (std::size_t i = 0; same && i < mine.objects.size(); ++i)
+    same = state.scene->objects[i].name == mine.objects[i].name;
+  if (!same)
+    throw Error("the 'state' input comes from another scene than this node's 'scene' param: give "
+                "render.scene and interact.collision the same scene file");
 }
 
 void RenderScene::process(Context& ctx) {
@@ -157,18 +174,16 @@ void RenderScene::process(Context& ctx) {
     renderer_->upload(1, *right);
     frame.video[1] = 1;
   }
-  frame.markers = ctx.get(kMarkers);
   frame.spheres = ctx.get(kSpheres);
   frame.blobs = ctx.get(kBlobs);
-  if (const Events* events = ctx.get(kEvents)) {
-    const auto& scene = renderer_->scene();
-    for (std::size_t i = 0; i < scene.size(); ++i) {
-      bool touched = false;
-      for (const Event& e : *events)
-        if (e.object == scene[i].name && e.kind != "exit") touched = true;
-      highlighted_[i] = touched;
-    }
-    frame.highlighted = &highlighted_;
+  if (const SceneState* state = ctx.get(kState)) {
+    check_same_scene(*state);
+    frame.scene = state;
+  } else {
+    static const Markers kNone;
+    const Markers* markers = ctx.get(kMarkers);
+    place_objects(markers != nullptr ? *markers : kNone, own_state_);
+    frame.scene = &own_state_;
   }
   renderer_->draw(frame);
   if (context_->has_window()) {

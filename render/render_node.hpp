@@ -1,7 +1,8 @@
 // render.scene: the thesis's Graphics object (3.6, 4.4, 5.6) as a node. Draws the video
-// as background, the scene's virtual objects at their markers' poses (highlighted while
-// an event says a hand touches them), the hand spheres and the blob boxes, in one or two
-// eyes, and sends the read-back frame on `image`.
+// as background, the scene's virtual objects (nodes/scene.hpp) at their markers' poses,
+// as interact.collision's state says they are this frame (turned, recoloured, shown or
+// hidden by the reactions, highlighted while touched), the hand spheres and the blob
+// boxes, in one or two eyes, and sends the read-back frame on `image`.
 //
 // Runs in a main_thread partition: open() makes the OpenGL context (headless EGL, or a
 // GLFW window with window=true) and the runtime calls open(), process() and close() on
@@ -14,19 +15,21 @@
 //   markers      markers     poses that carry the scene's objects
 //   spheres      spheres3d   hand spheres, drawn see-through
 //   blobs        blobs2d     boxes drawn in eye 1's pixels
-//   events       events      objects named in "enter"/"stay" events are highlighted
-//   rig          rig         (Latest) K1, K2, R, T: each eye gets its own camera (5.6.2)
+//   state        scene_state the objects as interact.collision left them this frame (the
+//                            same scene); without it they are drawn at rest on `markers`
+//   rig          rig         (Latest) the rectified pair P1, P2: each eye gets its own
+//                            camera (5.6.2); else the camera params (camera_model.hpp)
 // Outputs:
 //   image        image.bgr8  the frame: eye_size, or both eyes side by side / top-bottom
-// Params: width, height, fx, fy, cx, cy (intrinsics when no rig), near, far, stereo
+// Params: width, height, camera or fx, fy, cx, cy (when no rig), near, far, stereo
 //   (mono | side_by_side | top_bottom | anaglyph | quad_buffer), interaxial, screen_depth
-//   (off-axis stereo without a rig, 2.6.2), objects (scene.hpp), window, title,
+//   (off-axis stereo without a rig, 2.6.2), scene (a file or inline), window, title,
 //   background, hand_colour, hand_alpha, blob_colour, read_back.
 //
 //   {"id": "render", "type": "render.scene", "partition": "main",
 //    "params": {"fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5,
-//               "objects": [{"name": "box", "shape": "cube", "marker": 0,
-//                            "offset": [0, 0, -0.025], "scale": 0.05}]}}
+//               "scene": [{"name": "box", "shape": "cube", "marker": 0,
+//                          "offset": [0, 0, -0.025], "half": 0.025}]}}
 #pragma once
 
 #include <memory>
@@ -35,6 +38,7 @@
 #include <vector>
 
 #include "nodes/mat_pool.hpp"
+#include "nodes/scene.hpp"
 #include "nodes/types.hpp"
 #include "render/camera.hpp"
 #include "runtime/node.hpp"
@@ -46,11 +50,12 @@ class Renderer;
 
 class RenderScene : public NodeBase<RenderScene> {
  public:
+  using Camera = CameraParams<RenderScene>;
   static inline const Param<int> kWidth{"width"}, kHeight{"height"};
-  static inline const Param<double> kFx{"fx"}, kFy{"fy"}, kCx{"cx"}, kCy{"cy"}, kNear{"near"}, kFar{"far"},
-      kInteraxial{"interaxial"}, kScreenDepth{"screen_depth"}, kHandAlpha{"hand_alpha"};
+  static inline const Param<double> kNear{"near"}, kFar{"far"}, kInteraxial{"interaxial"},
+      kScreenDepth{"screen_depth"}, kHandAlpha{"hand_alpha"};
   static inline const Param<std::string> kStereo{"stereo"}, kTitle{"title"};
-  static inline const Param<json> kObjects{"objects"};
+  static inline const Param<json> kScene{"scene"};
   static inline const Param<bool> kWindow{"window"}, kReadBack{"read_back"};
   static inline const Param<std::vector<double>> kBackground{"background"}, kHandColour{"hand_colour"},
       kBlobColour{"blob_colour"};
@@ -59,7 +64,7 @@ class RenderScene : public NodeBase<RenderScene> {
   static constexpr In<Markers> kMarkers{2, "markers"};
   static constexpr In<Spheres3d> kSpheres{3, "spheres"};
   static constexpr In<Blobs2d> kBlobs{4, "blobs"};
-  static constexpr In<Events> kEvents{5, "events"};
+  static constexpr In<SceneState> kState{5, "state"};
   static constexpr In<Rig> kRig{6, "rig"};
   static constexpr Out<cv::Mat> kImage{0, "image"};
 
@@ -73,6 +78,7 @@ class RenderScene : public NodeBase<RenderScene> {
 
  private:
   const std::array<EyeCamera, 2>& eyes_for(const Packet* rig);
+  void check_same_scene(const SceneState& state) const;
 
   // The context is declared first so it outlives the renderer's GL objects.
   std::unique_ptr<GlContext> context_;
@@ -80,9 +86,10 @@ class RenderScene : public NodeBase<RenderScene> {
   bool read_back_ = true;
   bool closed_window_ = false;
   std::thread::id gl_thread_;  // where open() made the context current
+  CameraInput camera_;
   std::array<EyeCamera, 2> eyes_;
   Packet rig_;  // the rig packet eyes_ came from (held, so a new one is a new address)
-  std::vector<bool> highlighted_;
+  SceneState own_state_;  // placed here when no state input is connected
   MatPool pool_;  // read-back frames, reused once downstream lets go of them
 };
 

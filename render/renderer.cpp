@@ -159,7 +159,7 @@ cv::Rect eye_rect(StereoMode mode, cv::Size eye, int eye_index) {
   return {0, 0, eye.width, eye.height};
 }
 
-Renderer::Renderer(RenderOptions options, std::vector<SceneObject> scene)
+Renderer::Renderer(RenderOptions options, std::shared_ptr<const Scene> scene)
     : options_(options), scene_(std::move(scene)) {
   mesh_program_ = link(kMeshVertex, kMeshFragment);
   u_mvp_ = glGetUniformLocation(mesh_program_, "u_mvp");
@@ -173,28 +173,16 @@ Renderer::Renderer(RenderOptions options, std::vector<SceneObject> scene)
   u_origin_ = glGetUniformLocation(video_program_, "u_origin");
   glGenVertexArrays(1, &empty_vao_);
 
-  // One mesh per primitive shape in use (shared), one per OBJ object.
-  std::array<int, 5> primitive{-1, -1, -1, -1, -1};
-  for (const auto& object : scene_) {
-    const int shape = static_cast<int>(object.shape);
-    if (object.shape != Shape::Mesh && primitive[shape] >= 0) {
-      scene_mesh_.push_back(primitive[shape]);
-      continue;
-    }
+  // One mesh per object, in its own metres; a unit sphere for the hands, a unit plane
+  // for the blob boxes.
+  for (const auto& object : scene_->objects) {
     meshes_.push_back(upload_mesh(mesh_for(object)));
     scene_mesh_.push_back(static_cast<int>(meshes_.size()) - 1);
-    if (object.shape != Shape::Mesh) primitive[shape] = scene_mesh_.back();
   }
-  sphere_mesh_ = primitive[static_cast<int>(Shape::Sphere)];
-  if (sphere_mesh_ < 0) {
-    meshes_.push_back(upload_mesh(make_sphere()));
-    sphere_mesh_ = static_cast<int>(meshes_.size()) - 1;
-  }
-  plane_mesh_ = primitive[static_cast<int>(Shape::Plane)];
-  if (plane_mesh_ < 0) {
-    meshes_.push_back(upload_mesh(make_plane()));
-    plane_mesh_ = static_cast<int>(meshes_.size()) - 1;
-  }
+  meshes_.push_back(upload_mesh(make_sphere()));
+  sphere_mesh_ = static_cast<int>(meshes_.size()) - 1;
+  meshes_.push_back(upload_mesh(make_plane()));
+  plane_mesh_ = static_cast<int>(meshes_.size()) - 1;
 
   const cv::Size eye = options_.eye_size;
   for (int i = 0; i < eye_count(options_.mode); ++i) {
@@ -284,13 +272,6 @@ void Renderer::upload(int eye, const cv::Mat& bgr) {
   glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
 }
 
-const Marker* Renderer::find_marker(const Markers* markers, int id) const {
-  if (markers == nullptr) return nullptr;
-  for (const auto& m : *markers)
-    if (m.id == id && m.has_pose) return &m;
-  return nullptr;
-}
-
 void Renderer::draw_mesh(const Mesh& mesh, const glm::dmat4& projection,
                          const glm::dmat4& model_view, glm::vec3 colour, float alpha, bool lit) {
   const glm::mat4 mvp(projection * model_view), mv(model_view);
@@ -325,22 +306,15 @@ void Renderer::draw_eye(const FrameState& frame, int eye) {
   }
 
   const EyeCamera& camera = frame.eyes[eye];
-  const glm::dmat4 projection = projection_from_K(camera.K, options_.near, options_.far);
+  const glm::dmat4 projection = projection_from_K(camera.camera, options_.near, options_.far);
   glUseProgram(mesh_program_);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_BLEND);
-  for (std::size_t i = 0; i < scene_.size(); ++i) {
-    const SceneObject& object = scene_[i];
-    glm::dmat4 parent(1.0);
-    if (object.marker >= 0) {
-      const Marker* marker = find_marker(frame.markers, object.marker);
-      if (marker == nullptr) continue;  // its marker is not seen in this frame
-      parent = rigid(marker->rotation, marker->translation);
-    }
-    const bool hot = frame.highlighted != nullptr && i < frame.highlighted->size() &&
-                     (*frame.highlighted)[i];
-    draw_mesh(meshes_[scene_mesh_[i]], projection, camera.from_reference * parent * object.local(),
-              hot ? object.highlight : object.colour, 1.0f, object.lit);
+  for (std::size_t i = 0; frame.scene != nullptr && i < scene_->objects.size(); ++i) {
+    const ObjectState& s = frame.scene->objects[i];
+    if (!s.seen || !s.visible) continue;  // its marker is not seen, or a reaction hides it
+    draw_mesh(meshes_[scene_mesh_[i]], projection, camera.from_reference * rigid(s.rotation, s.position),
+              glm::vec3(s.colour[0], s.colour[1], s.colour[2]), 1.0f, scene_->objects[i].lit);
   }
 
   // Hand spheres last, see-through over the scene (thesis figure 5.17). A depth-only pass

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -15,7 +16,7 @@
 #include "nodes/types.hpp"
 #include "render/camera.hpp"
 #include "render/mesh.hpp"
-#include "render/scene.hpp"
+#include "nodes/scene.hpp"
 
 namespace mxr::render {
 
@@ -44,21 +45,20 @@ struct FrameState {
   std::array<EyeCamera, 2> eyes;
   // Per eye, the texture (eye index given to upload()) holding its video; -1: none.
   std::array<int, 2> video{-1, -1};
-  const Markers* markers = nullptr;
+  const SceneState* scene = nullptr;       // the placed objects (camera-1 frame)
   const Spheres3d* spheres = nullptr;      // camera-1 frame
   const Blobs2d* blobs = nullptr;          // pixels of the first eye's image
-  const std::vector<bool>* highlighted = nullptr;  // per scene object
 };
 
 class Renderer {
  public:
-  Renderer(RenderOptions options, std::vector<SceneObject> scene);
+  Renderer(RenderOptions options, std::shared_ptr<const Scene> scene);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
   const RenderOptions& options() const { return options_; }
-  const std::vector<SceneObject>& scene() const { return scene_; }
+  const Scene& scene() const { return *scene_; }
   cv::Size output_size() const { return render::output_size(options_.mode, options_.eye_size); }
 
   // Copies a CV_8UC3 frame of eye_size into an eye's texture.
@@ -80,10 +80,9 @@ class Renderer {
   void draw_eye(const FrameState& frame, int eye);
   void draw_mesh(const Mesh& mesh, const glm::dmat4& projection, const glm::dmat4& model_view,
                  glm::vec3 colour, float alpha, bool lit);
-  const Marker* find_marker(const Markers* markers, int id) const;
 
   RenderOptions options_;
-  std::vector<SceneObject> scene_;
+  std::shared_ptr<const Scene> scene_;
   std::vector<int> scene_mesh_;  // per object: index into meshes_
   std::vector<Mesh> meshes_;
   int sphere_mesh_ = -1, plane_mesh_ = -1;

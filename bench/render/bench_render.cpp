@@ -27,7 +27,7 @@ using namespace mxr::render;
 namespace {
 
 const cv::Size kEye{640, 480};
-const Intrinsics kK{525, 525, 319.5, 239.5, 640, 480};
+const mxr::CameraModel kK = mxr::pinhole_camera(525, 525, 319.5, 239.5, {640, 480});
 
 mxr::Markers ten_markers() {
   mxr::Markers markers;
@@ -44,18 +44,21 @@ mxr::Markers ten_markers() {
   return markers;
 }
 
-std::vector<SceneObject> ten_objects() {
-  const Shape shapes[] = {Shape::Cube, Shape::Sphere, Shape::Arrow, Shape::Axes, Shape::Plane};
-  std::vector<SceneObject> scene;
+std::shared_ptr<const mxr::Scene> ten_objects() {
+  const mxr::SceneShape shapes[] = {mxr::SceneShape::Cube, mxr::SceneShape::Sphere, mxr::SceneShape::Arrow,
+                                    mxr::SceneShape::Axes, mxr::SceneShape::Plane};
+  auto scene = std::make_shared<mxr::Scene>();
   for (int i = 0; i < 10; ++i) {
-    SceneObject o;
+    mxr::SceneObject o;
     o.name = "object" + std::to_string(i);
     o.shape = shapes[i % 5];
     o.marker = i;
     o.offset = {0, 0, -0.025};
-    o.scale = glm::dvec3(0.05);
+    o.half = {0.025, 0.025, 0.025};
+    o.radius = 0.025;
+    o.length = 0.05;
     o.colour = {0.2f + 0.08f * static_cast<float>(i), 0.5f, 0.8f};
-    scene.push_back(o);
+    scene->objects.push_back(o);
   }
   return scene;
 }
@@ -65,14 +68,16 @@ struct Fixture {
   std::map<StereoMode, std::unique_ptr<Renderer>> renderers;
   cv::Mat left{kEye, CV_8UC3}, right{kEye, CV_8UC3}, out;
   mxr::Markers markers = ten_markers();
+  mxr::SceneState scene = mxr::initial_state(ten_objects());
 
   Fixture() {
+    mxr::place_objects(markers, scene);
     cv::randu(left, 0, 256);
     cv::randu(right, 0, 256);
   }
   Renderer& renderer(StereoMode mode) {
     auto& r = renderers[mode];
-    if (!r) r = std::make_unique<Renderer>(RenderOptions{kEye, mode}, ten_objects());
+    if (!r) r = std::make_unique<Renderer>(RenderOptions{kEye, mode}, scene.scene);
     return *r;
   }
   FrameState frame(StereoMode mode) const {
@@ -80,7 +85,7 @@ struct Fixture {
     f.eyes = mode == StereoMode::Mono ? std::array<EyeCamera, 2>{EyeCamera{kK}, EyeCamera{kK}}
                                       : off_axis_eyes(kK, 0.065, 0.7);
     f.video = {0, mode == StereoMode::Mono ? 0 : 1};
-    f.markers = &markers;
+    f.scene = &scene;
     return f;
   }
   void upload(Renderer& r, StereoMode mode) {
@@ -167,7 +172,7 @@ void BM_CopyFrame(benchmark::State& state) {
 
 void BM_CpuComposite(benchmark::State& state) {
   Fixture& f = fixture();
-  const cv::Matx33d K(kK.fx, 0, kK.cx, 0, kK.fy, kK.cy, 0, 0, 1);
+  const cv::Matx33d K = kK.K;
   std::vector<cv::Point3d> cube;
   for (int i = 0; i < 8; ++i)
     cube.emplace_back((i & 1 ? 0.025 : -0.025), (i & 2 ? 0.025 : -0.025), (i & 4 ? 0.0 : -0.05));

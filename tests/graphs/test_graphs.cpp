@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "nodes/register_all.hpp"
+#include "nodes/scene.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/scheduler.hpp"
 #include "runtime/schema.hpp"
@@ -15,13 +16,19 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<fs::path> shipped_graphs() {
+// Graph files, and the scene files (format "mxr.scene") the graphs read.
+std::vector<fs::path> shipped(const std::string& format) {
   std::vector<fs::path> files;
-  for (const auto& e : fs::recursive_directory_iterator("graphs"))
-    if (e.path().extension() == ".json") files.push_back(e.path());
+  for (const auto& e : fs::recursive_directory_iterator("graphs")) {
+    if (e.path().extension() != ".json") continue;
+    std::ifstream in(e.path());
+    if (mxr::json::parse(in, nullptr, false).value("format", "") == format) files.push_back(e.path());
+  }
   std::sort(files.begin(), files.end());
   return files;
 }
+
+std::vector<fs::path> shipped_graphs() { return shipped("mxr.graph"); }
 
 std::string read(const fs::path& p) {
   std::ifstream in(p);
@@ -60,6 +67,17 @@ TEST_CASE("graphs/: every file validates, carries $schema, and runs (3 frames, o
     CHECK(stats.frames > 0);
     if (cap >= 0) CHECK(stats.frames <= cap);
     for (const auto& n : stats.nodes) CHECK_MESSAGE(n.errors == 0, n.id);
+  }
+}
+
+TEST_CASE("graphs/: every file is a graph or a scene, and every scene loads") {
+  std::size_t json_files = 0;
+  for (const auto& e : fs::recursive_directory_iterator("graphs")) json_files += e.path().extension() == ".json";
+  const auto scenes = shipped("mxr.scene");
+  CHECK(shipped_graphs().size() + scenes.size() == json_files);
+  for (const fs::path& f : scenes) {
+    CAPTURE(f.string());
+    CHECK(mxr::check_scene_param(f.string()) == "");
   }
 }
 

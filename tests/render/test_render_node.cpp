@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "nodes/register_all.hpp"
+#include "nodes/scene.hpp"
 #include "nodes/types.hpp"
 #include "render/camera.hpp"
 #include "runtime/node_runner.hpp"
@@ -103,11 +104,13 @@ Silhouette check_silhouette(const cv::Mat& mask, const std::vector<cv::Point2f>&
   return s;
 }
 
+// Pixels that differ in any channel (a grey conversion would miss a blue step of 1).
 cv::Mat differs(const cv::Mat& a, const cv::Mat& b) {
-  cv::Mat diff, mask;
+  cv::Mat diff;
   cv::absdiff(a, b, diff);
-  cv::cvtColor(diff, mask, cv::COLOR_BGR2GRAY);
-  return mask > 0;
+  std::vector<cv::Mat> channels;
+  cv::split(diff, channels);
+  return (channels[0] | channels[1] | channels[2]) > 0;
 }
 
 void require_silhouette(const Silhouette& s) {
@@ -123,13 +126,13 @@ void require_silhouette(const Silhouette& s) {
 }
 
 const char* kCubeOnMarker = R"([{"name": "box", "shape": "cube", "marker": 7,
-  "offset": [0, 0, -0.025], "scale": 0.05, "colour": [1, 0, 0]}])";
+  "offset": [0, 0, -0.025], "half": 0.025, "colour": [1, 0, 0]}])";
 
 }  // namespace
 
 TEST_CASE("mono AR: with no object in view the output is the input video, bit for bit") {
   json params = camera_params();
-  params["objects"] = json::parse(kCubeOnMarker);
+  params["scene"] = json::parse(kCubeOnMarker);
   mxr::NodeRunner r(registry(), "render.scene", params);
   const cv::Mat video = noise_video(1);
   r.push<cv::Mat>("video", video, 1);
@@ -150,7 +153,7 @@ TEST_CASE("mono AR: a cube on a marker covers the pixels cv::projectPoints gives
                         {{2.6, 0.3, -0.4}, {0.02, 0.01, 0.35}}};
   const cv::Mat video = noise_video(2);
   json params = camera_params();
-  params["objects"] = json::parse(kCubeOnMarker);
+  params["scene"] = json::parse(kCubeOnMarker);
   mxr::NodeRunner r(registry(), "render.scene", params);
   int seq = 1;
   for (const Pose& p : poses) {
@@ -171,22 +174,30 @@ TEST_CASE("mono AR: a cube on a marker covers the pixels cv::projectPoints gives
 }
 
 TEST_CASE("side_by_side AR with a rig: each eye over its own video, with its own camera") {
-  // Two rig packets: the second (a recalibration) must replace the first.
+  // Two rig packets: the second (a recalibration) must replace the first. Each eye is a
+  // camera of the rectified pair: P1 = K1 [I | 0], P2 = K2 [I | t].
   std::array<mxr::Rig, 2> rigs;
+  std::array<cv::Matx33d, 2> k1, k2;
+  std::array<cv::Vec3d, 2> t;
   for (int i = 0; i < 2; ++i) {
+    k1[i] = camera_matrix(520, 520, 322.5, 236.0);
+    k2[i] = camera_matrix(520, 520, 312.0 + 15 * i, 236.0);
+    t[i] = {-0.07 - 0.05 * i, 0, 0};
     rigs[i].image_size = {kW, kH};
-    rigs[i].K1 = cv::Mat(camera_matrix(520, 522, 322.5, 236.0));
-    rigs[i].K2 = cv::Mat(camera_matrix(540 + 20 * i, 538, 312.0, 244.5));
-    cv::Rodrigues(cv::Vec3d(0.02, -0.05 + 0.1 * i, 0.01), rigs[i].R);
-    rigs[i].T = (cv::Mat_<double>(3, 1) << -0.07 - 0.05 * i, 0.002, 0.004);
+    rigs[i].P1 = cv::Mat::zeros(3, 4, CV_64F);
+    cv::Mat(k1[i]).copyTo(rigs[i].P1.colRange(0, 3));
+    rigs[i].P2 = cv::Mat::zeros(3, 4, CV_64F);
+    cv::Mat(k2[i]).copyTo(rigs[i].P2.colRange(0, 3));
+    cv::Mat(k2[i] * t[i]).copyTo(rigs[i].P2.col(3));
   }
   const cv::Vec3d rvec(0.3, 0.4, -0.2), tvec(0.01, 0.02, 0.45);
 
-  json params = camera_params();
+  json params;
   params["stereo"] = "side_by_side";
-  params["objects"] = json::parse(kCubeOnMarker);
-  mxr::NodeRunner r(registry(), "render.scene", params);
-  const cv::Mat left = noise_video(3), right = noise_video(4);
+  params["scene"] = json::parse(kCubeOnMarker);
+  mxr::NodeRunner r(registry(), "render.scene", params, {"rig"});
+  // Odd blue everywhere: no video pixel can equal the pure red cube (blue 0) and hide it.
+  const cv::Mat left = noise_video(3) | cv::Scalar(1, 0, 0), right = noise_video(4) | cv::Scalar(1, 0, 0);
   for (int i = 0; i < 2; ++i) {
     r.push<mxr::Rig>("rig", rigs[i], i + 1);
     r.push<cv::Mat>("video", left, i + 1);
@@ -197,20 +208,35 @@ TEST_CASE("side_by_side AR with a rig: each eye over its own video, with its own
   REQUIRE(r.outputs("image").size() == 2);
   for (int i = 0; i < 2; ++i) {
     CAPTURE(i);
-    const mxr::Rig& rig = rigs[i];
     const cv::Mat& out = r.output<cv::Mat>("image", i);
     REQUIRE(out.size() == cv::Size(2 * kW, kH));
     require_silhouette(check_silhouette(differs(out(cv::Rect(0, 0, kW, kH)), left),
-                                        cube_pixels(cv::Matx33d(rig.K1), rvec, tvec, {0, 0, -0.025}, 0.05)));
-    // The right camera sees the marker at R * pose + T.
-    cv::Mat Rm, r2;
-    cv::Rodrigues(rvec, Rm);
-    cv::Rodrigues(rig.R * Rm, r2);
-    const cv::Mat t2 = rig.R * cv::Mat(tvec) + rig.T;
-    require_silhouette(check_silhouette(
-        differs(out(cv::Rect(kW, 0, kW, kH)), right),
-        cube_pixels(cv::Matx33d(rig.K2), cv::Vec3d(r2), cv::Vec3d(t2), {0, 0, -0.025}, 0.05)));
+                                        cube_pixels(k1[i], rvec, tvec, {0, 0, -0.025}, 0.05)));
+    // The right camera sees the marker at pose + t.
+    require_silhouette(check_silhouette(differs(out(cv::Rect(kW, 0, kW, kH)), right),
+                                        cube_pixels(k2[i], rvec, tvec + t[i], {0, 0, -0.025}, 0.05)));
   }
+}
+
+TEST_CASE("render.scene takes its camera once: a rig edge, a camera file, or fx..cy") {
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry(), "render.scene"), doctest::Contains("no intrinsics"),
+                       mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry(), "render.scene", camera_params(), {"rig"}),
+                       doctest::Contains("give the camera once"), mxr::Error);
+  const std::string path = (std::filesystem::temp_directory_path() / "mxr_render_camera.yml").string();
+  {
+    cv::FileStorage fs(path, cv::FileStorage::WRITE);
+    fs << "camera_matrix" << cv::Mat(camera_matrix(kFx, kFy, kCx, kCy)) << "image_width" << 320
+       << "image_height" << 240;
+  }
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(registry(), "render.scene", {{"camera", path}}),
+                       doctest::Contains("the camera file is for 320x240"), mxr::Error);
+  mxr::NodeRunner from_file(registry(), "render.scene", {{"camera", path}, {"width", 320}, {"height", 240}});
+  std::filesystem::remove(path);
+  // A rig edge with no rig yet is an error, not a frame drawn with some other camera.
+  mxr::NodeRunner waiting(registry(), "render.scene", json::object(), {"rig"});
+  waiting.push<cv::Mat>("video", noise_video(2), 1);
+  CHECK_THROWS_WITH_AS(waiting.run(), doctest::Contains("no rig has arrived"), mxr::Error);
 }
 
 TEST_CASE("top_bottom puts the left eye on top, the right eye below") {
@@ -267,8 +293,8 @@ TEST_CASE("off-axis stereo: a point at depth W has parallax B (1 - S / W) within
     params["stereo"] = "side_by_side";
     params["interaxial"] = B;
     params["screen_depth"] = S;
-    params["objects"] = json::array({{{"name", "dot"}, {"shape", "sphere"}, {"offset", {0.0, 0.0, W}},
-                                      {"scale", 20 * W / kFx}, {"colour", {1, 1, 1}}, {"lit", false}}});
+    params["scene"] = json::array({{{"name", "dot"}, {"shape", "sphere"}, {"offset", {0.0, 0.0, W}},
+                                      {"radius", 10 * W / kFx}, {"colour", {1, 1, 1}}, {"lit", false}}});
     mxr::NodeRunner r(registry(), "render.scene", params);
     r.push<mxr::Markers>("markers", {}, 1);  // virtual only: any input fires the node
     r.run();
@@ -281,7 +307,7 @@ TEST_CASE("off-axis stereo: a point at depth W has parallax B (1 - S / W) within
       REQUIRE(m.m00 > 50);
       x[eye] = m.m10 / m.m00;
     }
-    const mxr::render::Intrinsics K{kFx, kFy, kCx, kCy, kW, kH};
+    const mxr::CameraModel K = mxr::pinhole_camera(kFx, kFy, kCx, kCy, {kW, kH});
     const double expected = mxr::render::parallax_px(K, B, S, W);
     CAPTURE(expected);
     CHECK(std::abs((x[1] - x[0]) - expected) <= 1.0);
@@ -302,25 +328,37 @@ TEST_CASE("a video of the wrong size is an error that gives both sizes") {
                        mxr::Error);
 }
 
-TEST_CASE("events highlight a touched object until it is left") {
+TEST_CASE("the state input draws each object as interact.collision left it: colour, shown, turned") {
+  const json scene = json::array({{{"name", "button"}, {"shape", "box"}, {"offset", {0, 0, 0.5}},
+                                   {"half", {0.05, 0.01, 0.01}}, {"colour", {1, 0, 0}}, {"lit", false}}});
   json params = camera_params();
-  params["objects"] = json::array({{{"name", "button"}, {"shape", "cube"}, {"offset", {0, 0, 0.5}},
-                                    {"scale", 0.05}, {"colour", {1, 0, 0}}, {"highlight", {0, 1, 0}},
-                                    {"lit", false}}});
+  params["scene"] = scene;
   mxr::NodeRunner r(registry(), "render.scene", params);
-  const mxr::Event enter{"enter", "button", 0, -0.01}, stay{"stay", "button", 0, -0.02},
-      exit{"exit", "button", 0, 0.01}, other{"enter", "elsewhere", 0, -0.01};
-  const std::vector<mxr::Events> events = {{}, {enter}, {stay}, {exit}, {other}};
-  for (std::size_t i = 0; i < events.size(); ++i) r.push<mxr::Events>("events", events[i], static_cast<int>(i) + 1);
+  mxr::SceneState state = mxr::initial_state(std::make_shared<const mxr::Scene>(mxr::load_scene(scene)));
+  mxr::place_objects({}, state);
+  std::vector<mxr::SceneState> frames(4, state);
+  frames[1].objects[0].colour = {0, 1, 0};  // highlighted, or a reaction's colour
+  frames[2].objects[0].visible = false;     // hidden by a reaction
+  cv::Rodrigues(cv::Vec3d(0, 0, CV_PI / 2), frames[3].objects[0].rotation);  // turned upright
+  for (std::size_t i = 0; i < frames.size(); ++i) r.push<mxr::SceneState>("state", frames[i], static_cast<int>(i) + 1);
   r.run();
-  REQUIRE(r.outputs("image").size() == events.size());
-  const cv::Point centre(318, 242);  // the cube is drawn around (cx, cy)
-  const cv::Vec3b red(0, 0, 255), green(0, 255, 0);
+  REQUIRE(r.outputs("image").size() == frames.size());
+  const cv::Point centre(318, 242), side(318 + 30, 242), above(318, 242 - 30);
+  const cv::Vec3b red(0, 0, 255), green(0, 255, 0), black(0, 0, 0);
   CHECK(r.output<cv::Mat>("image", 0).at<cv::Vec3b>(centre) == red);
+  CHECK(r.output<cv::Mat>("image", 0).at<cv::Vec3b>(side) == red);  // 5 cm wide: 52 px each side
+  CHECK(r.output<cv::Mat>("image", 0).at<cv::Vec3b>(above) == black);
   CHECK(r.output<cv::Mat>("image", 1).at<cv::Vec3b>(centre) == green);
-  CHECK(r.output<cv::Mat>("image", 2).at<cv::Vec3b>(centre) == green);
-  CHECK(r.output<cv::Mat>("image", 3).at<cv::Vec3b>(centre) == red);
-  CHECK(r.output<cv::Mat>("image", 4).at<cv::Vec3b>(centre) == red);
+  CHECK(r.output<cv::Mat>("image", 2).at<cv::Vec3b>(centre) == black);
+  CHECK(r.output<cv::Mat>("image", 3).at<cv::Vec3b>(side) == black);
+  CHECK(r.output<cv::Mat>("image", 3).at<cv::Vec3b>(above) == red);
+
+  // A state from another scene is refused, not drawn with the wrong meshes.
+  mxr::NodeRunner other(registry(), "render.scene", params);
+  const json elsewhere = json::array({{{"name", "lever"}, {"shape", "cube"}, {"half", 0.01}}});
+  other.push<mxr::SceneState>(
+      "state", mxr::initial_state(std::make_shared<const mxr::Scene>(mxr::load_scene(elsewhere))), 1);
+  CHECK_THROWS_WITH_AS(other.run(), doctest::Contains("another scene"), mxr::Error);
 }
 
 TEST_CASE("hand spheres are drawn see-through, with the sphere's projected size") {
@@ -383,9 +421,9 @@ TEST_CASE("an OBJ mesh renders where its vertices project") {
   const auto path = (std::filesystem::temp_directory_path() / "mxr_test_square.obj").string();
   std::ofstream(path) << "v -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5 0.5 0\nf 1 2 3 4\n";
   json params = camera_params();
-  params["objects"] = json::array({{{"name", "card"}, {"shape", "mesh"}, {"mesh", path},
+  params["scene"] = json::array({{{"name", "card"}, {"shape", "mesh"}, {"mesh", path},
                                     {"offset", {0.03, -0.02, 0.8}}, {"rotation", {20, 30, 10}},
-                                    {"scale", 0.2}, {"lit", false}, {"colour", {1, 1, 1}}}});
+                                    {"half", {0.1, 0.1, 0.1}}, {"lit", false}, {"colour", {1, 1, 1}}}});
   mxr::NodeRunner r(registry(), "render.scene", params);
   const cv::Mat video(kH, kW, CV_8UC3, cv::Scalar::all(0));
   r.push<cv::Mat>("video", video, 1);
@@ -409,10 +447,10 @@ TEST_CASE("an OBJ mesh renders where its vertices project") {
 TEST_CASE("the nearer object hides the farther one, whatever the scene order, and far clips") {
   json params = camera_params();
   params["far"] = 5.0;
-  params["objects"] = json::array(
-      {{{"name", "near"}, {"shape", "cube"}, {"offset", {0, 0, 0.5}}, {"scale", 0.05}, {"colour", {1, 0, 0}}, {"lit", false}},
-       {{"name", "far"}, {"shape", "cube"}, {"offset", {0, 0, 1.0}}, {"scale", 0.3}, {"colour", {0, 1, 0}}, {"lit", false}},
-       {{"name", "beyond"}, {"shape", "cube"}, {"offset", {1.5, 0, 6.0}}, {"scale", 1.0}, {"colour", {0, 0, 1}}, {"lit", false}}});
+  params["scene"] = json::array(
+      {{{"name", "near"}, {"shape", "cube"}, {"offset", {0, 0, 0.5}}, {"half", 0.025}, {"colour", {1, 0, 0}}, {"lit", false}},
+       {{"name", "far"}, {"shape", "cube"}, {"offset", {0, 0, 1.0}}, {"half", 0.15}, {"colour", {0, 1, 0}}, {"lit", false}},
+       {{"name", "beyond"}, {"shape", "cube"}, {"offset", {1.5, 0, 6.0}}, {"half", 0.5}, {"colour", {0, 0, 1}}, {"lit", false}}});
   mxr::NodeRunner r(registry(), "render.scene", params);
   const cv::Mat black(kH, kW, CV_8UC3, cv::Scalar::all(0));
   r.push<cv::Mat>("video", black, 1);

@@ -1,5 +1,5 @@
-// Scene descriptions (the `objects` param) and meshes: bad descriptions are errors that
-// name the object and field; OBJ files load through tinyobjloader.
+// The render side of a scene (nodes/scene.hpp): meshes in each object's own metres, a bad
+// scene is an error at load; OBJ files load through tinyobjloader.
 #include <doctest/doctest.h>
 
 #include <filesystem>
@@ -9,7 +9,6 @@
 #include "nodes/register_all.hpp"
 #include "nodes/types.hpp"
 #include "render/mesh.hpp"
-#include "render/scene.hpp"
 #include "runtime/node_runner.hpp"
 
 using namespace mxr::render;
@@ -25,62 +24,20 @@ std::string write_temp(const std::string& name, const std::string& text) {
 
 }  // namespace
 
-TEST_CASE("parse_scene reads every field") {
-  const json objects = json::parse(R"([
-    {"name": "box", "shape": "cube", "marker": 3, "offset": [0.1, 0.2, -0.3],
-     "rotation": [0, 0, 90], "scale": [0.1, 0.2, 0.3], "colour": [1, 0, 0.5],
-     "highlight": [0, 1, 0], "lit": false},
-    {"name": "ball", "shape": "sphere", "scale": 0.05}
-  ])");
-  const auto scene = parse_scene(objects);
-  REQUIRE(scene.size() == 2);
-  CHECK(scene[0].marker == 3);
-  CHECK(scene[0].shape == Shape::Cube);
-  CHECK(scene[0].scale.z == doctest::Approx(0.3));
-  CHECK(scene[0].colour.b == doctest::Approx(0.5f));
-  CHECK_FALSE(scene[0].lit);
-  CHECK(scene[1].marker == -1);  // fixed in the camera frame
-  CHECK(scene[1].scale.x == doctest::Approx(0.05));
-  CHECK(scene[1].lit);
-
-  // local(): scale, then rotate 90 degrees about z, then offset.
-  const glm::dvec4 p = scene[0].local() * glm::dvec4(0.5, 0, 0, 1);  // +x face centre
-  CHECK(p.x == doctest::Approx(0.1));
-  CHECK(p.y == doctest::Approx(0.2 + 0.05));
-  CHECK(p.z == doctest::Approx(-0.3));
-}
-
-TEST_CASE("parse_scene rejects bad descriptions, saying which object and field") {
-  const auto error_of = [](const char* text) { return check_scene(json::parse(text)); };
-  CHECK(error_of(R"([{"name": "a", "shape": "cone"}])").find("objects[0].shape: must be one of cube") == 0);
-  CHECK(error_of(R"([{"shape": "cube"}])").find("objects[0].name") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube"}, {"name": "b", "shape": "cube", "size": 2}])")
-            .find("objects[1]: unknown field \"size\"") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube", "colour": [255, 0, 0]}])").find("objects[0].colour") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube", "offset": [1, 2]}])").find("objects[0].offset") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube", "scale": -1}])").find("objects[0].scale") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube", "marker": -2}])").find("objects[0].marker") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube"}, {"name": "a", "shape": "axes"}])")
-            .find("used twice") != std::string::npos);
-  CHECK(error_of(R"([{"name": "a", "shape": "mesh"}])").find("objects[0].mesh") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "mesh", "mesh": "no/such/dwarf.obj"}])")
-            .find("objects[0].mesh: no such file \"no/such/dwarf.obj\"") == 0);
-  CHECK(error_of(R"({"name": "a"})").find("objects: must be an array") == 0);
-  CHECK(error_of(R"([{"name": "a", "shape": "cube"}])").empty());
-}
-
 TEST_CASE("a bad scene is an error when the node loads, before any frame") {
   mxr::Registry registry;
   mxr::register_vision_types(registry.port_types());
   mxr::register_render_nodes(registry);
-  const json params = {{"objects", json::parse(R"([{"name": "dwarf", "shape": "mesh", "mesh": "missing.obj"}])")}};
+  const json params = {{"fx", 500.0},
+                       {"scene", json::parse(R"([{"name": "dwarf", "shape": "mesh", "mesh": "missing.obj",
+                                                   "half": [0.1, 0.1, 0.1]}])")}};
   std::string message;
   try {
     mxr::NodeRunner runner(registry, "render.scene", params);
   } catch (const mxr::Error& e) {
     message = e.what();
   }
-  CHECK(message.find("/params/objects") != std::string::npos);
+  CHECK(message.find("/params/scene") != std::string::npos);
   CHECK(message.find("no such file \"missing.obj\"") != std::string::npos);
 }
 
@@ -116,6 +73,41 @@ TEST_CASE("load_obj triangulates faces and fills in missing normals") {
   std::filesystem::remove(empty);
 }
 
+TEST_CASE("mesh_for: primitives fill their box, OBJ meshes fit theirs uniformly, centred") {
+  const auto bounds = [](const MeshData& m) {
+    glm::vec3 lo(1e9f), hi(-1e9f);
+    for (const auto& v : m.vertices) {
+      lo = glm::min(lo, v.position);
+      hi = glm::max(hi, v.position);
+    }
+    return std::make_pair(lo, hi);
+  };
+  mxr::SceneObject box;
+  box.shape = mxr::SceneShape::Box;
+  box.half = {0.05, 0.02, 0.01};
+  auto [lo, hi] = bounds(mesh_for(box));
+  CHECK(hi.x == doctest::Approx(0.05f));
+  CHECK(lo.y == doctest::Approx(-0.02f));
+  CHECK(hi.z == doctest::Approx(0.01f));
+  box.shape = mxr::SceneShape::Arrow;  // the head is as wide as the box
+  std::tie(lo, hi) = bounds(mesh_for(box));
+  CHECK(lo.x == doctest::Approx(-0.05f));
+  CHECK(hi.y == doctest::Approx(0.02f));
+  for (const auto& v : mesh_for(box).vertices) CHECK(glm::length(v.normal) == doctest::Approx(1.0f).epsilon(1e-5));
+
+  const std::string path = write_temp("mxr_test_tall.obj", "v 1 1 1\nv 3 1 1\nv 1 5 1\nf 1 2 3\n");
+  mxr::SceneObject mesh;
+  mesh.shape = mxr::SceneShape::Mesh;
+  mesh.mesh = path;
+  mesh.half = {0.1, 0.1, 0.1};
+  std::tie(lo, hi) = bounds(mesh_for(mesh));
+  // 2 x 4 units into a 0.2 m box: 0.05 m per unit, centred.
+  CHECK(lo.x == doctest::Approx(-0.05f));
+  CHECK(hi.y == doctest::Approx(0.1f));
+  CHECK(lo.z == doctest::Approx(0.0f));
+  std::filesystem::remove(path);
+}
+
 TEST_CASE("OBJ faces that refer to vertices or normals the file lacks are errors naming the face") {
   // tinyobjloader's own triangulation read vertex 3 of a one-vertex file (heap overread).
   CHECK_THROWS_WITH_AS(parse_obj("v 0 0 0\nf 1 2 3\n", "m.obj"),
@@ -134,7 +126,7 @@ TEST_CASE("OBJ faces that refer to vertices or normals the file lacks are errors
 
 TEST_CASE("marker ids in objects do not wrap") {
   // get<int>() made 4294967297 marker 1.
-  CHECK(check_scene(json::parse(R"([{"name": "a", "shape": "cube", "marker": 4294967297}])")) ==
+  CHECK(mxr::check_scene_param(json::parse(R"([{"name": "a", "shape": "cube", "half": 0.05, "marker": 4294967297}])")) ==
         "objects[0].marker: must be a marker id >= 0 (got 4294967297)");
-  CHECK(check_scene(json::parse(R"([{"name": "a", "shape": "cube", "marker": 2147483647}])")).empty());
+  CHECK(mxr::check_scene_param(json::parse(R"([{"name": "a", "shape": "cube", "half": 0.05, "marker": 2147483647}])")).empty());
 }

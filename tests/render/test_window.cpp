@@ -40,13 +40,13 @@ TEST_CASE("window: resizing keeps the picture's aspect ratio (letterboxed, not s
   if (!have_display()) return;
   const cv::Size eye(320, 240);
   auto context = GlContext::window(eye, "mxr test", false);
-  Renderer renderer(RenderOptions{eye, StereoMode::Mono}, {});
+  Renderer renderer(RenderOptions{eye, StereoMode::Mono}, std::make_shared<const mxr::Scene>());
   // Top half one colour, bottom half another: the blit to the window must not flip it.
   cv::Mat video(eye, CV_8UC3, cv::Scalar(40, 160, 220));
   video.rowRange(eye.height / 2, eye.height).setTo(cv::Scalar(200, 30, 90));
   renderer.upload(0, video);
   FrameState frame;
-  frame.eyes[0].K = {300, 300, 159.5, 119.5, eye.width, eye.height};
+  frame.eyes[0].camera = mxr::pinhole_camera(300, 300, 159.5, 119.5, eye);
   frame.video = {0, 0};
 
   GLFWwindow* window = glfwGetCurrentContext();
