@@ -9,6 +9,7 @@
 
 #include "nodes/io/image_files.hpp"
 #include "nodes/io/nodes.hpp"
+#include "nodes/io/synthetic_ar.hpp"
 #include "nodes/io/synthetic_stereo.hpp"
 #include "nodes/io/test_pattern.hpp"
 #include "nodes/mat_pool.hpp"
@@ -422,6 +423,89 @@ class SyntheticStereo : public NodeBase<SyntheticStereo> {
   MatPool left_, right_, disparity_;
 };
 
+// source.synthetic_ar: the thesis's AR scene with exact truth (synthetic_ar.hpp): a tag
+// on a table, a hand moving over it, its shadow; the default input of the applications.
+class SyntheticAr : public NodeBase<SyntheticAr> {
+ public:
+  using Pace = Pacing<SyntheticAr>;
+  static inline const Param<int> kWidth{"width"}, kHeight{"height"}, kTagId{"tag_id"},
+      kFramesPerCycle{"frames_per_cycle"}, kSeed{"seed"};
+  static inline const Param<double> kFocal{"focal"}, kBaseline{"baseline"}, kCameraHeight{"camera_height"},
+      kTilt{"tilt"}, kTagSize{"tag_size"}, kNoise{"noise"}, kBlur{"blur"};
+  static constexpr Out<cv::Mat> kLeft{0, "left"};
+  static constexpr Out<cv::Mat> kRight{1, "right"};
+  static constexpr Out<Rig> kRig{2, "rig"};
+  static constexpr Out<cv::Mat> kDisparity{3, "disparity"};
+  static constexpr Out<cv::Mat> kHandMask{4, "hand_mask"};
+  static constexpr Out<Spheres3d> kHand{5, "hand"};
+  static constexpr Out<Markers> kMarker{6, "marker"};
+  static NodeSpec spec() {
+    NodeSpec s("source.synthetic_ar",
+               "Synthetic stereo AR scene: an AprilTag on a table, a hand moving over it, its shadow; with truth");
+    s.output(kLeft, "image.bgr8", "left image")
+        .output(kRight, "image.bgr8", "right image")
+        .output(kRig, "rig", "the rig (rectified, no distortion)")
+        .output(kDisparity, "disparity", "true left disparity")
+        .output(kHandMask, "mask", "true hand pixels of the left view")
+        .output(kHand, "spheres3d", "the hand's true bounding sphere, left camera frame (none while out of view)")
+        .output(kMarker, "markers", "the tag's true corners and pose (none while the hand or its shadow covers it)");
+    Pace::declare(s, 300)
+        .param(kWidth, 640, "image width").range(64, 4096).unit("px")
+        .param(kHeight, 480, "image height").range(48, 4096).unit("px")
+        .param(kFocal, 500.0, "focal length").range(10, 10000).unit("px")
+        .param(kBaseline, 0.06, "distance between the cameras").range(0.001, 10).unit("m")
+        .param(kCameraHeight, 0.5, "the left camera's height above the table").range(0.1, 10).unit("m")
+        .param(kTilt, 40.0, "how far below the horizontal the cameras look").range(10, 90).unit("deg")
+        .param(kTagId, 0, "tag36h11 id of the tag").range(0, 586)
+        .param(kTagSize, 0.08, "the tag's black square edge").range(0.01, 1).unit("m")
+        .param(kNoise, 2.0, "sensor noise, standard deviation").range(0, 50)
+        .param(kBlur, 0.8, "lens blur, Gaussian sigma (0 = none)").range(0, 5).unit("px")
+        .param(kFramesPerCycle, 300, "frames for one pass of the hand's path").range(30, 100000)
+        .param(kSeed, 7, "texture and noise seed").range(0, 1 << 30);
+    return s;
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    SyntheticArOptions o;
+    o.size = {p.get(kWidth), p.get(kHeight)};
+    o.focal = p.get(kFocal);
+    o.baseline = p.get(kBaseline);
+    o.camera_height = p.get(kCameraHeight);
+    o.tilt_deg = p.get(kTilt);
+    o.tag_id = p.get(kTagId);
+    o.tag_size = p.get(kTagSize);
+    o.noise = p.get(kNoise);
+    o.blur = p.get(kBlur);
+    o.frames_per_cycle = p.get(kFramesPerCycle);
+    o.seed = static_cast<unsigned>(p.get(kSeed));
+    renderer_ = std::make_unique<SyntheticArRenderer>(o);
+    count_ = p.get(Pace::kCount);
+    ctx.set_fps(p.get(Pace::kFps));
+    ctx.set_length(count_);
+  }
+  void process(Context& ctx) override {
+    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
+    const cv::Size size = renderer_->options().size;
+    SyntheticArFrame frame;
+    frame.left = left_.acquire(size, CV_8UC3);
+    frame.right = right_.acquire(size, CV_8UC3);
+    frame.disparity = disparity_.acquire(size, CV_32F);
+    frame.hand_mask = mask_.acquire(size, CV_8UC1);
+    renderer_->render(ctx.seq(), frame);
+    ctx.emit(kLeft, frame.left);
+    ctx.emit(kRight, frame.right);
+    ctx.emit(kRig, renderer_->rig());
+    ctx.emit(kDisparity, frame.disparity);
+    ctx.emit(kHandMask, frame.hand_mask);
+    ctx.emit(kHand, frame.hand_seen ? Spheres3d{frame.hand} : Spheres3d{});
+    ctx.emit(kMarker, frame.tag_seen ? Markers{renderer_->tag()} : Markers{});
+  }
+
+ private:
+  std::unique_ptr<SyntheticArRenderer> renderer_;
+  std::int64_t count_ = 0;
+  MatPool left_, right_, disparity_, mask_;
+};
+
 }  // namespace
 
 void register_io_sources(Registry& registry) {
@@ -431,6 +515,7 @@ void register_io_sources(Registry& registry) {
   registry.add<StereoImages>();
   registry.add<Video>();
   registry.add<SyntheticStereo>();
+  registry.add<SyntheticAr>();
   registry.add<Camera>();
 }
 

@@ -1,0 +1,1 @@
+mxr_add_bench(bench_io bench_io.cpp LIBS mxr_io)
