@@ -37,7 +37,8 @@ void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::i
 // `graphrun serve` on a scratch folder holding a copy of a graph, on a free port.
 class Served {
  public:
-  // `graph`: a file under the repo to copy into SCRATCH/graphs/ and open ("" opens none).
+  // `graph`: a file under the repo to copy into SCRATCH/graphs/, with the scenes/ folder
+  // beside it when it names a scene file there, and open ("" opens none).
   explicit Served(const std::string& graph, std::vector<std::string> extra = {}) {
     static int counter = 0;
     dir_ = fs::temp_directory_path() / ("mxr_test_serve_" + std::to_string(getpid()) + "_" + std::to_string(counter++));
@@ -47,6 +48,8 @@ class Served {
     if (!graph.empty()) {
       file_ = dir_ / "graphs" / fs::path(graph).filename();
       fs::copy_file(graph, file_);
+      if (read(graph).find("\"scenes/") != std::string::npos)
+        fs::copy(fs::path(graph).parent_path() / "scenes", dir_ / "graphs" / "scenes", fs::copy_options::recursive);
       args.push_back(file_.string());
     }
     for (auto& a : extra) args.push_back(std::move(a));
@@ -309,7 +312,7 @@ TEST_CASE("serve: POST /api/validate gives the loader's problems as {pointer, no
 
   doc["nodes"][1]["params"]["block_size"] = 4;    // disparity: out of range
   doc["nodes"][1]["params"]["num_disparities"] = 60;  // not a multiple of 16
-  doc["edges"][0]["from"] = "cam.truth";              // spheres3d into an image input
+  doc["edges"][0]["from"] = "cam.hand";               // spheres3d into an image input
   auto r = c.Post("/api/validate", s.with_token(), doc.dump(), "application/json");
   REQUIRE(r);
   json errors = body(r)["errors"];
@@ -326,7 +329,7 @@ TEST_CASE("serve: POST /api/validate gives the loader's problems as {pointer, no
   CHECK(errors[1]["message"].get<std::string>().rfind("must be in [5, ", 0) == 0);
   CHECK(errors[1]["message"].get<std::string>().find("(got 4)") != std::string::npos);
   CHECK(errors[2]["pointer"] == "/edges/0");
-  CHECK(errors[2]["message"].get<std::string>().rfind("type mismatch: cam.truth gives 'spheres3d', disparity.left expects '", 0) == 0);
+  CHECK(errors[2]["message"].get<std::string>().rfind("type mismatch: cam.hand gives 'spheres3d', disparity.left expects '", 0) == 0);
   int line = errors[1]["line"], col = errors[1]["col"];
   CHECK(lines.at(line - 1).substr(col - 1, 1) == "4");
   CHECK(lines.at(errors[0]["line"].get<int>() - 1).find("\"num_disparities\": 60") != std::string::npos);

@@ -88,7 +88,7 @@ test('open graphs/hand_ar.json: every node and every edge is on the canvas, no p
 
 test('an edge dragged between ports whose types do not connect is refused, saying why', { timeout: 30000 }, async () => {
   const edges = await count('.react-flow__edge');
-  const from = await centre(handle('cam', 'right', 'truth'));      // spheres3d
+  const from = await centre(handle('cam', 'right', 'hand'));       // spheres3d
   const to = await centre(handle('render', 'left', 'markers'));    // markers
   await page.mouse.move(from.x, from.y);
   await page.mouse.down();
@@ -98,7 +98,7 @@ test('an edge dragged between ports whose types do not connect is refused, sayin
   await handle('touch', 'left', 'markers').and(page.locator('.mxr-port-bad')).waitFor({ timeout: 10000 });
   await page.mouse.move(to.x, to.y, { steps: 8 });
   await page.mouse.up();
-  await page.locator('[data-toast]', { hasText: "connection refused: type mismatch: cam.truth gives 'spheres3d', render.markers expects 'markers'" }).waitFor();
+  await page.locator('[data-toast]', { hasText: "connection refused: type mismatch: cam.hand gives 'spheres3d', render.markers expects 'markers'" }).waitFor();
   assert.equal(await count('.react-flow__edge'), edges);
   assert.equal(await page.locator('.mxr-brand .dirty').count(), 0, 'nothing changed');
 });
@@ -139,13 +139,13 @@ test('save after those edits and their undos: the file keeps every byte', { time
   assert.equal(readFileSync(server.file, 'utf8'), original);
   // A real edit is saved, in the canonical layout, and undone the same way.
   await node('colour').locator('.mxr-node-head').click();
-  await page.locator('input[data-param="h_min"]').fill('52');
+  await page.locator('input[data-param="h_min"]').fill('2');
   await page.locator('input[data-param="h_min"]').press('Enter');
   await page.locator('.mxr-brand .dirty').waitFor();
   await page.keyboard.press('Control+s');
   await page.waitForFunction(() => !document.querySelector('.mxr-brand .dirty'));
   const edited = readFileSync(server.file, 'utf8');
-  assert.equal(edited, original.replace('"h_min": 50', '"h_min": 52'));
+  assert.equal(edited, original.replace('"h_min": 0,', '"h_min": 2,'));
   await page.locator('.react-flow__pane').click({ position: { x: 20, y: 20 } });
   await page.keyboard.press('Control+z');
   await page.keyboard.press('Control+s');

@@ -1,20 +1,23 @@
 // Starts `graphrun serve` on a copy of a graph in a scratch folder, on a free port, and
 // reads the address and the token it prints.
 import { spawn } from 'node:child_process';
-import { copyFileSync, mkdirSync, mkdtempSync } from 'node:fs';
+import { copyFileSync, cpSync, mkdirSync, mkdtempSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { basename, join, resolve } from 'node:path';
+import { basename, dirname, join, resolve } from 'node:path';
 
 export const REPO = resolve(new URL('../..', import.meta.url).pathname);
 export const GRAPHRUN = process.env.GRAPHRUN || join(REPO, 'build/bin/graphrun');
 
-// Copies `graph` (relative to the repo) to SCRATCH/graphs/, beside an empty out/, and
-// serves it from SCRATCH (the graph's own `out/...` paths land there).
+// Copies `graph` (relative to the repo) to SCRATCH/graphs/, with the scenes/ folder beside it
+// when it names a scene file there, and serves it from SCRATCH (the graph's own `out/...`
+// paths land there).
 export async function serve(graph, { webDir } = {}) {
   const scratch = mkdtempSync(join(tmpdir(), 'mxr-editor-'));
   mkdirSync(join(scratch, 'graphs'));
   const file = join(scratch, 'graphs', basename(graph));
   copyFileSync(join(REPO, graph), file);
+  if (readFileSync(file, 'utf8').includes('"scenes/'))
+    cpSync(join(REPO, dirname(graph), 'scenes'), join(scratch, 'graphs', 'scenes'), { recursive: true });
   const args = ['serve', join('graphs', basename(graph)), '--port', '0'];
   if (webDir) args.push('--web', webDir);
   const proc = spawn(GRAPHRUN, args, { cwd: scratch, stdio: ['ignore', 'pipe', 'pipe'] });
