@@ -1,0 +1,170 @@
+// The end-to-end checks of issue 12 section 6 on graphs/hand_ar.json as shipped, against
+// source.synthetic_ar's truth: its vision nodes run unchanged (the render and the video
+// are left out: tests/render checks what render.scene draws), and sinks added on the
+// source's truth outputs sit beside the graph's own logs.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <unistd.h>
+
+#include "nodes/io/synthetic_ar.hpp"
+#include "nodes/register_all.hpp"
+#include "nodes/scene.hpp"
+#include "runtime/graph.hpp"
+#include "runtime/scheduler.hpp"
+
+namespace fs = std::filesystem;
+using mxr::json;
+
+namespace {
+
+// seq -> value of one JSON-lines log.
+std::map<std::int64_t, json> read_log(const fs::path& path) {
+  std::map<std::int64_t, json> out;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) {
+    const json j = json::parse(line);
+    out[j.at("seq").get<std::int64_t>()] = j.at("value");
+  }
+  return out;
+}
+
+cv::Point3d point(const json& v) { return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()}; }
+
+// Runs hand_ar's vision part, writing its logs and the truth into `dir`.
+void run_hand_ar(const fs::path& dir) {
+  std::ifstream in("graphs/hand_ar.json");
+  json g = json::parse(in);
+  const std::set<std::string> dropped = {"render", "video"};
+  json nodes = json::array(), edges = json::array();
+  for (json n : g["nodes"]) {
+    if (dropped.count(n["id"])) continue;
+    if (n["type"] == "sink.jsonl") n["params"]["path"] = (dir / (n["id"].get<std::string>() + ".jsonl")).string();
+    nodes.push_back(n);
+  }
+  auto dropped_end = [&](const json& e, const char* key) {
+    const std::string end = e[key];
+    return dropped.count(end.substr(0, end.find('.'))) > 0;
+  };
+  for (const json& e : g["edges"])
+    if (!dropped_end(e, "from") && !dropped_end(e, "to")) edges.push_back(e);
+  for (const auto& [id, from] : {std::pair<std::string, std::string>{"true_hand", "cam.hand"},
+                                 {"true_marker", "cam.marker"}, {"found_markers", "tag.markers"}}) {
+    nodes.push_back({{"id", id}, {"type", "sink.jsonl"}, {"partition", "vision"},
+                     {"params", {{"path", (dir / (id + ".jsonl")).string()}}}});
+    edges.push_back({{"from", from}, {"to", id + ".in"}});
+  }
+  g["nodes"] = nodes;
+  g["edges"] = edges;
+  g["partitions"].erase("main");
+  const mxr::Graph graph = mxr::load_graph_text(g.dump(), "graphs/hand_ar.json", mxr::builtin_registry());
+  mxr::Scheduler s(graph);
+  s.open();
+  s.run();
+}
+
+}  // namespace
+
+TEST_CASE("hand_ar on the synthetic scene: hand sphere, collisions and marker pose against the truth" *
+          doctest::timeout(300)) {
+  const fs::path dir = fs::temp_directory_path() / ("mxr_test_hand_ar_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  run_hand_ar(dir);
+  const auto true_hand = read_log(dir / "true_hand.jsonl"), spheres = read_log(dir / "spheres.jsonl"),
+             true_marker = read_log(dir / "true_marker.jsonl"), found = read_log(dir / "found_markers.jsonl"),
+             events = read_log(dir / "events.jsonl");
+  fs::remove_all(dir);
+  REQUIRE(true_hand.size() == 300);
+  REQUIRE(spheres.size() == 300);
+  REQUIRE(events.size() == 300);
+  // One run, three checks (doctest would rerun the graph for each SUBCASE).
+
+  const mxr::SyntheticArRenderer truth{mxr::SyntheticArOptions{}};  // the graph's source, as shipped
+  const mxr::Rig& rig = truth.rig();
+  const double f = rig.focal(), cx = rig.P1.at<double>(0, 2), cy = rig.P1.at<double>(1, 2);
+  const cv::Size size = rig.image_size;
+  auto project = [&](const cv::Point3d& p) { return cv::Point2d(f * p.x / p.z + cx, f * p.y / p.z + cy); };
+
+  {  // the hand sphere's centre: within 3 % of the distance and 3 px, in >= 95 % of the
+     // frames with the hand in view
+    // In view: the true sphere's image circle lies inside the frame (a hand cut by the
+    // image edge has no centre to find).
+    int in_view = 0, good = 0;
+    for (const auto& [seq, hands] : true_hand) {
+      if (hands.empty()) continue;
+      const cv::Point3d c = point(hands[0]["centre"]);
+      const double r_px = f * hands[0]["radius"].get<double>() / c.z;
+      const cv::Point2d at = project(c);
+      if (at.x - r_px < 0 || at.y - r_px < 0 || at.x + r_px > size.width - 1 || at.y + r_px > size.height - 1) continue;
+      ++in_view;
+      const json& found_here = spheres.at(seq);
+      if (found_here.empty()) continue;
+      const cv::Point3d e = point(found_here[0]["centre"]);
+      const double range_error = std::abs(cv::norm(e) - cv::norm(c)) / cv::norm(c);
+      const double px_error = cv::norm(project(e) - at);
+      good += range_error <= 0.03 && px_error <= 3.0;
+    }
+    MESSAGE(good << " of " << in_view << " frames with the hand in view within 3 % and 3 px");
+    REQUIRE(in_view > 150);
+    CHECK(good >= 0.95 * in_view);
+  }
+
+  {  // collision events start and end where the true hand sphere meets an arrow, +-1 frame
+    // The truth: the true bounding sphere against each arrow's box at the true marker pose.
+    const mxr::Scene scene = mxr::load_scene("scenes/hand_ar.json", "graphs");
+    mxr::SceneState state = mxr::initial_state(std::make_shared<mxr::Scene>(scene));
+    mxr::place_objects(mxr::Markers{truth.tag()}, state);
+    int arrows = 0;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k) {
+      const mxr::SceneObject& object = scene.objects[k];
+      if (!object.collide) continue;
+      ++arrows;
+      CAPTURE(object.name);
+      std::vector<std::int64_t> true_enter, true_exit, enter, exit;
+      bool was = false;
+      for (const auto& [seq, hands] : true_hand) {
+        const bool now = !hands.empty() && mxr::sphere_gap(object, state.objects[k], point(hands[0]["centre"]),
+                                                           hands[0]["radius"].get<double>()) <= 0;
+        if (now && !was) true_enter.push_back(seq);
+        if (!now && was) true_exit.push_back(seq);
+        was = now;
+      }
+      for (const auto& [seq, list] : events)
+        for (const json& e : list)
+          if (e["object"] == object.name) {
+            if (e["kind"] == "enter") enter.push_back(seq);
+            if (e["kind"] == "exit") exit.push_back(seq);
+          }
+      REQUIRE(true_enter.size() == 1);  // the path touches each arrow once
+      REQUIRE(enter.size() == true_enter.size());
+      REQUIRE(exit.size() == true_exit.size());
+      for (std::size_t i = 0; i < enter.size(); ++i) {
+        CHECK(std::abs(enter[i] - true_enter[i]) <= 1);
+        CHECK(std::abs(exit[i] - true_exit[i]) <= 1);
+      }
+    }
+    CHECK(arrows == 2);
+  }
+
+  {  // the marker's translation within 0.5 % of its distance, in every frame the tag is
+     // not covered
+    int unoccluded = 0;
+    for (const auto& [seq, tags] : true_marker) {
+      if (tags.empty()) continue;
+      ++unoccluded;
+      CAPTURE(seq);
+      const json& here = found.at(seq);
+      REQUIRE(here.size() == 1);
+      const cv::Point3d t = point(tags[0]["translation"]), e = point(here[0]["translation"]);
+      CHECK(cv::norm(e - t) <= 0.005 * cv::norm(t));
+    }
+    MESSAGE(unoccluded << " frames with the tag uncovered");
+    CHECK(unoccluded > 120);
+  }
+}
