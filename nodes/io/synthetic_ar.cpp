@@ -5,6 +5,7 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
+#include "nodes/io/synthetic_stereo.hpp"
 #include "nodes/marker/apriltag_detector.hpp"
 
 namespace mxr {
@@ -194,18 +195,7 @@ struct SyntheticArRenderer::View {
 SyntheticArRenderer::SyntheticArRenderer(const SyntheticArOptions& o)
     : options_(o), hand_(synthetic_hand()), skin_(std::make_unique<SkinTexture>(48, 0.003, o.seed + 1)) {
   const double f = o.focal, cx = (o.size.width - 1) / 2.0, cy = (o.size.height - 1) / 2.0;
-  rig_.image_size = o.size;
-  rig_.K1 = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
-  rig_.K2 = rig_.K1.clone();
-  rig_.D1 = cv::Mat::zeros(1, 5, CV_64F);
-  rig_.D2 = rig_.D1.clone();
-  rig_.R = cv::Mat::eye(3, 3, CV_64F);
-  rig_.T = (cv::Mat_<double>(3, 1) << -o.baseline, 0, 0);
-  rig_.R1 = rig_.R.clone();
-  rig_.R2 = rig_.R.clone();
-  rig_.P1 = (cv::Mat_<double>(3, 4) << f, 0, cx, 0, 0, f, cy, 0, 0, 0, 1, 0);
-  rig_.P2 = (cv::Mat_<double>(3, 4) << f, 0, cx, -f * o.baseline, 0, f, cy, 0, 0, 0, 1, 0);
-  rig_.Q = (cv::Mat_<double>(4, 4) << 1, 0, 0, -cx, 0, 1, 0, -cy, 0, 0, 0, f, 0, 0, 1 / o.baseline, 0);
+  rig_ = ideal_rig(o.size, f, o.baseline);
 
   // The camera looks down at `tilt` onto the tag's centre: its rows (x, y, z axes) in
   // the marker frame, where the table is z = 0 and up is -z.

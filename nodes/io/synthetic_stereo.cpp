@@ -6,24 +6,26 @@
 
 namespace mxr {
 
-Rig synthetic_rig(const SyntheticScene& s) {
+Rig ideal_rig(cv::Size size, double focal, double baseline) {
   Rig rig;
-  rig.image_size = s.size;
-  double cx = (s.size.width - 1) / 2.0, cy = (s.size.height - 1) / 2.0;
-  rig.K1 = (cv::Mat_<double>(3, 3) << s.focal, 0, cx, 0, s.focal, cy, 0, 0, 1);
+  rig.image_size = size;
+  double cx = (size.width - 1) / 2.0, cy = (size.height - 1) / 2.0;
+  rig.K1 = (cv::Mat_<double>(3, 3) << focal, 0, cx, 0, focal, cy, 0, 0, 1);
   rig.K2 = rig.K1.clone();
   rig.D1 = cv::Mat::zeros(1, 5, CV_64F);
   rig.D2 = rig.D1.clone();
   rig.R = cv::Mat::eye(3, 3, CV_64F);
-  rig.T = (cv::Mat_<double>(3, 1) << -s.baseline, 0, 0);
+  rig.T = (cv::Mat_<double>(3, 1) << -baseline, 0, 0);
   rig.R1 = rig.R.clone();
   rig.R2 = rig.R.clone();
-  rig.P1 = (cv::Mat_<double>(3, 4) << s.focal, 0, cx, 0, 0, s.focal, cy, 0, 0, 0, 1, 0);
-  rig.P2 = (cv::Mat_<double>(3, 4) << s.focal, 0, cx, -s.focal * s.baseline, 0, s.focal, cy, 0, 0, 0, 1, 0);
+  rig.P1 = (cv::Mat_<double>(3, 4) << focal, 0, cx, 0, 0, focal, cy, 0, 0, 0, 1, 0);
+  rig.P2 = (cv::Mat_<double>(3, 4) << focal, 0, cx, -focal * baseline, 0, focal, cy, 0, 0, 0, 1, 0);
   // Q maps (x, y, d, 1) to homogeneous 3D: Z = f B / d.
-  rig.Q = (cv::Mat_<double>(4, 4) << 1, 0, 0, -cx, 0, 1, 0, -cy, 0, 0, 0, s.focal, 0, 0, 1 / s.baseline, 0);
+  rig.Q = (cv::Mat_<double>(4, 4) << 1, 0, 0, -cx, 0, 1, 0, -cy, 0, 0, 0, focal, 0, 0, 1 / baseline, 0);
   return rig;
 }
+
+Rig synthetic_rig(const SyntheticScene& s) { return ideal_rig(s.size, s.focal, s.baseline); }
 
 Sphere3d synthetic_ball(const SyntheticScene& s, std::int64_t n) {
   double t = 2 * std::numbers::pi * static_cast<double>(n % s.frames_per_cycle) / s.frames_per_cycle;

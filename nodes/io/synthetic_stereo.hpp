@@ -21,7 +21,11 @@ struct SyntheticScene {
   unsigned seed = 7;
 };
 
-// The rig of the scene: identical pinhole cameras, the right one `baseline` to the right.
+// An ideal rectified rig: identical pinhole cameras of focal `focal` px, principal point
+// at the image centre, no distortion, the right one `baseline` metres to the right.
+Rig ideal_rig(cv::Size size, double focal, double baseline);
+
+// The rig of the scene (ideal_rig of its size, focal and baseline).
 Rig synthetic_rig(const SyntheticScene& scene);
 
 // Where the ball is in frame n (metres, left camera frame).
