@@ -106,7 +106,7 @@ target_include_directories(mxr_nodes PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_link_options(mxr_nodes PRIVATE LINKER:--whole-archive ${archive_files} LINKER:--no-whole-archive)
 target_link_libraries(mxr_nodes PUBLIC mxr_runtime ${OpenCV_LIBS} PRIVATE ${nodes_archives})
 
-add_executable(graphrun tools/graphrun/main.cpp tools/graphrun/serve.cpp)
+add_executable(graphrun tools/graphrun/main.cpp tools/graphrun/serve.cpp tools/graphrun/serve_preview.cpp)
 target_link_libraries(graphrun PRIVATE mxr_nodes CLI11::CLI11 PkgConfig::HTTPLIB)
 # `graphrun serve` serves the editor that scripts/setup.sh builds into web/dist.
 target_compile_definitions(graphrun PRIVATE MXR_WEB_DIR="${CMAKE_SOURCE_DIR}/web/dist")

@@ -1,7 +1,7 @@
 // graphrun serve: the editor and its API.
 //
 //   GET  /                    the editor (web/dist), this session's token in the page
-//   GET  /api/session         {file, folder, runs}
+//   GET  /api/session         {file, folder}
 //   GET  /api/nodes           every node type's describe object; the port type hierarchy
 //   GET  /api/graph           the open graph file as it is on disk
 //   PUT  /api/graph[?file=F]  writes the body in the canonical layout to the open file, or
@@ -9,6 +9,15 @@
 //   POST /api/validate        {"errors": [{pointer, node, line, col, message}]}: the
 //                             loader's own messages, all of them, at the line and column
 //                             they would have in the saved file
+//   POST /api/run             {graph, set: ["id.param=value"...], frames}: runs that
+//                             document (saved or not) on the main thread; one run at a time
+//   POST /api/stop            sources end their streams, the graph drains
+//   GET  /api/events          Server-Sent Events: `state` {state, run}; while running,
+//                             `stats` at most every 250 ms (per node fired, dropped,
+//                             errors, p50 / p99 ms, fps; per edge queue fill); `end`
+//                             {run, status, error, frames, wall_s}
+//   GET  /api/preview/N/P     the newest packet on output N.P: JPEG or JSON, from a
+//                             `latest` tap, so watching never slows the graph
 //
 // Nothing outside the open file's folder is read or written. The server listens on
 // loopback unless --host asks otherwise. Every request but a GET needs the token it
@@ -21,13 +30,20 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <condition_variable>
+#include <deque>
 #include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <thread>
 
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
+#include "runtime/pipeline.hpp"
+#include "tools/graphrun/serve_preview.hpp"
 
 namespace mxr::serve {
 
@@ -37,6 +53,11 @@ namespace {
 
 constexpr const char* kTokenHeader = "X-MXR-Token";
 constexpr std::size_t kMaxBody = 16 << 20;
+constexpr auto kStatsPeriod = std::chrono::milliseconds(250);
+constexpr auto kFpsWindow = std::chrono::seconds(1);
+constexpr auto kPreviewPeriod = std::chrono::milliseconds(100);  // an output is encoded at most this often
+constexpr auto kHeartbeat = std::chrono::seconds(1);             // finds closed event streams
+using Clock = std::chrono::steady_clock;
 
 std::string random_token() {
   std::random_device rd;  // /dev/urandom
@@ -106,10 +127,243 @@ bool is_loopback(const std::string& host) {
 }
 
 
+// One run at a time. A run is loaded and tapped on an HTTP thread and runs on the main
+// thread, where the graph's main-thread partition (GLFW / OpenGL) must run; stats,
+// previews and stop() reach it from HTTP threads (Pipeline allows that).
+class Runner {
+ public:
+  explicit Runner(const Registry& registry) : registry_(registry) {}
+
+  // Throws GraphError for an invalid graph; false when a run is already going.
+  bool start(const std::string& text, const std::string& file, const std::vector<std::string>& sets, std::int64_t frames) {
+    {
+      std::lock_guard lock(mutex_);
+      if (state_ != "idle" || pending_) return false;
+    }
+    RunOptions options;
+    options.max_frames = frames;
+    auto pipeline = std::make_shared<Pipeline>(Pipeline::from_text(text, file, registry_, sets, options));
+    auto run = std::make_shared<Run>();
+    run->pipeline = pipeline;
+    const Graph& g = pipeline->graph();
+    for (std::size_t n = 0; n < g.nodes.size(); ++n)
+      for (std::size_t o = 0; o < g.nodes[n].type->spec.outputs.size(); ++o) {
+        std::string name = g.port_name({static_cast<int>(n), static_cast<int>(o)}, true);
+        auto& view = run->previews[name];
+        view.tap = pipeline->tap(name, {1, QueuePolicy::Latest});
+        view.type = flowing_type(g, {static_cast<int>(n), static_cast<int>(o)});
+      }
+    std::lock_guard lock(mutex_);
+    if (state_ != "idle" || pending_) return false;
+    run->id = ++runs_;
+    pending_ = run;
+    changed_.notify_all();
+    return true;
+  }
+
+  void stop() {
+    std::lock_guard lock(mutex_);
+    if (current_ && state_ == "running") {
+      state_ = "stopping";
+      publish_locked("state", state_json_locked());
+      current_->pipeline->stop();
+    }
+  }
+
+  // The main thread: runs what start() hands over until shutdown().
+  void serve_runs() {
+    while (true) {
+      std::shared_ptr<Run> run;
+      {
+        std::unique_lock lock(mutex_);
+        changed_.wait(lock, [&] { return pending_ || shutdown_; });
+        if (shutdown_) return;
+        run = std::move(pending_);
+        current_ = run;
+        state_ = "running";
+        started_ = Clock::now();
+        fps_window_.clear();
+        publish_locked("state", state_json_locked());
+      }
+      std::string error;
+      try {
+        run->pipeline->run();
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+      RunStats stats = run->pipeline->stats();
+      std::lock_guard lock(mutex_);
+      state_ = "idle";
+      publish_locked("stats", stats_json_locked(stats));
+      publish_locked("end", {{"run", run->id},
+                             {"status", error.empty() ? "ok" : "failed"},
+                             {"exit", error.empty() ? 0 : 1},
+                             {"error", error.empty() ? json() : json(error)},
+                             {"frames", stats.frames},
+                             {"wall_s", stats.wall_s}});
+      publish_locked("state", state_json_locked());
+    }
+  }
+
+  void shutdown() {
+    std::lock_guard lock(mutex_);
+    shutdown_ = true;
+    if (current_ && state_ != "idle") current_->pipeline->stop();
+    changed_.notify_all();
+  }
+
+  struct Event {
+    std::uint64_t id;
+    std::string name;
+    json data;
+  };
+
+  // Events after `cursor`; while running, a fresh `stats` event at most every kStatsPeriod.
+  // Waits up to `timeout` for something to say; empty on timeout or shutdown.
+  std::vector<Event> next_events(std::uint64_t& cursor, Clock::time_point& last_stats, Clock::duration timeout) {
+    std::unique_lock lock(mutex_);
+    auto until = Clock::now() + timeout;
+    while (true) {
+      std::vector<Event> out;
+      for (const Event& e : events_)
+        if (e.id > cursor) out.push_back(e);
+      if (!out.empty()) cursor = out.back().id;
+      if (state_ != "idle" && Clock::now() - last_stats >= kStatsPeriod) {
+        last_stats = Clock::now();
+        out.push_back({0, "stats", live_stats_locked()});
+      }
+      if (!out.empty() || shutdown_) return out;
+      auto wake = state_ != "idle" ? std::min(until, last_stats + kStatsPeriod) : until;
+      if (changed_.wait_until(lock, wake) == std::cv_status::timeout && Clock::now() >= until) return {};
+    }
+  }
+
+  json state_json() {
+    std::lock_guard lock(mutex_);
+    return state_json_locked();
+  }
+  std::uint64_t last_event() {
+    std::lock_guard lock(mutex_);
+    return events_.empty() ? 0 : events_.back().id;
+  }
+  bool shutting_down() {
+    std::lock_guard lock(mutex_);
+    return shutdown_;
+  }
+
+  enum class Preview { Ok, NoRun, NoPort, NoPacket };
+  // The newest packet of output `port` ("node.port") of the current or last run.
+  Preview preview(const std::string& port, PreviewBody& body, std::int64_t& seq) {
+    std::shared_ptr<Run> run;
+    {
+      std::lock_guard lock(mutex_);
+      run = current_;
+    }
+    if (!run) return Preview::NoRun;
+    auto it = run->previews.find(port);
+    if (it == run->previews.end()) return Preview::NoPort;
+    View& view = it->second;
+    std::lock_guard lock(view.mutex);
+    Packet p;
+    while (view.tap->next(p, std::chrono::nanoseconds(0)) == Tap::Status::Ok) view.newest = p;
+    if (view.newest.empty()) return Preview::NoPacket;
+    bool stale = view.encoded_seq != view.newest.seq() && Clock::now() - view.encoded_at >= kPreviewPeriod;
+    if (view.encoded_seq == kNothingEncoded || stale) {
+      view.body = preview_body(view.newest, registry_.port_types().find(view.type));
+      view.encoded_seq = view.newest.seq();
+      view.encoded_at = Clock::now();
+    }
+    body = view.body;
+    seq = view.encoded_seq;
+    return Preview::Ok;
+  }
+
+ private:
+  static constexpr std::int64_t kNothingEncoded = std::numeric_limits<std::int64_t>::min();
+  struct View {
+    std::shared_ptr<Tap> tap;
+    std::string type;
+    std::mutex mutex;
+    Packet newest;
+    PreviewBody body;
+    std::int64_t encoded_seq = kNothingEncoded;
+    Clock::time_point encoded_at{};
+  };
+  struct Run {
+    std::uint64_t id = 0;
+    std::shared_ptr<Pipeline> pipeline;
+    std::map<std::string, View> previews;  // "node.port" -> its tap; built before the run
+  };
+
+  // The type an output carries as the loader resolved it: an `any` output has its edges'.
+  static std::string flowing_type(const Graph& g, Endpoint out) {
+    for (const EdgeSpec& e : g.edges)
+      if (e.from.node == out.node && e.from.port == out.port) return e.type;
+    return g.output_type(out);
+  }
+
+  json state_json_locked() const { return {{"state", state_}, {"run", runs_}}; }
+
+  void publish_locked(const std::string& name, json data) {
+    events_.push_back({++event_ids_, name, std::move(data)});
+    while (events_.size() > 64) events_.pop_front();
+    changed_.notify_all();
+  }
+
+  json stats_json_locked(const RunStats& stats) {
+    double elapsed = std::chrono::duration<double>(Clock::now() - started_).count();
+    // fps over the last second: the oldest sample in the window against now.
+    auto now = Clock::now();
+    std::map<std::string, std::int64_t> fired;
+    for (const NodeStats& n : stats.nodes) fired[n.id] = n.fired;
+    fps_window_.push_back({now, fired});
+    while (fps_window_.size() > 2 && now - fps_window_[1].first >= kFpsWindow) fps_window_.pop_front();
+    const auto& [then, fired_then] = fps_window_.front();
+    double dt = std::chrono::duration<double>(now - then).count();
+    json nodes = json::object();
+    for (const NodeStats& n : stats.nodes) {
+      auto before = fired_then.find(n.id);
+      double fps = dt > 0.05 && before != fired_then.end() ? (n.fired - before->second) / dt : 0;
+      nodes[n.id] = {{"fired", n.fired},
+                     {"dropped", n.dropped},
+                     {"errors", n.errors},
+                     {"p50_ms", n.process.percentile_ms(0.5)},
+                     {"p99_ms", n.process.percentile_ms(0.99)},
+                     {"fps", fps}};
+    }
+    json edges = json::array();
+    for (const EdgeStats& e : stats.edges)
+      edges.push_back({{"from", e.from}, {"to", e.to}, {"fill", e.queued}, {"capacity", e.capacity},
+                       {"high_water", e.high_water}, {"dropped", e.dropped}});
+    return {{"run", runs_}, {"elapsed_s", elapsed}, {"frames", stats.frames}, {"nodes", nodes}, {"edges", edges}};
+  }
+
+  // Shared by every event stream: one snapshot per half period at most.
+  json live_stats_locked() {
+    if (Clock::now() - live_at_ >= kStatsPeriod / 2 || live_.is_null() || live_["run"] != runs_) {
+      live_ = stats_json_locked(current_->pipeline->stats());
+      live_at_ = Clock::now();
+    }
+    return live_;
+  }
+
+  const Registry& registry_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::string state_ = "idle";  // idle, running, stopping
+  std::uint64_t runs_ = 0, event_ids_ = 0;
+  std::shared_ptr<Run> pending_, current_;  // current_: the running or last run
+  std::deque<Event> events_;
+  json live_;
+  Clock::time_point started_{}, live_at_{};
+  std::deque<std::pair<Clock::time_point, std::map<std::string, std::int64_t>>> fps_window_;
+  bool shutdown_ = false;
+};
+
 class Server {
  public:
   Server(const Options& o, const Registry& registry)
-      : options_(o), registry_(registry), token_(random_token()) {}
+      : options_(o), registry_(registry), token_(random_token()), runner_(registry) {}
 
   int run(const std::atomic<int>& interrupts) {
     if (!open_graph()) return 2;
@@ -132,11 +386,16 @@ class Server {
       std::fprintf(stderr, "graphrun: serve: no front end in %s (scripts/setup.sh builds it); the API works\n",
                    options_.web_dir.c_str());
     std::thread listener([this] { http_.listen_after_bind(); });
-    for (int seen = interrupts.load(); interrupts.load() == seen;)
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    std::fputs("graphrun: serve: stopping\n", stderr);
+    std::thread watcher([&] {
+      for (int seen = interrupts.load(); interrupts.load() == seen;)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      std::fputs("graphrun: serve: stopping\n", stderr);
+      runner_.shutdown();
+    });
+    runner_.serve_runs();  // the main thread runs the graphs
     http_.stop();
     listener.join();
+    watcher.join();
     return 0;
   }
 
@@ -198,6 +457,13 @@ class Server {
     http_.Get("/api/graph", [this](const auto&, auto& res) { get_graph(res); });
     http_.Put("/api/graph", [this](const auto& req, auto& res) { put_graph(req, res); });
     http_.Post("/api/validate", [this](const auto& req, auto& res) { reply(res, 200, validate(req.body)); });
+    http_.Post("/api/run", [this](const auto& req, auto& res) { run(req, res); });
+    http_.Post("/api/stop", [this](const auto&, auto& res) {
+      runner_.stop();
+      reply(res, 200, runner_.state_json());
+    });
+    http_.Get("/api/events", [this](const auto&, auto& res) { events(res); });
+    http_.Get(R"(/api/preview/([^/]+)/([^/]+))", [this](const auto& req, auto& res) { preview(req, res); });
 
     http_.set_exception_handler([](const auto&, auto& res, std::exception_ptr ep) {
       std::string what = "internal error";
@@ -237,8 +503,7 @@ class Server {
 
   json session() const {
     std::lock_guard lock(mutex_);
-    // runs: whether this server runs graphs (the run API comes with runtime/pipeline.hpp).
-    return {{"file", file_.empty() ? json() : json(file_.filename().string())}, {"folder", folder_.string()}, {"runs", false}};
+    return {{"file", file_.empty() ? json() : json(file_.filename().string())}, {"folder", folder_.string()}};
   }
 
   json nodes() const {
@@ -314,9 +579,82 @@ class Server {
   }
 
 
+  // {graph: {...}, set: [...], frames: N}
+  void run(const httplib::Request& req, httplib::Response& res) {
+    json body = json::parse(req.body, nullptr, false);
+    if (body.is_discarded() || !body.is_object() || !body.contains("graph"))
+      return refuse(res, 400, "expected {\"graph\": {...}, \"set\": [\"id.param=value\"...], \"frames\": N}");
+    std::vector<std::string> sets;
+    if (body.contains("set")) {
+      if (!body["set"].is_array()) return refuse(res, 400, "'set' is a list of \"id.param=value\" strings");
+      for (const json& s : body["set"]) {
+        if (!s.is_string()) return refuse(res, 400, "'set' is a list of \"id.param=value\" strings");
+        sets.push_back(s.get<std::string>());
+      }
+    }
+    std::int64_t frames = -1;
+    if (body.contains("frames")) {
+      if (!body["frames"].is_number_integer() || body["frames"].get<std::int64_t>() < 0)
+        return refuse(res, 400, "'frames' is a count >= 0");
+      frames = body["frames"].get<std::int64_t>();
+    }
+    std::string name = graph_name();
+    try {
+      if (!runner_.start(format_graph(body["graph"]), name, sets, frames))
+        return refuse(res, 409, "a run is going: stop it first (one run at a time)");
+    } catch (const GraphError& e) {
+      return reply(res, 400, {{"error", "the graph has problems"}, {"errors", problems_json(e.problems())}});
+    } catch (const Error& e) {
+      return refuse(res, 400, e.what());
+    }
+    reply(res, 202, {{"state", "starting"}});
+  }
+
+  void events(httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    auto cursor = std::make_shared<std::uint64_t>(runner_.last_event());
+    auto greeted = std::make_shared<bool>(false);
+    auto last_stats = std::make_shared<Clock::time_point>();
+    res.set_chunked_content_provider("text/event-stream", [this, cursor, greeted, last_stats](std::size_t, httplib::DataSink& sink) {
+      auto send = [&](const std::string& name, const json& data) {
+        std::string frame = "event: " + name + "\ndata: " + data.dump() + "\n\n";
+        return sink.write(frame.data(), frame.size());
+      };
+      if (!*greeted) {
+        *greeted = true;
+        return send("state", runner_.state_json());
+      }
+      auto events = runner_.next_events(*cursor, *last_stats, kHeartbeat);
+      if (runner_.shutting_down()) {
+        sink.done();
+        return true;
+      }
+      if (events.empty()) return sink.write(": \n\n", 4);  // a comment: finds closed streams
+      for (const auto& e : events)
+        if (!send(e.name, e.data)) return false;
+      return true;
+    });
+  }
+
+  void preview(const httplib::Request& req, httplib::Response& res) {
+    std::string port = req.matches[1].str() + "." + req.matches[2].str();
+    PreviewBody body;
+    std::int64_t seq = 0;
+    switch (runner_.preview(port, body, seq)) {
+      case Runner::Preview::NoRun: return refuse(res, 404, "nothing has run yet");
+      case Runner::Preview::NoPort: return refuse(res, 404, "the run has no output '" + port + "'");
+      case Runner::Preview::NoPacket: res.status = 204; return;
+      case Runner::Preview::Ok: break;
+    }
+    res.set_header("Cache-Control", "no-store");
+    res.set_header("X-MXR-Seq", std::to_string(seq));
+    res.set_content(body.bytes, body.content_type.c_str());
+  }
+
   Options options_;
   const Registry& registry_;
   const std::string token_;
+  Runner runner_;
   httplib::Server http_;
   int port_ = 0;
   mutable std::mutex mutex_;

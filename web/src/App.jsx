@@ -216,9 +216,7 @@ function Editor() {
   }, [doc, catalog]);
 
   // Run state and stats, pushed by the server.
-  const canRun = boot.session && boot.session.runs;
   useEffect(() => {
-    if (!canRun) return undefined;
     const es = new EventSource('/api/events');
     es.addEventListener('state', (ev) => {
       const s = JSON.parse(ev.data);
@@ -232,7 +230,7 @@ function Editor() {
       if (end.error) setToast({ text: `run failed: ${end.error}`, kind: 'error', at: Date.now() });
     });
     return () => es.close();
-  }, [canRun]);
+  }, []);
 
   const types = useMemo(() => (doc && catalog ? G.resolveTypes(doc, catalog) : null), [doc, catalog]);
   const placed = useMemo(() => G.placeProblems(errors), [errors]);
@@ -587,7 +585,7 @@ function Editor() {
               Save
             </button>
           </div>
-          {canRun && <div className="mxr-run">
+          <div className="mxr-run">
             <input className="mxr-input tiny" placeholder="frames" value={frames} onChange={(e) => setFrames(e.target.value.replace(/[^0-9]/g, ''))} title="cap every source at N frames (empty: as the graph says)" />
             <input
               className="mxr-input overrides mono"
@@ -608,7 +606,7 @@ function Editor() {
             <span className={`mxr-state ${run.state}${lastEnd && lastEnd.error ? ' failed' : ''}`} data-run-state={run.state}>
               {running ? `${run.state} ${elapsed}` : lastEnd ? (lastEnd.error ? 'failed' : `done · ${lastEnd.frames} frames`) : 'idle'}
             </span>
-          </div>}
+          </div>
         </header>
         <div className="mxr-main">
           <Palette catalog={catalog} onAdd={addInView} />

@@ -1,10 +1,11 @@
 // The editor in a real browser (Debian's chromium through playwright-core) on
 // graphs/hand_ar.json, as a person uses it: see the graph, be refused a wrong connection,
-// see a param's error on its node and field, undo a deletion, save the same bytes.
-// Leaves a screenshot of the editor in MXR_ARTEFACTS (default out/editor).
+// see a param's error on its node and field, undo a deletion, save the same bytes, run
+// with live stats and a preview, stop. Leaves a screenshot of the running editor in
+// MXR_ARTEFACTS (default out/editor).
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { existsSync, mkdirSync, mkdtempSync, readFileSync } from 'node:fs';
+import { existsSync, mkdirSync, mkdtempSync, readFileSync, statSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
@@ -153,7 +154,44 @@ test('save after those edits and their undos: the file keeps every byte', { time
   assert.equal(readFileSync(server.file, 'utf8'), original);
 });
 
-test('no errors in the page console', async () => {
-  await page.screenshot({ path: join(ARTEFACTS, 'editor.png') });
+test('run: stats tick on the nodes and edges, a preview changes; stop ends the run', { timeout: 90000 }, async () => {
+  await page.locator('input.overrides').fill('cam.count=-1 cam.fps=15');
+  await page.locator('[data-action="run"]').click();
+  await page.locator('[data-run-state="running"]').waitFor();
+  const fired = async () => Number(await page.locator('[data-stats="colour"] .fired').innerText());
+  await page.locator('[data-stats="colour"] .fired').waitFor();
+  const first = await fired();
+  await page.waitForFunction((n) => Number(document.querySelector('[data-stats="colour"] .fired')?.textContent) > n + 5, first);
+  assert.match(await page.locator('[data-stats="colour"] .fps').innerText(), /^\d+\.\d fps$/);
+  assert.ok((await count('.mxr-edge-label .queue')) > 0, 'queue fill on the edges');
+
+  // The preview of cam.left: the ball moves, so two frames a moment apart differ.
+  await node('cam').locator('.mxr-port.out', { hasText: 'left' }).click();
+  const img = page.locator('[data-preview="cam.left"] img');
+  await page.waitForFunction(() => {
+    const i = document.querySelector('[data-preview="cam.left"] img');
+    return i && i.complete && i.naturalWidth > 0;
+  });
+  const a = await img.screenshot();
+  await page.waitForTimeout(700);
+  const b = await img.screenshot();
+  assert.notDeepEqual(a, b, 'the preview changed');
+  await page.locator('[data-preview="cam.left"] [data-preview-frames]').waitFor();
+  await node('sphere').locator('.mxr-node-head').click();
+  await page.screenshot({ path: join(ARTEFACTS, 'editor_running.png') });
+
+  await page.locator('[data-action="stop"]').click();
+  await page.locator('[data-run-state="idle"]').waitFor({ timeout: 30000 });
+  assert.match(await page.locator('.mxr-state').innerText(), /^done · \d+ frames$/);
+  // out/ of the folder graphrun serve runs in, or of the graph's folder.
+  const video = [join(server.scratch, 'out', 'hand_ar.avi'), join(server.scratch, 'graphs', 'out', 'hand_ar.avi')].find(existsSync);
+  assert.ok(video && statSync(video).size > 0, 'the run wrote out/hand_ar.avi');
+  // Run again right away: one run at a time, and a finished one frees the slot.
+  await page.locator('input.overrides').fill('cam.count=5');
+  await page.locator('[data-action="run"]').click();
+  await page.locator('.mxr-state', { hasText: 'done · 5 frames' }).waitFor({ timeout: 30000 });
+});
+
+test('no errors in the page console', () => {
   assert.deepEqual(consoleErrors, []);
 });
