@@ -1,5 +1,6 @@
 // graphrun serve's API without a browser: every endpoint, the token, the Origin and Host
-// checks, and no file written outside the open file's folder.
+// checks, no file written outside the open file's folder, and runs: run / stop, the event
+// stream, previews.
 #include <doctest/doctest.h>
 #include <httplib.h>
 
@@ -10,9 +11,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -138,6 +144,103 @@ std::string percent_encoded(const std::string& s) {
 json body(const httplib::Result& r) {
   REQUIRE(r);
   return json::parse(r->body);
+}
+
+// GET /api/events read on a thread of its own: the events as they come.
+class EventStream {
+ public:
+  struct Event {
+    std::string name;
+    json data;
+  };
+  using Until = std::function<bool(const std::vector<Event>&)>;
+
+  explicit EventStream(const Served& s) : client_(s.client()) {
+    reader_ = std::thread([this] {
+      std::string pending;
+      client_.Get("/api/events", [&](const char* data, std::size_t size) {
+        pending.append(data, size);
+        for (std::size_t end; (end = pending.find("\n\n")) != std::string::npos; pending.erase(0, end + 2)) {
+          std::string frame = pending.substr(0, end);
+          if (frame.rfind("event: ", 0) != 0) continue;  // a heartbeat comment
+          std::size_t nl = frame.find('\n');
+          bool data = nl != std::string::npos && frame.compare(nl + 1, 6, "data: ") == 0;
+          std::lock_guard lock(mutex_);
+          events_.push_back({frame.substr(7, nl - 7), data ? json::parse(frame.substr(nl + 7), nullptr, false) : json()});
+          arrived_.notify_all();
+        }
+        return !closing_.load();
+      });
+    });
+  }
+  ~EventStream() {
+    closing_ = true;  // the reader returns at the next event or heartbeat (1 s)
+    reader_.join();
+  }
+
+  // Waits (at most `seconds`) until `until` holds for the events so far; a copy of them.
+  std::vector<Event> wait(const Until& until, int seconds = 30) {
+    std::unique_lock lock(mutex_);
+    bool met = arrived_.wait_for(lock, std::chrono::seconds(seconds), [&] { return until(events_); });
+    REQUIRE_MESSAGE(met, "not in the event stream after " << seconds << " s: " << dump_locked());
+    return events_;
+  }
+
+ private:
+  std::string dump_locked() const {
+    std::string out;
+    for (const Event& e : events_) out += e.name + " " + e.data.dump() + "\n";
+    return out;
+  }
+
+  httplib::Client client_;
+  std::thread reader_;
+  std::atomic<bool> closing_{false};
+  std::mutex mutex_;
+  std::condition_variable arrived_;
+  std::vector<Event> events_;
+};
+
+std::vector<EventStream::Event> named(const std::vector<EventStream::Event>& events, const std::string& name) {
+  std::vector<EventStream::Event> out;
+  for (const auto& e : events)
+    if (e.name == name) out.push_back(e);
+  return out;
+}
+
+// The `end` event of run `run`, when there is one.
+const json* end_of(const std::vector<EventStream::Event>& events, int run) {
+  for (const auto& e : events)
+    if (e.name == "end" && e.data["run"] == run) return &e.data;
+  return nullptr;
+}
+
+// A small graph that runs until stopped on CPU alone: a source feeding a slow node (so its
+// queue fills), an image chain to blobs2d (a JSON preview), and a source.push nobody
+// feeds (an output without packets).
+json run_graph() {
+  return json::parse(R"({
+    "format": "mxr.graph", "version": 1, "name": "serve_run",
+    "nodes": [
+      {"id": "src", "type": "source.test_pattern", "params": {"pattern": "ball", "width": 160, "height": 120, "count": 100}},
+      {"id": "slow", "type": "util.fault", "params": {"sleep_us": 20000}},
+      {"id": "colour", "type": "extract.colour"},
+      {"id": "bbox", "type": "body.bounding_box"},
+      {"id": "quiet", "type": "source.push", "params": {"type": "blobs2d"}},
+      {"id": "end_slow", "type": "sink.null"},
+      {"id": "end_bbox", "type": "sink.null"},
+      {"id": "end_quiet", "type": "sink.null"}
+    ],
+    "edges": [
+      {"from": "src.image", "to": "slow.in"}, {"from": "slow.out", "to": "end_slow.in"},
+      {"from": "src.image", "to": "colour.image"}, {"from": "colour.mask", "to": "bbox.mask"},
+      {"from": "bbox.blobs", "to": "end_bbox.in"}, {"from": "quiet.out", "to": "end_quiet.in"}
+    ]
+  })");
+}
+
+httplib::Result post_run(httplib::Client& c, const Served& s, const json& request) {
+  return c.Post("/api/run", s.with_token(), request.dump(), "application/json");
 }
 
 }  // namespace
@@ -366,4 +469,149 @@ TEST_CASE("serve: GET / is the editor's page with the session's token in it" * d
     CHECK(page->body.find("not built") != std::string::npos);
     CHECK(s.log().find("no front end in") != std::string::npos);
   }
+}
+
+TEST_CASE("serve: POST /api/run refuses a bad request or a graph with problems (400) with the loader's errors" * doctest::timeout(120)) {
+  Served s("graphs/test_pattern.json");
+  auto c = s.client();
+  auto before = c.Get("/api/preview/src/image");
+  REQUIRE(before);
+  CHECK(before->status == 404);
+  CHECK(body(before)["error"] == "nothing has run yet");
+  for (std::string bad : {"[]", "{\"set\": []}", "{\"graph\": {}, \"set\": \"src.count=3\"}",
+                          "{\"graph\": {}, \"set\": [3]}", "{\"graph\": {}, \"frames\": -2}", "{\"graph\": "}) {
+    CAPTURE(bad);
+    auto r = c.Post("/api/run", s.with_token(), bad, "application/json");
+    REQUIRE(r);
+    CHECK(r->status == 400);
+    CHECK(body(r)["error"].is_string());
+  }
+  json graph = json::parse(read(s.file()));
+  auto unknown = post_run(c, s, {{"graph", graph}, {"set", {"src.nope=3"}}});
+  REQUIRE(unknown);
+  CHECK(unknown->status == 400);
+  REQUIRE(body(unknown)["errors"].size() == 1);
+  CHECK(body(unknown)["errors"][0]["node"] == "src");
+  CHECK(body(unknown)["errors"][0]["message"].get<std::string>().rfind("unknown param 'nope' for source.test_pattern", 0) == 0);
+  graph["nodes"][0]["params"]["width"] = 4;
+  auto range = post_run(c, s, {{"graph", graph}});
+  REQUIRE(range);
+  CHECK(range->status == 400);
+  CHECK(body(range)["errors"][0]["pointer"] == "/nodes/0/params/width");
+  CHECK(body(range)["errors"][0]["line"].is_number());
+  // Nothing ran.
+  CHECK(c.Get("/api/preview/src/image")->status == 404);
+  CHECK(!fs::exists(s.dir() / "graphs" / "out"));
+}
+
+TEST_CASE("serve: run with overrides, stats tick, queues fill, previews change, one run at a time, stop" * doctest::timeout(180)) {
+  Served s("graphs/test_pattern.json");
+  auto c = s.client();
+  EventStream events(s);
+  events.wait([](const auto& e) { return !e.empty(); });  // the stream's greeting: the state now
+  CHECK(events.wait([](const auto&) { return true; })[0].data == json::parse(R"({"state": "idle", "run": 0})"));
+
+  // count=-1: until stopped; width=96: the preview shows the override was applied.
+  auto started = post_run(c, s, {{"graph", run_graph()}, {"set", {"src.count=-1", "src.width=96"}}});
+  REQUIRE(started);
+  CHECK(started->status == 202);
+  auto again = post_run(c, s, {{"graph", run_graph()}});
+  REQUIRE(again);
+  CHECK(again->status == 409);
+
+  // Stats while running, at most every 250 ms, with fired rising and the slow node's
+  // input queue full (its source is not throttled).
+  auto fired = [](const EventStream::Event& e) { return e.data["nodes"]["slow"]["fired"].get<std::int64_t>(); };
+  auto seen = events.wait([&](const auto& e) {
+    auto stats = named(e, "stats");
+    return stats.size() >= 3 && fired(stats.back()) > fired(stats[stats.size() - 3]);
+  });
+  CHECK(named(seen, "state").back().data == json::parse(R"({"state": "running", "run": 1})"));
+  json stats = named(seen, "stats").back().data;
+  CHECK(stats["run"] == 1);
+  for (const char* node : {"src", "slow", "colour", "bbox", "quiet", "end_slow", "end_bbox", "end_quiet"}) {
+    CAPTURE(node);
+    for (const char* key : {"fired", "dropped", "errors", "p50_ms", "p99_ms", "fps"}) CHECK(stats["nodes"][node][key].is_number());
+  }
+  CHECK(stats["nodes"]["quiet"]["fired"] == 0);
+  CHECK(stats["nodes"]["slow"]["p50_ms"].get<double>() >= 19.0);  // it sleeps 20 ms a packet
+  REQUIRE(stats["edges"].size() == 6);
+  json slow_in;
+  for (const json& e : stats["edges"])
+    if (e["to"] == "slow.in") slow_in = e;
+  REQUIRE(slow_in.is_object());
+  CHECK(slow_in["from"] == "src.image");
+  CHECK(slow_in["capacity"].get<int>() > 0);
+  events.wait([](const auto& e) {
+    for (const auto& st : named(e, "stats"))
+      for (const json& edge : st.data["edges"])
+        if (edge["to"] == "slow.in" && edge["fill"] == edge["capacity"]) return true;
+    return false;
+  });
+  auto times = named(events.wait([](const auto&) { return true; }), "stats");
+  for (std::size_t i = 1; i < times.size(); ++i) CHECK(times[i].data["elapsed_s"].get<double>() - times[i - 1].data["elapsed_s"].get<double>() >= 0.2);
+  auto fps = [](const std::vector<EventStream::Event>& e) {
+    auto stats = named(e, "stats");
+    return stats.empty() ? 0.0 : stats.back().data["nodes"]["slow"]["fps"].get<double>();
+  };
+  CHECK(fps(events.wait([&](const auto& e) { return fps(e) > 0; })) < 60);  // 20 ms a packet: at most 50 a second
+
+  // Previews: a JPEG of the newest frame, whose seq moves on; blobs as JSON; nothing yet
+  // from a source nobody feeds; an output the run does not have.
+  auto jpeg = c.Get("/api/preview/src/image");
+  REQUIRE(jpeg);
+  REQUIRE(jpeg->status == 200);
+  CHECK(jpeg->get_header_value("Content-Type") == "image/jpeg");
+  cv::Mat frame = cv::imdecode(std::vector<uchar>(jpeg->body.begin(), jpeg->body.end()), cv::IMREAD_COLOR);
+  CHECK(frame.cols == 96);
+  CHECK(frame.rows == 120);
+  std::int64_t first = std::stoll(jpeg->get_header_value("X-MXR-Seq"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto later = c.Get("/api/preview/src/image");
+  REQUIRE(later);
+  CHECK(std::stoll(later->get_header_value("X-MXR-Seq")) > first);
+  auto mask = c.Get("/api/preview/colour/mask");
+  REQUIRE(mask);
+  CHECK(mask->get_header_value("Content-Type") == "image/jpeg");
+  auto blobs = c.Get("/api/preview/bbox/blobs");
+  REQUIRE(blobs);
+  CHECK(blobs->status == 200);
+  CHECK(blobs->get_header_value("Content-Type").rfind("application/json", 0) == 0);
+  CHECK(json::parse(blobs->body).is_array());
+  CHECK(c.Get("/api/preview/quiet/out")->status == 204);
+  auto unknown = c.Get("/api/preview/src/nope");
+  REQUIRE(unknown);
+  CHECK(unknown->status == 404);
+  CHECK(body(unknown)["error"] == "the run has no output 'src.nope'");
+
+  auto stop = c.Post("/api/stop", s.with_token(), "", "application/json");
+  REQUIRE(stop);
+  CHECK(stop->status == 200);
+  auto ended = events.wait([](const auto& e) { return end_of(e, 1) && named(e, "state").back().data["state"] == "idle"; });
+  const json& end = *end_of(ended, 1);
+  CHECK(end["status"] == "ok");
+  CHECK(end["exit"] == 0);
+  CHECK(end["error"].is_null());
+  CHECK(end["frames"].get<std::int64_t>() > 0);
+  // The last packet stays viewable after the run.
+  CHECK(c.Get("/api/preview/src/image")->status == 200);
+
+  // The next run: a document that was never saved, capped at 5 frames, ends by itself.
+  json small = json::parse(read(s.file()));
+  auto five = post_run(c, s, {{"graph", small}, {"frames", 5}});
+  REQUIRE(five);
+  CHECK(five->status == 202);
+  json end5 = *end_of(events.wait([](const auto& e) { return end_of(e, 2) != nullptr; }), 2);
+  CHECK(end5["status"] == "ok");
+  CHECK(end5["frames"] == 5);
+  CHECK(fs::file_size(s.dir() / "graphs" / "out" / "test_pattern.avi") > 0);
+
+  // A run whose node throws ends failed, saying which node and why.
+  json failing = run_graph();
+  failing["nodes"][1]["params"]["throw_at"] = 3;
+  REQUIRE(post_run(c, s, {{"graph", failing}})->status == 202);
+  json end3 = *end_of(events.wait([](const auto& e) { return end_of(e, 3) != nullptr; }), 3);
+  CHECK(end3["status"] == "failed");
+  CHECK(end3["exit"] == 1);
+  CHECK(end3["error"].get<std::string>().find("slow") != std::string::npos);
 }
