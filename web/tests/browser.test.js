@@ -177,7 +177,12 @@ test('run: stats tick on the nodes and edges, a preview changes; stop ends the r
   const b = await img.screenshot();
   assert.notDeepEqual(a, b, 'the preview changed');
   await page.locator('[data-preview="cam.left"] [data-preview-frames]').waitFor();
-  await node('sphere').locator('.mxr-node-head').click();
+  // The artefact: the running graph beside the colourised disparity of its block matcher.
+  await node('disparity').locator('.mxr-port.out', { hasText: 'disparity' }).click();
+  await page.waitForFunction(() => {
+    const i = document.querySelector('[data-preview="disparity.disparity"] img');
+    return i && i.complete && i.naturalWidth > 0;
+  });
   await page.screenshot({ path: join(ARTEFACTS, 'editor_running.png') });
 
   await page.locator('[data-action="stop"]').click();
