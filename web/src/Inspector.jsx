@@ -127,7 +127,8 @@ function ParamField({ param, given, problems, onChange }) {
       );
       break;
     case 'string':
-    case 'path':
+    case 'input path':
+    case 'output path':
       widget = (
         <Committed
           className={cls}
