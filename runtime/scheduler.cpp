@@ -759,6 +759,11 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
         evaluate(n);
         continue;
       }
+      // A stop may have emptied a fed source's inbox since it was made ready: it closes.
+      if (s.inbox && !s.closing && s.inbox->items.empty()) {
+        evaluate(n);
+        continue;
+      }
       s.running = true;
       ++running_count;
       s.end_requested = false;

@@ -353,4 +353,19 @@ TEST_CASE("source.push: a graph with a push source is valid and typed by its par
                        GraphError);
 }
 
+TEST_CASE("source.push: stop() ends a run whose full inbox waits behind a closed block tap" * doctest::timeout(30)) {
+  Pipeline p = pipeline(push_to_record(1, "block"));
+  auto tap = p.tap("in.out", {.capacity = 1, .policy = QueuePolicy::Block});  // never read
+  p.start();
+  CHECK(p.push<std::int64_t>("in", 0, 1s) == PushResult::Pushed);
+  PushResult last = PushResult::Pushed;
+  for (std::int64_t i = 1; i < 4 && last == PushResult::Pushed; ++i) last = p.push<std::int64_t>("in", i, 100ms);
+  CHECK(last == PushResult::Timeout);
+  tap->close();
+  p.stop();
+  CHECK(p.wait_for(10s));
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  CHECK(Recorder::get().at("rec").closed);
+}
+
 }  // TEST_SUITE
