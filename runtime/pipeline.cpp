@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <future>
 #include <mutex>
 #include <thread>
 
@@ -121,15 +122,32 @@ void Pipeline::run() {
   impl_->run_here();
 }
 
+// Opens on the thread it makes, unless open() was called: a main-thread partition's nodes
+// open and run on one thread (render.scene's OpenGL context is current where it was made).
 void Pipeline::start() {
-  impl_->begin_run();
-  impl_->thread = std::thread([impl = impl_.get()] {
+  if (impl_->ran) throw Error("a pipeline runs once; load the graph again to run it again");
+  std::promise<void> opened;
+  std::future<void> open_result = opened.get_future();
+  impl_->thread = std::thread([impl = impl_.get(), opened = std::move(opened)]() mutable {
+    try {
+      impl->begin_run();
+    } catch (const std::exception&) {
+      opened.set_exception(std::current_exception());
+      return;
+    }
+    opened.set_value();
     try {
       impl->run_here();
     } catch (const std::exception&) {
       // Recorded by run_here(); wait() rethrows it.
     }
   });
+  try {
+    open_result.get();
+  } catch (const std::exception&) {
+    impl_->join();
+    throw;
+  }
 }
 
 void Pipeline::stop() { impl_->scheduler.request_stop(); }

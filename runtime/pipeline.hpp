@@ -60,7 +60,8 @@ class Pipeline {
   void open();
   // Runs on the calling thread until the run ends; throws mxr::Error if it failed.
   void run();
-  // Opens (throwing as open() does) and runs on a thread of its own.
+  // Opens (throwing as open() does, once opening is over) and runs on a thread of its
+  // own: the same thread, so a main-thread partition works unless open() came first.
   void start();
   // Sources end their streams now, taps stop holding back, the graph drains.
   void stop();

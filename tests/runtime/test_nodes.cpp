@@ -69,7 +69,10 @@ class Record : public Node {
   static NodeSpec spec() {
     return NodeSpec("test.record", "records what it receives").input(kIn, "int", "values");
   }
-  void open(const Params&, OpenContext& ctx) override { id_ = ctx.node_id(); }
+  void open(const Params&, OpenContext& ctx) override {
+    id_ = ctx.node_id();
+    Recorder::get().with(id_, [](Recorded& r) { r.opened_on = std::this_thread::get_id(); });
+  }
   void process(Context& ctx) override {
     Int v = ctx.in(kIn);
     Int seq = ctx.seq();

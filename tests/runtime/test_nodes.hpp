@@ -19,6 +19,7 @@ struct Recorded {
   std::vector<std::int64_t> values;
   std::vector<const void*> data;  // cv::Mat data pointers (test.mat_recorder)
   std::vector<std::thread::id> threads;
+  std::thread::id opened_on;  // test.record
   bool closed = false;
   // test.slow: when each firing ran.
   std::vector<std::pair<std::chrono::steady_clock::time_point, std::chrono::steady_clock::time_point>> spans;

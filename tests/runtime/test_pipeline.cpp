@@ -82,6 +82,29 @@ TEST_CASE("pipeline: start then read a tap to its end then wait" * doctest::time
   CHECK(stats["nodes"]["rec"]["fired"] == 300);
 }
 
+TEST_CASE("pipeline: start() opens and runs a main_thread partition on the thread it makes" * doctest::timeout(30)) {
+  json doc = counter_to_record(20);
+  doc["partitions"]["main"] = {{"main_thread", true}};
+  doc["nodes"][1]["partition"] = "main";
+  Pipeline p = pipeline(doc);
+  p.start();
+  p.wait();
+  Recorded r = Recorder::get().at("rec");
+  REQUIRE(r.threads.size() == 20);
+  CHECK(r.opened_on != std::this_thread::get_id());
+  for (auto id : r.threads) CHECK(id == r.opened_on);  // as render.scene's GL context needs
+}
+
+TEST_CASE("pipeline: start() throws what opening throws and the pipeline has failed" * doctest::timeout(30)) {
+  json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.video"}, {"params", {{"path", "no-such-video.avi"}}}},
+                                    {{"id", "out"}, {"type", "sink.null"}}}),
+                       json::array({{{"from", "src.image"}, {"to", "out.in"}}}), 2);
+  Pipeline p = pipeline(doc);
+  CHECK_THROWS_WITH_AS(p.start(), doctest::Contains("node 'src' (source.video): video file"), Error);
+  CHECK(p.state() == Pipeline::State::Failed);
+  CHECK_THROWS_WITH_AS(p.wait(), doctest::Contains("does not exist"), Error);
+}
+
 TEST_CASE("pipeline: a latest tap nobody reads never slows the graph" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(1000));
   auto tap = p.tap("src.value", {.capacity = 1, .policy = QueuePolicy::Latest});
