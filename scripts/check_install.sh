@@ -49,6 +49,29 @@ cmake --build "$work/embed" -j"$jobs" >/dev/null
 grep -q "^30 frames read from src.image, " "$work/embed.txt" && [ -s "$work/embed.avi" ] ||
   fail "examples/embed did not write its video and read 30 frames: $(cat "$work/embed.txt")"
 
+# The Python module (where the build has it), from the prefix alone: it finds the installed
+# libraries through its rpath, and reads a tap as numpy.
+python_dir=$prefix/$(sed -n 's/^MXR_PYTHON_INSTALL_DIR:STRING=//p' "$build/CMakeCache.txt")
+if [ -d "$python_dir/mxr" ]; then
+  (cd "$work" && PYTHONPATH="$python_dir" /usr/bin/python3 - "$python_dir" >"$work/python.txt" 2>&1 <<'EOF'
+import sys
+import mxr
+assert mxr.__file__.startswith(sys.argv[1]), mxr.__file__
+g = mxr.Graph.from_json({"format": "mxr.graph", "version": 1, "partitions": {"pool": {"threads": 2}},
+                         "nodes": [{"id": "src", "type": "source.test_pattern", "partition": "pool",
+                                    "params": {"count": 5, "width": 32, "height": 24}},
+                                   {"id": "out", "type": "sink.null", "partition": "pool"}],
+                         "edges": [{"from": "src.image", "to": "out.in"}]})
+t = g.tap("src.image", capacity=8, policy="block")
+g.start()
+shapes = [p.value.shape for p in t]
+g.wait()
+print(len(shapes), "frames of", shapes[0])
+EOF
+  ) || fail "the installed Python module failed: $(cat "$work/python.txt")"
+  grep -q "^5 frames of (24, 32, 3)$" "$work/python.txt" || fail "the installed Python module read: $(cat "$work/python.txt")"
+fi
+
 # Every installed header, through pkg-config: they need only the package's dependencies.
 export PKG_CONFIG_PATH="$libdir/pkgconfig${PKG_CONFIG_PATH:+:$PKG_CONFIG_PATH}"
 {
@@ -64,4 +87,4 @@ EOF
 c++ -std=c++20 -Wno-deprecated-enum-enum-conversion "$work/headers.cpp" -o "$work/headers" $(pkg-config --cflags --libs mxr) || fail "the installed headers do not compile with pkg-config's flags"
 LD_LIBRARY_PATH="$libdir" "$work/headers" | grep -q " node types" || fail "a program built with pkg-config's flags does not run"
 
-echo "check_install: installed into a prefix; examples/plugin built and tested against it, its graph run; examples/embed built and run; every header compiles with pkg-config's flags"
+echo "check_install: installed into a prefix; examples/plugin built and tested against it, its graph run; examples/embed built and run; the Python module (if built) imported and run; every header compiles with pkg-config's flags"

@@ -15,7 +15,7 @@ packages=(
   xvfb xauth
   libcpp-httplib-dev chromium
   clang-14 libclang-rt-14-dev
-  python3
+  python3 python3-dev pybind11-dev python3-numpy python3-pytest
 )
 # The editor's front end (web/) builds with Node and npm. Debian's nodejs and npm only
 # where either is missing: a nodesource nodejs bundles npm, and Debian's npm conflicts

@@ -1,0 +1,120 @@
+"""Nodes written in Python: registered with mxr.register, used as "py.<name>"."""
+import numpy as np
+import pytest
+
+import mxr
+from graphs import graph
+
+
+@mxr.register
+class Invert:
+    """255 - mask, or `level` - mask"""
+    type = "py.test_invert"
+    inputs = {"mask": "mask"}
+    outputs = {"mask": "mask"}
+    params = {"level": ("int", 255, "what a pixel is subtracted from")}
+
+    def open(self, params):
+        self.level = params["level"]
+
+    def process(self, ctx):
+        ctx.emit("mask", (self.level - ctx.inputs["mask"].astype(np.int32)).clip(0, 255).astype(np.uint8))
+
+
+@mxr.register
+class FailsAtTwo:
+    type = "py.test_fails_at_two"
+    inputs = {"value": "mask"}
+    outputs = {"value": "mask"}
+
+    def process(self, ctx):
+        if ctx.seq == 2:
+            raise ValueError("no frame two, please")
+        ctx.emit("value", ctx.inputs["value"])
+
+
+def colour_invert_clean(py_type="py.test_invert", on_error=None, level=None):
+    """test pattern -> extract.colour (C++) -> py node -> morph.open (C++)"""
+    py_node = {"id": "inv", "type": py_type}
+    if on_error:
+        py_node["on_error"] = on_error
+    if level is not None:
+        py_node["params"] = {"level": level}
+    return graph(
+        [{"id": "src", "type": "source.test_pattern", "params": {"pattern": "ball", "width": 64, "height": 48, "count": 5}},
+         {"id": "colour", "type": "extract.colour", "params": {"h_min": 0, "h_max": 179, "v_min": 100}},
+         py_node,
+         {"id": "clean", "type": "morph.open", "params": {"size": 3}}],
+        [("src.image", "colour.image"), ("colour.mask", "inv.mask" if py_type == "py.test_invert" else "inv.value"),
+         ("inv.mask" if py_type == "py.test_invert" else "inv.value", "clean.mask")])
+
+
+def run_taps(g, *outputs):
+    taps = [g.tap(o, capacity=16, policy="block") for o in outputs]
+    g.start()
+    got = {}
+    for o, t in zip(outputs, taps):  # capacity holds the whole stream: read one after the other
+        got[o] = list(t)
+    return got
+
+
+def test_python_node_between_two_cpp_nodes():
+    g = mxr.Graph.from_json(colour_invert_clean())
+    assert {n["id"]: n["partition"] for n in g.nodes}["inv"] == "python"  # its own partition
+    got = run_taps(g, "colour.mask", "inv.mask", "clean.mask")
+    assert g.wait(timeout=60) and g.state == "succeeded"
+    assert [p.seq for p in got["inv.mask"]] == [p.seq for p in got["clean.mask"]] == list(range(5))
+    for before, after in zip(got["colour.mask"], got["inv.mask"]):
+        assert after.type == "mask" and after.value.dtype == np.uint8
+        np.testing.assert_array_equal(after.value, 255 - before.value)
+        assert after.capture == before.capture
+    assert any(p.value.any() for p in got["clean.mask"])  # the C++ node after it saw the frames
+
+
+def test_python_node_params_and_overrides():
+    g = mxr.Graph.from_json(colour_invert_clean(level=100))
+    got = run_taps(g, "colour.mask", "inv.mask")
+    g.wait(timeout=60)
+    for before, after in zip(got["colour.mask"], got["inv.mask"]):
+        np.testing.assert_array_equal(after.value, np.where(before.value > 0, 0, 100))
+    with pytest.raises(mxr.GraphError, match="level"):
+        mxr.Graph.from_json(colour_invert_clean(level="high"))
+    spec = mxr.describe("py.test_invert")
+    assert spec["doc"] == Invert.__doc__
+    assert [p["name"] for p in spec["params"]] == ["level"]
+
+
+def test_exception_stops_the_run_with_node_and_seq():
+    g = mxr.Graph.from_json(colour_invert_clean("py.test_fails_at_two"))
+    g.start()
+    with pytest.raises(mxr.Error) as info:
+        g.wait(timeout=60)
+    message = str(info.value)
+    assert "inv" in message and "seq 2" in message and "ValueError: no frame two, please" in message
+    assert g.state == "failed"
+
+
+def test_exception_skips_with_on_error():
+    g = mxr.Graph.from_json(colour_invert_clean("py.test_fails_at_two", on_error="skip"))
+    got = run_taps(g, "inv.value")
+    assert g.wait(timeout=60) and g.state == "succeeded"
+    assert [p.seq for p in got["inv.value"]] == [0, 1, 3, 4]
+
+
+def test_register_refuses_what_it_cannot_run():
+    class BadName:
+        type = "invert"
+    with pytest.raises(ValueError, match="py.<name>"):
+        mxr.register(BadName)
+
+    class UnknownPort:
+        type = "py.test_unknown_port"
+        inputs = {"x": "no.such.type"}
+    with pytest.raises(ValueError, match="no.such.type"):
+        mxr.register(UnknownPort)
+
+    class EmitsMarkers:
+        type = "py.test_emits_markers"
+        outputs = {"m": "markers"}
+    with pytest.raises(ValueError, match="emit images"):
+        mxr.register(EmitsMarkers)
