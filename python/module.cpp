@@ -181,18 +181,29 @@ int depth_of(const py::dtype& d) {
   }
 }
 
-// The packet's image as a read-only array over its pixels: rows x cols, x channels when
-// more than one. The capsule owns a Packet handle, so the pixels outlive the graph's use.
+constexpr const char* kPacketCapsule = "mxr.Packet";
+
+struct ArrayLayout {
+  std::vector<py::ssize_t> shape, strides;
+};
+// An image as numpy sees it: rows x cols, x channels when more than one.
+ArrayLayout layout_of(const cv::Mat& m) {
+  ArrayLayout l{{m.rows, m.cols}, {static_cast<py::ssize_t>(m.step[0]), static_cast<py::ssize_t>(m.elemSize())}};
+  if (m.channels() > 1) {
+    l.shape.push_back(m.channels());
+    l.strides.push_back(static_cast<py::ssize_t>(m.elemSize1()));
+  }
+  return l;
+}
+
+// The packet's image as a read-only array over its pixels. The capsule owns a Packet
+// handle, so the pixels outlive the graph's use.
 py::array image_array(const Packet& packet) {
   const cv::Mat& m = packet.get<cv::Mat>();
-  std::vector<py::ssize_t> shape{m.rows, m.cols}, strides{static_cast<py::ssize_t>(m.step[0]),
-                                                          static_cast<py::ssize_t>(m.elemSize())};
-  if (m.channels() > 1) {
-    shape.push_back(m.channels());
-    strides.push_back(static_cast<py::ssize_t>(m.elemSize1()));
-  }
-  py::capsule owner(new Packet(packet), [](void* p) { delete static_cast<Packet*>(p); });
-  py::array a(dtype_of(m.depth()), shape, strides, m.data, owner);
+  ArrayLayout l = layout_of(m);
+  py::capsule owner(new Packet(packet), kPacketCapsule,
+                    [](PyObject* o) { delete static_cast<Packet*>(PyCapsule_GetPointer(o, kPacketCapsule)); });
+  py::array a(dtype_of(m.depth()), l.shape, l.strides, m.data, owner);
   py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
   return a;
 }
@@ -249,11 +260,28 @@ struct PyTap {
   }
 };
 
+// The packet whose whole image `a` is, unchanged (an input or a tapped packet given back);
+// nullptr for any other array, a slice or a copy of one among them.
+const Packet* packet_of(const py::array& a) {
+  py::handle base = py::detail::array_proxy(a.ptr())->base;
+  if (!base || !PyCapsule_IsValid(base.ptr(), kPacketCapsule)) return nullptr;
+  const auto* p = static_cast<const Packet*>(PyCapsule_GetPointer(base.ptr(), kPacketCapsule));
+  const cv::Mat& m = p->get<cv::Mat>();
+  ArrayLayout l = layout_of(m);
+  if (a.data() != m.data || a.ndim() != static_cast<py::ssize_t>(l.shape.size()) || depth_of(a.dtype()) != m.depth())
+    return nullptr;
+  for (std::size_t i = 0; i < l.shape.size(); ++i)
+    if (a.shape(i) != l.shape[i] || a.strides(i) != l.strides[i]) return nullptr;
+  return p;
+}
+
 // The Python type of a pushed value is the node's port type (its `type` param).
 Packet packet_from_python(const py::handle& value, const PortType& port, std::int64_t seq) {
   if (port.cpp_type == std::type_index(typeid(cv::Mat))) {
     py::array a = py::array::ensure(value);
     if (!a) throw py::type_error("push: a '" + port.name + "' is pushed as a numpy array");
+    // Packets are immutable, so a packet's own image given back shares its pixels.
+    if (const Packet* same = packet_of(a)) return Packet::make<cv::Mat>(same->get<cv::Mat>(), seq, 0);
     int depth = depth_of(a.dtype());
     if (depth < 0 || a.ndim() < 2 || a.ndim() > 3 || (a.ndim() == 3 && (a.shape(2) < 1 || a.shape(2) > 4)))
       throw py::type_error("push: a '" + port.name + "' image as a rows x cols [x channels] array of a numeric "
@@ -262,7 +290,7 @@ Packet packet_from_python(const py::handle& value, const PortType& port, std::in
     int channels = a.ndim() == 3 ? static_cast<int>(a.shape(2)) : 1;
     cv::Mat m(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_MAKETYPE(depth, channels));
     // One copy into memory the packet owns: the array may change after the push returns.
-    py::array contiguous = py::module_::import("numpy").attr("ascontiguousarray")(a);
+    py::array contiguous = py::array::ensure(a, py::array::c_style);
     std::memcpy(m.data, contiguous.data(), m.total() * m.elemSize());
     return Packet::make<cv::Mat>(std::move(m), seq, 0);
   }
@@ -281,7 +309,8 @@ Packet packet_from_python(const py::handle& value, const PortType& port, std::in
 struct PyFiring {
   Context* ctx = nullptr;  // valid during one process() call
   const NodeSpec* spec = nullptr;
-  std::vector<const PortType*> out_types;
+  const std::vector<const PortType*>* in_types = nullptr;
+  const std::vector<const PortType*>* out_types = nullptr;
 
   Context& live() const {
     if (!ctx) throw Error("a node's ctx is only valid inside its process()");
@@ -292,7 +321,7 @@ struct PyFiring {
     for (std::size_t i = 0; i < spec->inputs.size(); ++i) {
       const PortSpec& in = spec->inputs[i];
       const Packet* p = live().packet(static_cast<int>(i));
-      d[py::str(in.name)] = p ? PyPacket::of(*p, registry().port_types().find(in.type)).value : py::none();
+      d[py::str(in.name)] = p ? PyPacket::of(*p, (*in_types)[i]).value : py::none();
     }
     return d;
   }
@@ -301,9 +330,25 @@ struct PyFiring {
     if (!out) throw Error("emit: no output '" + name + "'");
     int index = static_cast<int>(out - spec->outputs.data());
     Context& c = live();
-    c.emit_packet(index, packet_from_python(value, *out_types[index], c.seq()).restamped(c.seq(), c.capture()));
+    c.emit_packet(index, packet_from_python(value, *(*out_types)[index], c.seq()).restamped(c.seq(), c.capture()));
   }
 };
+
+// Taking the GIL on a thread Python has not seen makes a Python thread state, and
+// pybind11 deletes it again when the GIL is let go: for a pool thread, once per firing. A
+// thread that runs Python nodes keeps one for its life instead (to the end of the run).
+void keep_thread_state() {
+  struct Kept {
+    PyGILState_STATE state = PyGILState_Ensure();
+    PyThreadState* saved = PyEval_SaveThread();
+    ~Kept() {
+      if (_Py_IsFinalizing()) return;  // the interpreter is gone with its thread states
+      PyEval_RestoreThread(saved);
+      PyGILState_Release(state);
+    }
+  };
+  thread_local Kept kept;
+}
 
 // A node whose open / process / close are a Python object's methods. Every call takes the
 // GIL; the loader puts py.* nodes in a partition of their own with one thread, so no C++
@@ -313,8 +358,7 @@ class PythonNode : public Node {
   PythonNode(py::object cls, const NodeSpec* spec) : cls_(std::move(cls)), spec_(spec) {}
   ~PythonNode() override {
     py::gil_scoped_acquire locked;
-    instance_ = py::object();
-    cls_ = py::object();
+    instance_ = process_ = close_ = cls_ = py::object();
   }
 
   void open(const Params& params, OpenContext&) override {
@@ -322,18 +366,22 @@ class PythonNode : public Node {
     call([&] {
       instance_ = cls_();
       if (py::hasattr(instance_, "open")) instance_.attr("open")(to_python(params.all()));
+      if (py::hasattr(instance_, "process")) process_ = instance_.attr("process");
+      if (py::hasattr(instance_, "close")) close_ = instance_.attr("close");
     });
+    for (const auto& in : spec_->inputs) in_types_.push_back(registry().port_types().find(in.type));
     for (const auto& out : spec_->outputs) out_types_.push_back(registry().port_types().find(out.type));
   }
-  void process(Context& ctx) override { fire(ctx, "process"); }
-  void close(Context& ctx) override { fire(ctx, "close"); }
+  void process(Context& ctx) override { fire(ctx, process_); }
+  void close(Context& ctx) override { fire(ctx, close_); }
 
  private:
-  void fire(Context& ctx, const char* method) {
+  void fire(Context& ctx, const py::object& method) {
+    keep_thread_state();
     py::gil_scoped_acquire locked;
-    if (!py::hasattr(instance_, method)) return;
-    auto pyctx = std::make_shared<PyFiring>(PyFiring{&ctx, spec_, out_types_});
-    call([&] { instance_.attr(method)(pyctx); });
+    if (!method) return;
+    auto pyctx = std::make_shared<PyFiring>(PyFiring{&ctx, spec_, &in_types_, &out_types_});
+    call([&] { method(pyctx); });
     pyctx->ctx = nullptr;  // a ctx kept by the node is dead after the call
   }
   // A Python exception becomes an mxr::Error (the runtime adds node id, type and seq):
@@ -347,9 +395,9 @@ class PythonNode : public Node {
     }
   }
 
-  py::object cls_, instance_;
+  py::object cls_, instance_, process_, close_;  // the bound methods, looked up once
   const NodeSpec* spec_;
-  std::vector<const PortType*> out_types_;
+  std::vector<const PortType*> in_types_, out_types_;
 };
 
 std::optional<ParamKind> param_kind(const std::string& name) {

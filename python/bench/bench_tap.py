@@ -5,9 +5,11 @@ once, so the source costs ~nothing) into sink.null, 20000 packets a run.
 
   base:         source -> sink.null
   passthrough:  source -> util.passthrough -> sink.null      (one more C++ node)
+  passthrough1: the same, util.passthrough in a 1-thread partition of its own, as a Python
+                node runs: what crossing partitions costs by itself
   tap:          base + a `block` tap on source.image, every packet read in Python as numpy
-  pynode:       source -> py.passthrough -> sink.null        (a Python node; its emit copies
-                                                             the 9 KB frame into a new packet)
+  pynode:       source -> py.passthrough -> sink.null        (a Python node emitting its input
+                                                             array: the same packet, no copy)
 
 Each run is timed from start() to the end of wait(); the script prints the median of
 `--repeat` runs of each and the per-packet difference to base.
@@ -33,21 +35,21 @@ class Passthrough:
         ctx.emit("out", ctx.inputs["in"])
 
 
-def doc(middle, packets):
+def doc(middle, packets, own_partition=False):
     nodes = [{"id": "src", "type": "source.test_pattern", "partition": "vision",
               "params": {"pattern": "bars", "width": 64, "height": 48, "count": packets}},
              {"id": "out", "type": "sink.null", "partition": "vision"}]
     edges = [{"from": "src.image", "to": "out.in"}]
     if middle:
-        nodes.append({"id": "pass", "type": middle, "partition": "vision"})
+        nodes.append({"id": "pass", "type": middle, "partition": "own" if own_partition else "vision"})
         edges = [{"from": "src.image", "to": "pass.in"}, {"from": "pass.out", "to": "out.in"}]
-    return {"format": "mxr.graph", "version": 1, "partitions": {"vision": {"threads": 2}},
+    return {"format": "mxr.graph", "version": 1, "partitions": {"vision": {"threads": 2}, "own": {"threads": 1}},
             "nodes": nodes, "edges": edges}
 
 
 def timed(kind, packets):
-    middle = {"passthrough": "util.passthrough", "pynode": "py.passthrough"}.get(kind)
-    g = mxr.Graph.from_json(doc(middle, packets))
+    middle = {"passthrough": "util.passthrough", "passthrough1": "util.passthrough", "pynode": "py.passthrough"}.get(kind)
+    g = mxr.Graph.from_json(doc(middle, packets, own_partition=kind == "passthrough1"))
     tap = g.tap("src.image", capacity=64, policy="block") if kind == "tap" else None
     read = [0]
 
@@ -73,7 +75,7 @@ def main():
     ap.add_argument("--packets", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
-    kinds = ["base", "passthrough", "tap", "pynode"]
+    kinds = ["base", "passthrough", "passthrough1", "tap", "pynode"]
     runs = {k: [] for k in kinds}
     for _ in range(a.repeat):  # interleaved, so load on the machine hits every kind alike
         for k in kinds:
