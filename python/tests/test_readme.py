@@ -5,6 +5,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
@@ -37,3 +39,12 @@ def test_hand_ar_example_prints_each_hand_sphere(tmp_path):
     centre, radius = re.fullmatch(r"\[(.*)\] (\S+)", spheres[0][1]).groups()
     assert len(centre.split(",")) == 3 and 0 < float(radius) < 0.2
     assert (tmp_path / "out" / "hand_ar.avi").stat().st_size > 0
+
+
+def test_plotting_example_saves_disparity_against_truth(tmp_path):
+    pytest.importorskip("matplotlib", reason="python3-matplotlib is not installed (scripts/setup.sh leaves it out)")
+    done = run_block(readme_blocks()[1], tmp_path)
+    assert done.returncode == 0, done.stderr
+    matched, error = re.fullmatch(r"(\d+)% matched, median error (\S+) px\n", done.stdout).groups()
+    assert int(matched) > 50 and float(error) < 1
+    assert (tmp_path / "disparity_vs_truth.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
