@@ -31,11 +31,11 @@ def test_hand_ar_example_prints_each_hand_sphere(tmp_path):
     done = run_block(readme_blocks()[0], tmp_path)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert lines[-1] == "60 frames"
+    assert lines[-1] == "40 frames"
     spheres = [line.split(" ", 1) for line in lines[:-1]]
     assert len(spheres) >= 10  # the hand is in most frames after the foreground's 15 learning frames
     seqs = [int(seq) for seq, _ in spheres]
-    assert seqs == sorted(seqs) and 15 <= seqs[0] and seqs[-1] < 60
+    assert seqs == sorted(seqs) and 15 <= seqs[0] and seqs[-1] < 40
     centre, radius = re.fullmatch(r"\[(.*)\] (\S+)", spheres[0][1]).groups()
     assert len(centre.split(",")) == 3 and 0 < float(radius) < 0.2
     assert (tmp_path / "out" / "hand_ar.avi").stat().st_size > 0
