@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses of fuzz/ (clang 14, ASan + UBSan, in their own build
-# folder) and runs each for SECONDS, one after another; fails on any crash, leak, UB report,
-# timeout, out-of-memory or broken property.
+# folder) and runs each for SECONDS (or N executions), one after another; fails on any
+# crash, leak, UB report, timeout, out-of-memory or broken property.
 #   scripts/fuzz.sh SECONDS [HARNESS...]     (harnesses: graph set params rig pfm png obj)
+#   scripts/fuzz.sh --runs N [HARNESS...]
 # Seeds are read in place: graphs/, schemas/, ../shared/data where present, and small
 # files fuzz_inputs writes with mxr's own writers; what a run adds to a corpus stays in
 # build-fuzz/corpus/NAME, outside the repo. An input that fails is left in
@@ -10,8 +11,14 @@
 # the normal suite replays (ctest -L fuzz).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=${1:?usage: scripts/fuzz.sh SECONDS [HARNESS...]}
-shift
+usage="usage: scripts/fuzz.sh SECONDS|--runs N [HARNESS...]"
+if [ "${1:-}" = --runs ]; then
+  budget=(-runs="${2:?$usage}") what="${2} runs"
+  shift 2
+else
+  budget=(-max_total_time="${1:?$usage}") what="$1 s"
+  shift
+fi
 all=(graph set params rig pfm png obj)
 harnesses=("${@:-${all[@]}}")
 build=${MXR_FUZZ_BUILD:-build-fuzz}
@@ -55,14 +62,14 @@ status=0
 for h in "${harnesses[@]}"; do
   corpus=$build/corpus/$h artifacts=$build/artifacts/$h/ log=$build/logs/$h.log
   mkdir -p "$corpus" "$artifacts" "$build/logs"
-  args=(-max_total_time="$seconds" -timeout=20 -rss_limit_mb=2560 -max_len=65536 -print_final_stats=1
+  args=("${budget[@]}" -timeout=20 -rss_limit_mb=2560 -max_len=65536 -print_final_stats=1
         -artifact_prefix="$artifacts")
   case $h in graph | set | params) args+=(-dict="$inputs/graph.dict") ;; esac
   seed_dir=$(seeds "$h")
   if ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     "$build/bin/fuzz_$h" "${args[@]}" "$corpus" fuzz/regressions/"$h" "$seed_dir" >"$log" 2>&1; then
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log")
-    echo "fuzz: $h: ${runs:-?} runs in $seconds s, no crash, leak or UB report"
+    echo "fuzz: $h ($what): ${runs:-?} executions, no crash, leak or UB report"
   else
     echo "fuzz: $h FAILED; the input is in $artifacts, the log in $log:" >&2
     grep -E "ERROR|runtime error|property failed|SUMMARY|Test unit written" "$log" | head -20 >&2 || tail -20 "$log" >&2
