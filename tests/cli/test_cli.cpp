@@ -14,46 +14,17 @@
 #include <thread>
 
 #include "runtime/port_types.hpp"
+#include "tests/cli/graphrun_process.hpp"
 
 extern char** environ;
 namespace fs = std::filesystem;
 using mxr::json;
+using mxr::testing::graphrun;
+using mxr::testing::Result;
+using mxr::testing::scratch;
+using mxr::testing::slurp;
 
 namespace {
-
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-// Per process: ctest runs the cases of this file in parallel processes.
-fs::path scratch() {
-  fs::path p = fs::temp_directory_path() / ("mxr_test_cli_" + std::to_string(getpid()));
-  fs::create_directories(p);
-  return p;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// Runs graphrun with `args`, stdout and stderr to files; a leading "--env", "K=V" pair
-// sets one environment variable for it.
-Result graphrun(std::vector<std::string> args) {
-  fs::path out = scratch() / "stdout", err = scratch() / "stderr";
-  std::string cmd = GRAPHRUN;
-  if (args.size() >= 2 && args[0] == "--env") {
-    cmd = "env '" + args[1] + "' " + cmd;
-    args.erase(args.begin(), args.begin() + 2);
-  }
-  for (const auto& a : args) cmd += " '" + a + "'";
-  cmd += " >" + out.string() + " 2>" + err.string();
-  int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-}
 
 fs::path write(const std::string& name, const std::string& text) {
   fs::path p = scratch() / name;
@@ -139,8 +110,9 @@ TEST_CASE("run: --log-level, MXR_LOG_LEVEL, --quiet and --log-file" * doctest::t
   CHECK(r.err.empty());
   r = graphrun({"run", "graphs/test_pattern.json", "--log-level", "loud"});
   CHECK(r.code == 2);
-  Result env = graphrun({"--env", "MXR_LOG_LEVEL=debug", "run", "graphs/test_pattern.json", "--set",
-                         "video.path=" + (scratch() / "v.avi").string(), "--set", "src.count=2"});
+  Result env = graphrun({"run", "graphs/test_pattern.json", "--set",
+                         "video.path=" + (scratch() / "v.avi").string(), "--set", "src.count=2"},
+                        {"MXR_LOG_LEVEL=debug"});
   CHECK(env.err.find("debug [mxr] opened 2 nodes") != std::string::npos);
 }
 

@@ -12,43 +12,18 @@
 #include <sstream>
 
 #include "runtime/plugin.hpp"
+#include "tests/cli/graphrun_process.hpp"
 
 namespace fs = std::filesystem;
 using mxr::json;
+using mxr::testing::graphrun;
+using mxr::testing::Result;
+using mxr::testing::scratch;
+using mxr::testing::slurp;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-// Per process: ctest runs the cases of this file in parallel processes.
-fs::path scratch() {
-  fs::path p = fs::temp_directory_path() / ("mxr_test_plugins_" + std::to_string(getpid()));
-  fs::create_directories(p);
-  return p;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 std::string plugin(const std::string& name) { return std::string(PLUGIN_DIR) + "/libmxr_test_" + name + ".so"; }
-
-// graphrun with `args`; MXR_PLUGIN_PATH set to `plugin_path`, or unset.
-Result graphrun(const std::vector<std::string>& args, std::optional<std::string> plugin_path = std::nullopt) {
-  fs::path out = scratch() / "stdout", err = scratch() / "stderr";
-  std::string cmd = plugin_path ? "env MXR_PLUGIN_PATH='" + *plugin_path + "' " : "env -u MXR_PLUGIN_PATH ";
-  cmd += GRAPHRUN;
-  for (const auto& a : args) cmd += " '" + a + "'";
-  cmd += " >" + out.string() + " 2>" + err.string();
-  int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-}
 
 // source.counter 0..4 -> plugin_test.square -> sink.jsonl at `out`.
 fs::path squares_graph(const fs::path& out) {
@@ -108,19 +83,19 @@ TEST_CASE("plugin: MXR_PLUGIN_PATH names files and folders, colon-separated; a f
   std::ofstream(folder / "README") << "not a plugin: only *.so files in a folder are loaded\n";
 
   fs::path out = scratch() / "folder.jsonl";
-  Result from_folder = graphrun({"run", squares_graph(out).string(), "--quiet"}, "::" + folder.string() + ":");
+  Result from_folder = graphrun({"run", squares_graph(out).string(), "--quiet"}, {"MXR_PLUGIN_PATH=::" + folder.string() + ":"});
   INFO(from_folder.err);
   REQUIRE(from_folder.code == 0);
   CHECK(squares_written(out) == kSquares);
 
   out = scratch() / "file.jsonl";
   Result twice = graphrun({"run", squares_graph(out).string(), "--plugin", plugin("square"), "--quiet"},
-                          plugin("square") + ":" + plugin("square"));
+                          {"MXR_PLUGIN_PATH=" + plugin("square") + ":" + plugin("square")});
   INFO(twice.err);
   REQUIRE(twice.code == 0);
   CHECK(squares_written(out) == kSquares);
 
-  Result missing = graphrun({"nodes"}, folder.string() + ":" + (scratch() / "no_such_dir").string());
+  Result missing = graphrun({"nodes"}, {"MXR_PLUGIN_PATH=" + folder.string() + ":" + (scratch() / "no_such_dir").string()});
   CHECK(missing.code == 2);
   CHECK(missing.err == "MXR_PLUGIN_PATH entry '" + (scratch() / "no_such_dir").string() + "': no such file or folder\n");
 }
@@ -133,7 +108,7 @@ TEST_CASE("plugin: graphrun nodes and describe say where each type comes from" *
   CHECK(text.out.find("\nplugin " + plugin("square") + ":\n  plugin_test.square       Squares an integer\n") !=
         std::string::npos);
 
-  Result j = graphrun({"nodes", "--json"}, plugin("square"));
+  Result j = graphrun({"nodes", "--json"}, {"MXR_PLUGIN_PATH=" + plugin("square")});
   REQUIRE(j.code == 0);
   int from_plugin = 0, built_in = 0;
   for (const auto& t : json::parse(j.out)) {
@@ -207,7 +182,7 @@ TEST_CASE("plugin: no registration function, or one that throws, is an error nam
 
 TEST_CASE("plugin: every plugin that fails is reported, one line each" * doctest::timeout(60)) {
   Result r = graphrun({"nodes", "--plugin", plugin("old_abi"), "--plugin", plugin("square"), "--plugin", plugin("no_entry")},
-                      plugin("bad_spec"));
+                      {"MXR_PLUGIN_PATH=" + plugin("bad_spec")});
   CHECK(r.code == 2);
   std::istringstream lines(r.err);
   std::vector<std::string> first_words;
