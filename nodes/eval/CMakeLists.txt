@@ -3,4 +3,4 @@ add_library(mxr_eval STATIC
   mask_metrics.cpp
   register.cpp
 )
-target_link_libraries(mxr_eval PUBLIC mxr_types)
+target_link_libraries(mxr_eval PUBLIC mxr_types mxr_io)

@@ -4,8 +4,9 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "nodes/io/image_files.hpp"
 
 namespace mxr {
 
@@ -138,8 +139,7 @@ void MaskEvaluator::open(const Params& params, OpenContext&) {
   frames_.clear();
   roi_.release();
   if (const std::string roi = params.get(kRoi); !roi.empty()) {
-    roi_ = cv::imread(roi, cv::IMREAD_GRAYSCALE);
-    if (roi_.empty()) throw Error("cannot read roi mask '" + roi + "'");
+    roi_ = read_image(roi, PixelFormat::Gray8);
   }
   if (!out_.empty()) {
     // Fail now, not after the whole stream has run.

@@ -4,4 +4,5 @@ add_library(mxr_extract STATIC
   register.cpp
   shadow.cpp
 )
-target_link_libraries(mxr_extract PUBLIC mxr_types opencv_video)
+# mxr_io: files are decoded with its checks (read_image), never by a bare cv::imread.
+target_link_libraries(mxr_extract PUBLIC mxr_types mxr_io opencv_video)

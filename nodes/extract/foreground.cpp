@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
+
+#include "nodes/io/image_files.hpp"
 
 namespace mxr {
 
@@ -186,10 +187,7 @@ void ForegroundExtractor::open(const Params& params, OpenContext&) {
     return;
   }
   if (const std::string file = params.get(kBackgroundFile); !file.empty()) {
-    cv::Mat background = cv::imread(file, cv::IMREAD_COLOR);
-    if (background.empty())
-      throw Error("cannot read background image '" + file + "' (missing or not an image)");
-    set_background(background);
+    set_background(read_image(file, PixelFormat::Bgr8));
   }
 }
 

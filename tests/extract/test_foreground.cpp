@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -121,6 +122,19 @@ TEST_CASE("extract.foreground node: background from a file") {
   r.push("image", img, 1);
   r.run();
   CHECK(same(r.output<cv::Mat>("mask", 0), mask_at(bg.size(), {{4, 3}})));
+}
+
+TEST_CASE("extract.foreground node: a background file missing or not an image is an error naming it") {
+  const mxr::Registry reg = extract_registry();
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string missing = (dir / "mxr_test_foreground_missing.png").string();
+  std::filesystem::remove(missing);
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(reg, "extract.foreground", {{"background", missing}}),
+                       doctest::Contains(("'" + missing + "' does not exist").c_str()), mxr::Error);
+  const std::string text = (dir / "mxr_test_foreground_text.png").string();
+  std::ofstream(text) << "not a PNG";
+  CHECK_THROWS_WITH_AS(mxr::NodeRunner(reg, "extract.foreground", {{"background", text}}),
+                       doctest::Contains(("'" + text + "' is not an image").c_str()), mxr::Error);
 }
 
 TEST_CASE("extract.foreground node: learned background, then a selective running average") {
