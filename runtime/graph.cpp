@@ -162,17 +162,79 @@ Params validate_params(const NodeSpec& spec, const json& given, const std::strin
   return params;
 }
 
+std::optional<std::string> read_graph_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (!in && !in.eof()) return std::nullopt;
+  return s.str();
+}
+
+bool is_graph_part(const json& document) {
+  return document.is_object() && (document.contains("inputs") || document.contains("outputs") || document.contains("params"));
+}
+
 namespace {
+
+// What one load shares with the loads of the graph files it uses.
+struct Includes {
+  const GraphReader& read;
+  std::vector<std::string> stack;  // the files being loaded, outermost first
+  int count = 0;                   // graph files read so far
+};
+
+// A value given to a node's param from outside its file: by --set, or by the node that
+// uses the file (through a declared param).
+struct Override {
+  std::string id, param;
+  json value;
+  std::string where;  // "--set cam.count=3", "graphs/hand_ar.json:40:22"
+};
+
+// A graph file as a node: its interface, in terms of the spliced nodes.
+struct Part {
+  Graph graph;
+  NodeSpec spec;
+  std::map<std::string, std::vector<Endpoint>> inputs;
+  std::map<std::string, Endpoint> outputs;
+};
 
 class Loader {
  public:
-  Loader(std::string_view text, std::string file, const Registry& registry)
-      : text_(text), registry_(registry), base_dir_(std::filesystem::path(file).parent_path().string()) {
+  Loader(std::string_view text, std::string file, const Registry& registry, Includes& includes, bool as_part = false)
+      : text_(text), registry_(registry), includes_(includes), as_part_(as_part),
+        base_dir_(std::filesystem::path(file).parent_path().string()) {
     graph_.file = std::move(file);
     graph_.port_types = &registry.port_types();
   }
 
   Graph load(const std::vector<std::string>& overrides) {
+    parse();
+    declared_params();
+    apply_overrides(parse_sets(overrides));
+    check();
+    throw_if_problems();
+    return std::move(graph_);
+  }
+
+  // As a node of another graph: first the params it declares (kind, range and default
+  // from the inner params they set), then, given the using node's values, the nodes.
+  std::vector<ParamSpec> parse_part() {
+    parse();
+    return declared_params();
+  }
+  Part load_part(const std::vector<Override>& values) {
+    apply_overrides(values);
+    check();
+    throw_if_problems();
+    Part part{std::move(graph_), NodeSpec(), std::move(declared_inputs_), std::move(declared_outputs_)};
+    part.spec = std::move(interface_);
+    return part;
+  }
+
+ private:
+  void parse() {
     JsonSyntaxError error;
     std::optional<json> doc = parse_json(text_, error);
     if (!doc) throw json_syntax_error(error, text_, graph_.file);
@@ -181,16 +243,15 @@ class Loader {
     for (const auto& d : positions_->duplicates())
       key_problem(d.pointer, "key written twice (first at " + std::to_string(d.first.line) + ":" +
                                  std::to_string(d.first.col) + "); JSON keeps only the last");
-    apply_overrides(overrides);
-    check();
+  }
+
+  void throw_if_problems() {
     if (!problems_.empty() || !override_errors_.empty()) {
       auto [messages, located] = format_all();
       throw GraphError(std::move(messages), std::move(located));
     }
-    return std::move(graph_);
   }
 
- private:
   void problem(std::string pointer, std::string message, std::string node_id = "", std::string node_type = "") {
     problems_.push_back({std::move(pointer), std::move(node_id), std::move(node_type), std::move(message), false});
   }
@@ -202,8 +263,8 @@ class Loader {
     problem(std::move(pointer), std::move(message), graph_.nodes[n].id, graph_.nodes[n].type->spec.type);
   }
 
-  void apply_overrides(const std::vector<std::string>& overrides) {
-    json& doc = graph_.document;
+  std::vector<Override> parse_sets(const std::vector<std::string>& overrides) {
+    std::vector<Override> out;
     for (const std::string& o : overrides) {
       auto eq = o.find('='), dot = o.find('.');
       if (eq == std::string::npos || dot == std::string::npos || dot > eq) {
@@ -216,29 +277,36 @@ class Loader {
       }
       std::string id = o.substr(0, dot), param = o.substr(dot + 1, eq - dot - 1), text = o.substr(eq + 1);
       JsonSyntaxError not_json;
-      json value = parse_json(text, not_json).value_or(json(text));
+      out.push_back({id, param, parse_json(text, not_json).value_or(json(text)), "--set " + o});
+    }
+    return out;
+  }
+
+  void apply_overrides(const std::vector<Override>& overrides) {
+    json& doc = graph_.document;
+    for (const Override& o : overrides) {
       bool found = false;
       if (doc.is_object() && doc.contains("nodes") && doc["nodes"].is_array()) {
         for (std::size_t i = 0; i < doc["nodes"].size(); ++i) {
           json& n = doc["nodes"][i];
-          if (n.is_object() && n.value("id", json()) == json(id)) {
+          if (n.is_object() && n.value("id", json()) == json(o.id)) {
             if (!n.contains("params")) n["params"] = json::object();
-            if (n["params"].is_object()) n["params"][param] = value;
-            overridden_["/nodes/" + std::to_string(i) + "/params/" + pointer_token(param)] = o;
-            set_params_[i].insert(param);
+            if (n["params"].is_object()) n["params"][o.param] = o.value;
+            overridden_["/nodes/" + std::to_string(i) + "/params/" + pointer_token(o.param)] = o.where;
+            set_params_[i].insert(o.param);
             found = true;
           }
         }
       }
-      if (!found) override_errors_.push_back("--set " + o + ": no node '" + id + "' in the graph");
+      if (!found) override_errors_.push_back(o.where + ": no node '" + o.id + "' in the graph");
     }
   }
 
   void check() {
     const json& doc = graph_.document;
     if (!doc.is_object()) return problem("", "a graph file is a JSON object, got " + type_of(doc));
-    static const std::vector<std::string> top = {"$schema", "format", "version", "name", "doc",
-                                                 "partitions", "nodes", "edges", "ui"};
+    static const std::vector<std::string> top = {"$schema", "format", "version", "name", "doc", "inputs", "outputs",
+                                                 "params", "partitions", "nodes", "edges", "ui"};
     for (const auto& [key, v] : doc.items())
       if (std::find(top.begin(), top.end(), key) == top.end())
         key_problem("/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, top));
@@ -249,10 +317,15 @@ class Loader {
     for (const char* key : {"name", "doc"})
       if (doc.contains(key) && !doc[key].is_string()) problem(std::string("/") + key, "expected a string, got " + type_of(doc[key]));
       else if (doc.contains(key)) (key[0] == 'n' ? graph_.name : graph_.doc) = doc[key].get<std::string>();
+    if (as_part_ && doc.contains("partitions"))
+      problem("/partitions", "a graph used as a node runs in that node's partition; it declares none");
     check_partitions();
     check_nodes();
     check_edges();
+    check_interface();
     resolve_types();
+    for (PortSpec& out : interface_.outputs)
+      if (const Endpoint e = declared_outputs_[out.name]; out.type == kAnyType && !fed_[e.node].empty()) out.type = fed_[e.node];
     check_inputs_connected();
     check_cycles();
   }
@@ -320,12 +393,14 @@ class Loader {
       NodeInstance inst;
       inst.pointer = ptr;
       std::string tname;  // the type, when it is a known one
+      bool is_part = false;  // "graph:FILE"
       if (!n.contains("type") || !n["type"].is_string()) {
         problem(ptr, "a node needs a string 'type'");
       } else {
         std::string t = n["type"].get<std::string>();
-        inst.type = registry_.find(t);
-        if (inst.type) tname = t;
+        is_part = t.rfind(kGraphTypePrefix, 0) == 0;
+        inst.type = is_part ? nullptr : registry_.find(t);
+        if (inst.type || is_part) tname = t;
       }
       std::string& id = inst.id;
       bool duplicate = false;
@@ -343,7 +418,7 @@ class Loader {
           seen[id] = ptr + "/id";
         }
       }
-      if (n.contains("type") && n["type"].is_string() && !inst.type) {
+      if (n.contains("type") && n["type"].is_string() && !inst.type && !is_part) {
         std::string t = n["type"].get<std::string>();
         problem(ptr + "/type", "unknown node type '" + t + "'" + hint(t, types), id);
       }
@@ -352,7 +427,10 @@ class Loader {
         if (std::find(keys.begin(), keys.end(), key) == keys.end())
           key_problem(ptr + "/" + pointer_token(key), "unknown key '" + key + "'" + hint(key, keys), id, tname);
       }
-      if (n.contains("partition")) {
+      if (n.contains("partition") && as_part_) {
+        problem(ptr + "/partition", "a graph used as a node runs in that node's partition; its nodes name none", id, tname);
+        inst.partition = default_partition();
+      } else if (n.contains("partition")) {
         const json& p = n["partition"];
         int idx = p.is_string() ? partition_index(p.get<std::string>()) : -1;
         std::vector<std::string> names;
@@ -374,13 +452,91 @@ class Loader {
                                       base_dir_, set_params_[i]);
         for (auto& d : ps) problems_.push_back({d.pointer, id, tname, d.message, d.at_key});
       }
+      if (is_part) {
+        if (!id.empty() && !duplicate && inst.partition >= 0) use_part(i, id, tname, inst.partition);
+        continue;
+      }
       // A node that cannot be built is left out, so that it causes no further errors.
       if (inst.type && !id.empty() && !duplicate && inst.partition >= 0) {
         node_index_[id] = static_cast<int>(graph_.nodes.size());
         node_ids_.push_back(id);
         graph_.nodes.push_back(std::move(inst));
+        spliced_.push_back(false);
       }
     }
+  }
+
+  // Node `i` of the file, "type": "graph:FILE": the file's nodes spliced in as ID/...
+  void use_part(std::size_t i, const std::string& id, const std::string& type, int partition) {
+    const std::string ptr = "/nodes/" + std::to_string(i);
+    auto fail = [&](const std::string& message) { problem(ptr + "/type", message, id, type); };
+    const std::string file = type.substr(std::string_view(kGraphTypePrefix).size());
+    if (file.empty()) return fail("expected graph:FILE, a graph file relative to this file's folder");
+    const std::string path = std::filesystem::path(resolve_input_path(file, base_dir_)).lexically_normal().string();
+    std::string chain;
+    for (const std::string& f : includes_.stack) chain += f + " -> ";
+    chain += path;
+    if (std::find(includes_.stack.begin(), includes_.stack.end(), path) != includes_.stack.end())
+      return fail("a graph file that uses itself: " + chain);
+    if (includes_.stack.size() > static_cast<std::size_t>(kMaxGraphNesting))
+      return fail("graph files nest at most " + std::to_string(kMaxGraphNesting) + " deep: " + chain);
+    if (++includes_.count > kMaxGraphIncludes)
+      return fail("one graph reads at most " + std::to_string(kMaxGraphIncludes) + " graph files in all");
+    std::optional<std::string> text = includes_.read(path);
+    if (!text) return fail("cannot open graph file '" + path + "'");
+    includes_.stack.push_back(path);
+    struct Pop {
+      std::vector<std::string>& stack;
+      ~Pop() { stack.pop_back(); }
+    } pop{includes_.stack};
+    Loader inner(*text, path, registry_, includes_, true);
+    try {
+      NodeSpec spec(type, "");
+      spec.params = inner.parse_part();
+      // The using node's params, checked here against what the file declares, reach the
+      // inner nodes as overrides located in this file.
+      std::vector<Diagnostic> ps;
+      const json& n = graph_.document["nodes"][i];
+      const json given = n.value("params", json::object());
+      Params values = validate_params(spec, given, ptr + "/params", ps, base_dir_, set_params_[i]);
+      for (auto& d : ps) problems_.push_back({d.pointer, id, type, d.message, d.at_key});
+      std::vector<Override> overrides;
+      if (ps.empty())
+        for (const auto& [name, v] : given.items()) {
+          const std::string where = location(ptr + "/params/" + pointer_token(name));
+          for (const auto& [node, param] : inner.declared_targets(name)) overrides.push_back({node, param, values.raw(name), where});
+        }
+      Part part = inner.load_part(overrides);
+      part.spec.type = type;
+      splice(id, ptr, partition, std::move(part));
+    } catch (const GraphError& e) {
+      for (const std::string& m : e.messages()) fail(m);
+    }
+  }
+
+  void splice(const std::string& id, const std::string& ptr, int partition, Part part) {
+    const int base = static_cast<int>(graph_.nodes.size());
+    auto moved = [base](Endpoint e) { return Endpoint{e.node + base, e.port}; };
+    for (NodeInstance& n : part.graph.nodes) {
+      n.id = id + "/" + n.id;
+      n.partition = partition;
+      n.pointer = ptr;
+      graph_.nodes.push_back(std::move(n));
+      spliced_.push_back(true);
+    }
+    for (EdgeSpec e : part.graph.edges) {
+      e.from = moved(e.from);
+      e.to = moved(e.to);
+      e.pointer = ptr;
+      graph_.edges.push_back(std::move(e));
+    }
+    UsedPart& used = parts_[id];
+    used.pointer = ptr;
+    used.spec = std::move(part.spec);
+    for (auto& [name, ends] : part.inputs)
+      for (Endpoint e : ends) used.inputs[name].push_back(moved(e));
+    for (auto& [name, e] : part.outputs) used.outputs[name] = moved(e);
+    node_ids_.push_back(id);
   }
 
   // Nodes without a partition run in a pool named "default", one thread per core.
@@ -391,8 +547,9 @@ class Loader {
     return static_cast<int>(graph_.partitions.size()) - 1;
   }
 
-  // "node.port" -> endpoint; reports what is wrong.
-  Endpoint endpoint(const json& v, const std::string& ptr, bool output) {
+  // "node.port" -> the endpoints it stands for (an input of a used graph file may feed
+  // several inner inputs); none, and what is wrong reported, when it names none.
+  std::vector<Endpoint> endpoints(const json& v, const std::string& ptr, bool output) {
     if (!v.is_string()) {
       problem(ptr, "expected \"node.port\", got " + type_of(v));
       return {};
@@ -404,6 +561,17 @@ class Loader {
       return {};
     }
     std::string id = s.substr(0, dot), port = s.substr(dot + 1);
+    if (auto used = parts_.find(id); used != parts_.end()) {
+      const UsedPart& u = used->second;
+      if (output && u.outputs.count(port)) return {u.outputs.at(port)};
+      if (!output && u.inputs.count(port)) return u.inputs.at(port);
+      std::vector<std::string> names;
+      for (const auto& p : output ? u.spec.outputs : u.spec.inputs) names.push_back(p.name);
+      problem(ptr, std::string("has no ") + (output ? "output" : "input") + " '" + port + "'" +
+                       (names.empty() ? std::string(" (it declares none)") : hint(port, names)),
+              id, u.spec.type);
+      return {};
+    }
     auto found = node_index_.find(id);
     if (found == node_index_.end()) {
       // A node declared but left out has had its own error already.
@@ -414,7 +582,7 @@ class Loader {
     const NodeSpec& spec = graph_.nodes[node].type->spec;
     const auto& ports = output ? spec.outputs : spec.inputs;
     for (std::size_t i = 0; i < ports.size(); ++i)
-      if (ports[i].name == port) return {node, static_cast<int>(i)};
+      if (ports[i].name == port) return {Endpoint{node, static_cast<int>(i)}};
     std::vector<std::string> names;
     for (const auto& p : ports) names.push_back(p.name);
     node_problem(node, ptr, std::string("has no ") + (output ? "output" : "input") + " '" + port + "'" +
@@ -441,12 +609,167 @@ class Loader {
       }
       EdgeSpec edge;
       edge.pointer = ptr;
+      std::vector<Endpoint> from, to;
       if (!e.contains("from")) problem(ptr, "an edge needs 'from'");
-      else edge.from = endpoint(e["from"], ptr + "/from", true);
+      else from = endpoints(e["from"], ptr + "/from", true);
       if (!e.contains("to")) problem(ptr, "an edge needs 'to'");
-      else edge.to = endpoint(e["to"], ptr + "/to", false);
+      else to = endpoints(e["to"], ptr + "/to", false);
       if (e.contains("queue")) edge.queue = queue(e["queue"], ptr + "/queue");
-      if (edge.from.node >= 0 && edge.to.node >= 0) graph_.edges.push_back(edge);
+      if (from.empty()) {
+        // An edge from a node that had its own error still feeds its inputs.
+        for (Endpoint t : to) broken_fed_.insert({t.node, t.port});
+        continue;
+      }
+      edge.from = from[0];
+      for (Endpoint t : to) {
+        edge.to = t;
+        graph_.edges.push_back(edge);
+      }
+    }
+  }
+
+  // "to": "node.x" or a list of them -> each with its pointer.
+  std::vector<std::pair<std::string, std::string>> targets(const json& decl, const std::string& ptr, const char* key) {
+    std::vector<std::pair<std::string, std::string>> out;
+    if (!decl.is_object()) {
+      problem(ptr, "expected an object {" + std::string(key) + ", doc}, got " + type_of(decl));
+      return out;
+    }
+    for (const auto& [k, v] : decl.items())
+      if (k != key && k != "doc") key_problem(ptr + "/" + pointer_token(k), "unknown key '" + k + "'" + hint(k, {key, "doc"}));
+    if (decl.contains("doc") && !decl["doc"].is_string()) problem(ptr + "/doc", "expected a string, got " + type_of(decl["doc"]));
+    const std::string at = ptr + "/" + key;
+    if (!decl.contains(key)) {
+      problem(ptr, "missing key '" + std::string(key) + "'");
+    } else if (decl[key].is_string()) {
+      out.push_back({decl[key].get<std::string>(), at});
+    } else if (decl[key].is_array() && std::string(key) != "from" && !decl[key].empty()) {
+      for (std::size_t k = 0; k < decl[key].size(); ++k) {
+        if (decl[key][k].is_string()) out.push_back({decl[key][k].get<std::string>(), at + "/" + std::to_string(k)});
+        else problem(at + "/" + std::to_string(k), "expected \"node.name\", got " + type_of(decl[key][k]));
+      }
+    } else {
+      problem(at, std::string(key) == "from" ? "expected \"node.port\", got " + type_of(decl[key])
+                                             : "expected \"node.name\" or a non-empty list of them, got " + show_json(decl[key]));
+    }
+    return out;
+  }
+
+  static std::string doc_of(const json& decl) {
+    return decl.is_object() && decl.contains("doc") && decl["doc"].is_string() ? decl["doc"].get<std::string>() : "";
+  }
+
+  // The file's declared params: each an inner param it sets (a spec like that param's).
+  std::vector<ParamSpec> declared_params() {
+    std::vector<ParamSpec> out;
+    const json& doc = graph_.document;
+    if (!doc.is_object() || !doc.contains("params")) return out;
+    if (!doc["params"].is_object()) {
+      problem("/params", "expected an object of declared params, got " + type_of(doc["params"]));
+      return out;
+    }
+    const json nodes = doc.contains("nodes") && doc["nodes"].is_array() ? doc["nodes"] : json::array();
+    for (const auto& [name, decl] : doc["params"].items()) {
+      const std::string ptr = "/params/" + pointer_token(name);
+      std::optional<ParamSpec> spec;
+      for (const auto& [target, at] : targets(decl, ptr, "to")) {
+        auto dot = target.find('.');
+        std::string id = target.substr(0, dot), param = dot == std::string::npos ? "" : target.substr(dot + 1);
+        if (dot == std::string::npos) {
+          problem(at, "expected \"node.param\", got \"" + target + "\"");
+          continue;
+        }
+        const json* node = nullptr;
+        for (const json& n : nodes)
+          if (n.is_object() && n.value("id", json()) == json(id)) node = &n;
+        const NodeType* t = node && node->contains("type") && (*node)["type"].is_string()
+                                ? registry_.find((*node)["type"].get<std::string>()) : nullptr;
+        if (!t) {
+          problem(at, "no node '" + id + "' of a known type in this file");
+          continue;
+        }
+        const ParamSpec* p = t->spec.find_param(param);
+        if (!p) {
+          std::vector<std::string> names;
+          for (const auto& q : t->spec.params) names.push_back(q.name);
+          problem(at, "node '" + id + "' (" + t->spec.type + ") has no param '" + param + "'" + hint(param, names));
+          continue;
+        }
+        if (!spec) {
+          spec = *p;
+          spec->name = name;
+          if (std::string d = doc_of(decl); !d.empty()) spec->doc = d;
+          const json given = node->value("params", json::object());
+          if (given.is_object() && given.contains(param)) spec->default_value = given[param];
+        } else if (spec->kind != p->kind) {
+          problem(at, "'" + target + "' is " + to_string(p->kind) + ", the param's first target " + to_string(spec->kind));
+          continue;
+        }
+        declared_params_[name].push_back({id, param});
+      }
+      if (spec) out.push_back(std::move(*spec));
+    }
+    declared_params_specs_ = out;
+    return out;
+  }
+
+ public:
+  const std::vector<std::pair<std::string, std::string>>& declared_targets(const std::string& param) {
+    return declared_params_[param];
+  }
+
+ private:
+  // The declared inputs and outputs: inner ports, their types those of the ports.
+  void check_interface() {
+    const json& doc = graph_.document;
+    interface_ = NodeSpec(kGraphTypePrefix + graph_.file, graph_.doc);
+    for (const ParamSpec& p : declared_params_specs_) interface_.params.push_back(p);
+    auto valid_name = [this](const std::string& name, const std::string& ptr) {
+      bool ok = !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+      });
+      if (!ok) key_problem(ptr, "port names use letters, digits and '_' (got " + show_json(json(name)) + ")");
+      return ok;
+    };
+    if (doc.contains("inputs")) {
+      if (!as_part_)
+        problem("/inputs", "a graph with inputs runs only as a node of another graph (\"type\": \"graph:FILE\")");
+      if (!doc["inputs"].is_object()) return problem("/inputs", "expected an object of declared inputs, got " + type_of(doc["inputs"]));
+      for (const auto& [name, decl] : doc["inputs"].items()) {
+        const std::string ptr = "/inputs/" + pointer_token(name);
+        if (!valid_name(name, ptr)) continue;
+        PortSpec port;
+        port.name = name;
+        port.doc = doc_of(decl);
+        port.required = false;
+        for (const auto& [target, at] : targets(decl, ptr, "to"))
+          for (Endpoint e : endpoints(json(target), at, false)) {
+            if (auto [it, fresh] = declared_targets_.emplace(std::make_pair(e.node, e.port), at); !fresh)
+              problem(at, "input " + graph_.port_name(e, false) + " is declared already (at " + location(it->second) + ")");
+            const PortSpec& in = graph_.nodes[e.node].type->spec.inputs[e.port];
+            if (declared_inputs_[name].empty()) port.type = in.type, port.cpp_type = in.cpp_type;
+            port.required = port.required || in.required;
+            declared_inputs_[name].push_back(e);
+          }
+        if (!declared_inputs_[name].empty()) interface_.inputs.push_back(port);
+      }
+    }
+    if (doc.contains("outputs")) {
+      if (!doc["outputs"].is_object()) return problem("/outputs", "expected an object of declared outputs, got " + type_of(doc["outputs"]));
+      for (const auto& [name, decl] : doc["outputs"].items()) {
+        const std::string ptr = "/outputs/" + pointer_token(name);
+        if (!valid_name(name, ptr)) continue;
+        for (const auto& [source, at] : targets(decl, ptr, "from"))
+          for (Endpoint e : endpoints(json(source), at, true)) {
+            PortSpec port = graph_.nodes[e.node].type->spec.outputs[e.port];
+            port.name = name;
+            port.doc = doc_of(decl).empty() ? port.doc : doc_of(decl);
+            port.type = graph_.output_type(e);
+            port.type_param.clear();
+            declared_outputs_[name] = e;
+            interface_.outputs.push_back(port);
+          }
+      }
     }
   }
 
@@ -480,7 +803,8 @@ class Loader {
   // `any` outputs take the type of what feeds the node's `any` inputs; then every edge
   // is checked.
   void resolve_types() {
-    std::vector<std::string> fed(graph_.nodes.size());  // type entering each node's `any` inputs
+    std::vector<std::string>& fed = fed_;  // type entering each node's `any` inputs
+    fed.assign(graph_.nodes.size(), "");
     auto out_type = [&](const EdgeSpec& e) {
       std::string t = graph_.output_type(e.from);
       return t == kAnyType ? (fed[e.from.node].empty() ? std::string(kAnyType) : fed[e.from.node]) : t;
@@ -507,7 +831,9 @@ class Loader {
   }
 
   void check_inputs_connected() {
-    std::map<std::pair<int, int>, std::string> connected;
+    // Inputs declared as the file's own count as connected: the using graph feeds them.
+    std::map<std::pair<int, int>, std::string> connected = declared_targets_;
+    for (const auto& fed : broken_fed_) connected.emplace(fed, "");
     for (const EdgeSpec& e : graph_.edges) {
       auto key = std::make_pair(e.to.node, e.to.port);
       if (auto it = connected.find(key); it != connected.end())
@@ -517,7 +843,12 @@ class Loader {
       else
         connected[key] = e.pointer;
     }
+    for (const auto& [id, used] : parts_)
+      for (const PortSpec& in : used.spec.inputs)
+        if (in.required && !connected.count({used.inputs.at(in.name)[0].node, used.inputs.at(in.name)[0].port}))
+          problem(used.pointer, "required input '" + in.name + "' (" + in.type + ") is not connected", id, used.spec.type);
     for (std::size_t n = 0; n < graph_.nodes.size(); ++n) {
+      if (spliced_[n]) continue;  // checked in its own file; its declared inputs just above
       const NodeInstance& node = graph_.nodes[n];
       const auto& ins = node.type->spec.inputs;
       for (std::size_t p = 0; p < ins.size(); ++p)
@@ -569,7 +900,7 @@ class Loader {
   }
 
   std::string location(const std::string& pointer, bool at_key = false) const {
-    if (auto it = overridden_.find(pointer); it != overridden_.end()) return "--set " + it->second;
+    if (auto it = overridden_.find(pointer); it != overridden_.end()) return it->second;
     TextPos p = at_key ? positions_->key_at(pointer) : positions_->at(pointer);
     return graph_.file + ":" + std::to_string(p.line) + ":" + std::to_string(p.col);
   }
@@ -597,7 +928,26 @@ class Loader {
 
   std::string_view text_;
   const Registry& registry_;
+  Includes& includes_;
+  bool as_part_ = false;  // loaded as a node of another graph
   Graph graph_;
+  std::vector<bool> spliced_;  // per graph_.nodes: from a graph file this one uses
+  std::vector<std::string> fed_;  // per graph_.nodes: the type entering its `any` inputs
+  std::set<std::pair<int, int>> broken_fed_;  // inputs whose edge comes from a node left out
+  struct UsedPart {
+    std::string pointer;  // "/nodes/4"
+    NodeSpec spec;
+    std::map<std::string, std::vector<Endpoint>> inputs;
+    std::map<std::string, Endpoint> outputs;
+  };
+  std::map<std::string, UsedPart> parts_;  // by node id
+  // What this file declares, for a graph that uses it.
+  std::map<std::string, std::vector<std::pair<std::string, std::string>>> declared_params_;  // name -> (node, param)
+  std::vector<ParamSpec> declared_params_specs_;
+  std::map<std::string, std::vector<Endpoint>> declared_inputs_;
+  std::map<std::string, Endpoint> declared_outputs_;
+  std::map<std::pair<int, int>, std::string> declared_targets_;  // inner input -> its declaration
+  NodeSpec interface_;
   std::optional<JsonPositions> positions_;
   std::vector<Diagnostic> problems_;
   std::vector<std::string> override_errors_;
@@ -613,18 +963,25 @@ class Loader {
 }  // namespace
 
 Graph load_graph_text(std::string_view text, const std::string& file, const Registry& registry,
-                      const std::vector<std::string>& overrides) {
-  return Loader(text, file, registry).load(overrides);
+                      const std::vector<std::string>& overrides, const GraphReader& read) {
+  Includes includes{read, {std::filesystem::path(file).lexically_normal().string()}};
+  return Loader(text, file, registry, includes).load(overrides);
 }
 
 Graph load_graph_file(const std::string& path, const Registry& registry,
-                      const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw GraphError({path + ": cannot open graph file"});
-  std::ostringstream s;
-  s << in.rdbuf();
-  std::string text = s.str();
-  return load_graph_text(text, path, registry, overrides);
+                      const std::vector<std::string>& overrides, const GraphReader& read) {
+  std::optional<std::string> text = read(path);
+  if (!text) throw GraphError({path + ": cannot open graph file"});
+  return load_graph_text(*text, path, registry, overrides, read);
+}
+
+NodeSpec load_graph_part(const std::string& path, const Registry& registry, const GraphReader& read) {
+  std::optional<std::string> text = read(path);
+  if (!text) throw GraphError({path + ": cannot open graph file"});
+  Includes includes{read, {std::filesystem::path(path).lexically_normal().string()}};
+  Loader loader(*text, path, registry, includes, true);
+  loader.parse_part();
+  return loader.load_part({}).spec;
 }
 
 }  // namespace mxr

@@ -3,6 +3,8 @@
 //   graphs/ar.json:14:9: /nodes/3/params/num_disparities: node 'bm' (stereo.block_match): must be a multiple of 16 (got 60)
 #pragma once
 
+#include <functional>
+#include <optional>
 #include <set>
 #include <string>
 #include <string_view>
@@ -97,12 +99,41 @@ class GraphError : public Error {
 struct JsonSyntaxError;
 GraphError json_syntax_error(const JsonSyntaxError& e, std::string_view text, const std::string& file);
 
+// Graph files used as nodes: a node `"type": "graph:parts/hand.json"` (the path relative
+// to the using file's folder) stands for the nodes of that file, as a node editor's group
+// does (Blender's node groups, Houdini's digital assets with promoted parameters). The
+// file declares what its node shows:
+//   "inputs":  {"left": {"to": ["colour.image", "shadow.image"], "doc": "..."}},
+//   "outputs": {"spheres": {"from": "sphere.spheres", "doc": "..."}},
+//   "params":  {"h_min": {"to": ["colour.h_min"], "doc": "..."}}
+// A declared param takes its kind, range and checks from the first inner param it sets,
+// and its default from the inner file. The loader splices the inner nodes into the using
+// graph as NODE/INNER (node 'hand' holds 'hand/colour', ...), all in the using node's
+// partition. A problem inside the inner file is reported at the using node, followed by
+// the inner file's own file:line:col, pointer and node.
+inline constexpr const char* kGraphTypePrefix = "graph:";
+inline constexpr int kMaxGraphNesting = 8;     // graph files inside graph files
+inline constexpr int kMaxGraphIncludes = 256;  // graph files one load reads in all
+
+// Reads the file a "graph:FILE" node names; nothing when it cannot be read. The default
+// reads the file system; the fuzz harness serves a fixed set from memory.
+using GraphReader = std::function<std::optional<std::string>(const std::string& path)>;
+std::optional<std::string> read_graph_file(const std::string& path);
+
 // Overrides are "id.param=value": the value is parsed as JSON when it parses, else taken
 // as a string; it goes through the same checks as the file's own params.
+// On a graph's own node, --set hand.h_min=2 reaches a used graph file's declared param.
 Graph load_graph_file(const std::string& path, const Registry& registry,
-                      const std::vector<std::string>& overrides = {});
+                      const std::vector<std::string>& overrides = {}, const GraphReader& read = read_graph_file);
 Graph load_graph_text(std::string_view text, const std::string& file, const Registry& registry,
-                      const std::vector<std::string>& overrides = {});
+                      const std::vector<std::string>& overrides = {}, const GraphReader& read = read_graph_file);
+
+// The node a graph file makes for "type": "graph:FILE" (its declared inputs, outputs and
+// params, as `graphrun describe` shows them); throws GraphError where the file does not
+// load as such a node.
+NodeSpec load_graph_part(const std::string& path, const Registry& registry, const GraphReader& read = read_graph_file);
+// Whether a graph document declares inputs, outputs or params, i.e. is meant as a node.
+bool is_graph_part(const json& document);
 
 // A node's params checked against its spec and then its rules, defaults filled in; problems
 // are appended to `problems` with pointers under `pointer`. InputPath values are resolved

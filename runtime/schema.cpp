@@ -15,6 +15,19 @@ json params_schema(const NodeSpec& spec) {
   return s;
 }
 
+namespace {
+
+// "inputs" / "outputs" / "params" of a graph file used as a node: name -> {to|from, doc}.
+json declared(const char* key, const char* what) {
+  json names = {{"type", "string"}, {"pattern", "^[A-Za-z0-9_-]+\\.[A-Za-z0-9_]+$"}};
+  json to = std::string(key) == "from" ? names : json{{"oneOf", {names, {{"type", "array"}, {"items", names}, {"minItems", 1}}}}};
+  json entry = {{"type", "object"}, {"required", {key}}, {"additionalProperties", false}};
+  entry["properties"] = {{key, to}, {"doc", {{"type", "string"}}}};
+  return {{"type", "object"}, {"description", what}, {"additionalProperties", entry}};
+}
+
+}  // namespace
+
 json graph_schema(const Registry* registry) {
   json endpoint = {{"type", "string"}, {"pattern", "^[A-Za-z0-9_-]+\\.[A-Za-z0-9_]+$"}, {"description", "node.port"}};
   json node = {
@@ -23,7 +36,7 @@ json graph_schema(const Registry* registry) {
       {"additionalProperties", false},
       {"properties",
        {{"id", {{"type", "string"}, {"pattern", "^[A-Za-z0-9_-]+$"}}},
-        {"type", {{"type", "string"}, {"description", "node type, area.name (graphrun nodes)"}}},
+        {"type", {{"type", "string"}, {"description", "node type, area.name (graphrun nodes), or graph:FILE (a graph file used as a node)"}}},
         {"partition", {{"type", "string"}}},
         {"params", {{"type", "object"}, {"description", "by name; unknown names are errors"}}},
         {"on_error", {{"enum", {"stop", "skip"}}, {"default", "stop"}}},
@@ -42,6 +55,9 @@ json graph_schema(const Registry* registry) {
         {"version", {{"const", 1}}},
         {"name", {{"type", "string"}}},
         {"doc", {{"type", "string"}}},
+        {"inputs", declared("to", "an input of this graph used as a node: the inner inputs it feeds")},
+        {"outputs", declared("from", "an output of this graph used as a node: the inner output it shows")},
+        {"params", declared("to", "a param of this graph used as a node: the inner params it sets")},
         {"partitions",
          {{"type", "object"},
           {"additionalProperties",

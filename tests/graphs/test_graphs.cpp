@@ -1,4 +1,5 @@
-// Every graph in graphs/ validates and runs headless on its shipped default input.
+// Every graph in graphs/ validates and runs headless on its shipped default input (a graph
+// file meant as a node of others, graphs/parts/, loads as one).
 // Graphs that read ../shared/data are skipped, saying so, where the data is absent.
 #include <doctest/doctest.h>
 
@@ -51,10 +52,15 @@ TEST_CASE("graphs/: every file validates, carries $schema, and runs (3 frames, o
   for (const fs::path& f : files) {
     CAPTURE(f.string());
     std::string text = read(f);
+    const mxr::json doc = mxr::json::parse(text, nullptr, false);
+    fs::path schema = f.parent_path() / doc.value("$schema", "");
+    CHECK(fs::weakly_canonical(schema) == fs::weakly_canonical("schemas/graph.schema.json"));
+    if (mxr::is_graph_part(doc)) {  // a node of other graphs (graphs/parts/): loads as one
+      CHECK_NOTHROW(mxr::load_graph_part(f.string(), mxr::builtin_registry()));
+      continue;
+    }
     mxr::Graph g;
     REQUIRE_NOTHROW(g = mxr::load_graph_text(text, f.string(), mxr::builtin_registry()));
-    fs::path schema = f.parent_path() / g.document.value("$schema", "");
-    CHECK(fs::weakly_canonical(schema) == fs::weakly_canonical("schemas/graph.schema.json"));
     if (text.find("../shared/data") != std::string::npos && !fs::exists("../shared/data")) {
       MESSAGE("skipping the run of " << f.string() << ": ../shared/data is absent");
       continue;

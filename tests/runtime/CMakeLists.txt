@@ -1,6 +1,7 @@
 mxr_add_test(test_runtime
   test_nodes.cpp
   test_loader.cpp
+  test_graph_parts.cpp
   test_params.cpp
   test_scheduler.cpp
   test_pipeline.cpp

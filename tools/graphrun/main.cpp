@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <unistd.h>
@@ -169,7 +170,12 @@ int validate(const mxr::Registry& registry, const std::vector<std::string>& file
   int code = kOk;
   for (const auto& f : files) {
     try {
-      mxr::load_graph_file(f, registry);
+      // A graph file meant as a node of other graphs is checked as one (its inputs open).
+      std::optional<std::string> text = mxr::read_graph_file(f);
+      if (text && mxr::is_graph_part(mxr::json::parse(*text, nullptr, false)))
+        mxr::load_graph_part(f, registry);
+      else
+        mxr::load_graph_file(f, registry);
       std::cout << f << ": ok\n";
     } catch (const mxr::GraphError& e) {
       for (const auto& m : e.messages()) std::cerr << m << '\n';
@@ -255,14 +261,26 @@ int list_nodes(const mxr::Registry& registry, bool as_json) {
   return kOk;
 }
 
+// A node type, or graph:FILE (a graph file used as a node: what it declares).
 int describe(const mxr::Registry& registry, const std::string& type, bool as_json) {
+  mxr::NodeType part;
   const mxr::NodeType* t = registry.find(type);
+  if (!t && type.rfind(mxr::kGraphTypePrefix, 0) == 0) {
+    try {
+      part.spec = mxr::load_graph_part(type.substr(std::string(mxr::kGraphTypePrefix).size()), registry);
+    } catch (const mxr::GraphError& e) {
+      for (const auto& m : e.messages()) std::cerr << m << '\n';
+      return kInvalid;
+    }
+    part.spec.type = type;
+    t = &part;
+  }
   if (!t) {
     std::cerr << "graphrun: unknown node type '" << type << "' (graphrun nodes lists them)\n";
     return kInvalid;
   }
   if (as_json) {
-    std::cout << describe_with_origin(*t).dump(2) << '\n';
+    std::cout << (t == &part ? t->spec.describe() : describe_with_origin(*t)).dump(2) << '\n';
     return kOk;
   }
   std::cout << t->spec.type << ": " << t->spec.doc << "\n";
@@ -301,9 +319,26 @@ int dot(const mxr::Registry& registry, const std::string& file) {
   for (std::size_t p = 0; p < g.partitions.size(); ++p) {
     std::cout << "  subgraph cluster_" << p << " {\n    label=\"" << g.partitions[p].name
               << (g.partitions[p].main_thread ? " (main thread)" : "") << "\";\n";
-    for (const auto& n : g.nodes)
-      if (n.partition == static_cast<int>(p))
+    // The nodes of a graph file used as a node (ID/INNER) in a box of their own.
+    std::vector<std::string> used;
+    for (const auto& n : g.nodes) {
+      if (n.partition != static_cast<int>(p)) continue;
+      const auto slash = n.id.find('/');
+      if (slash == std::string::npos)
         std::cout << "    \"" << n.id << "\" [label=\"" << n.id << "\\n" << n.type->spec.type << "\"];\n";
+      else if (std::find(used.begin(), used.end(), n.id.substr(0, slash)) == used.end())
+        used.push_back(n.id.substr(0, slash));
+    }
+    for (std::size_t u = 0; u < used.size(); ++u) {
+      std::string type;
+      for (const auto& n : g.document["nodes"])
+        if (n.value("id", mxr::json()) == mxr::json(used[u])) type = n.value("type", "");
+      std::cout << "    subgraph cluster_" << p << "_" << u << " {\n      label=\"" << used[u] << "\\n" << type << "\";\n";
+      for (const auto& n : g.nodes)
+        if (n.partition == static_cast<int>(p) && n.id.rfind(used[u] + "/", 0) == 0)
+          std::cout << "      \"" << n.id << "\" [label=\"" << n.id.substr(used[u].size() + 1) << "\\n" << n.type->spec.type << "\"];\n";
+      std::cout << "    }\n";
+    }
     std::cout << "  }\n";
   }
   for (const auto& e : g.edges)
@@ -363,7 +398,7 @@ int main(int argc, char** argv) {
 
   std::string type;
   auto* describe_cmd = app.add_subcommand("describe", "ports and params of a node type");
-  describe_cmd->add_option("type", type, "node type")->required();
+  describe_cmd->add_option("type", type, "node type, or graph:FILE for a graph file used as a node")->required();
   describe_cmd->add_flag("--json", as_json, "as JSON");
 
   std::string dot_file;
