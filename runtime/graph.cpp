@@ -282,6 +282,12 @@ class Loader {
     return out;
   }
 
+  // ID.type=graph:FILE puts a graph file in the node's place (cameras for the synthetic
+  // source); FILE is relative to the working directory, as --set paths are.
+  static bool replaces_type(const Override& o) {
+    return o.param == "type" && o.value.is_string() && o.value.get<std::string>().rfind(kGraphTypePrefix, 0) == 0;
+  }
+
   void apply_overrides(const std::vector<Override>& overrides) {
     json& doc = graph_.document;
     for (const Override& o : overrides) {
@@ -289,7 +295,11 @@ class Loader {
       if (doc.is_object() && doc.contains("nodes") && doc["nodes"].is_array()) {
         for (std::size_t i = 0; i < doc["nodes"].size(); ++i) {
           json& n = doc["nodes"][i];
-          if (n.is_object() && n.value("id", json()) == json(o.id)) {
+          if (n.is_object() && n.value("id", json()) == json(o.id) && replaces_type(o)) {
+            n["type"] = o.value;
+            overridden_["/nodes/" + std::to_string(i) + "/type"] = o.where;
+            found = true;
+          } else if (n.is_object() && n.value("id", json()) == json(o.id)) {
             if (!n.contains("params")) n["params"] = json::object();
             if (n["params"].is_object()) n["params"][o.param] = o.value;
             overridden_["/nodes/" + std::to_string(i) + "/params/" + pointer_token(o.param)] = o.where;
@@ -472,7 +482,9 @@ class Loader {
     auto fail = [&](const std::string& message) { problem(ptr + "/type", message, id, type); };
     const std::string file = type.substr(std::string_view(kGraphTypePrefix).size());
     if (file.empty()) return fail("expected graph:FILE, a graph file relative to this file's folder");
-    const std::string path = std::filesystem::path(resolve_input_path(file, base_dir_)).lexically_normal().string();
+    const bool from_set = overridden_.count(ptr + "/type") > 0;
+    const std::string path =
+        std::filesystem::path(resolve_input_path(file, from_set ? "" : base_dir_)).lexically_normal().string();
     std::string chain;
     for (const std::string& f : includes_.stack) chain += f + " -> ";
     chain += path;
@@ -682,17 +694,23 @@ class Loader {
         const json* node = nullptr;
         for (const json& n : nodes)
           if (n.is_object() && n.value("id", json()) == json(id)) node = &n;
-        const NodeType* t = node && node->contains("type") && (*node)["type"].is_string()
-                                ? registry_.find((*node)["type"].get<std::string>()) : nullptr;
-        if (!t) {
-          problem(at, "no node '" + id + "' of a known type in this file");
+        const std::string type = node && node->contains("type") && (*node)["type"].is_string() ? (*node)["type"].get<std::string>() : "";
+        const NodeType* t = registry_.find(type);
+        std::optional<std::vector<ParamSpec>> used;  // a node that uses a graph file: what that declares
+        if (!t && type.rfind(kGraphTypePrefix, 0) == 0) used = used_params(type);
+        if (!t && !used) {
+          // A used file that does not load is reported at its node.
+          if (type.rfind(kGraphTypePrefix, 0) != 0) problem(at, "no node '" + id + "' of a known type in this file");
           continue;
         }
-        const ParamSpec* p = t->spec.find_param(param);
+        const std::vector<ParamSpec>& params = t ? t->spec.params : *used;
+        const ParamSpec* p = nullptr;
+        for (const ParamSpec& q : params)
+          if (q.name == param) p = &q;
         if (!p) {
           std::vector<std::string> names;
-          for (const auto& q : t->spec.params) names.push_back(q.name);
-          problem(at, "node '" + id + "' (" + t->spec.type + ") has no param '" + param + "'" + hint(param, names));
+          for (const auto& q : params) names.push_back(q.name);
+          problem(at, "node '" + id + "' (" + type + ") has no param '" + param + "'" + hint(param, names));
           continue;
         }
         if (!spec) {
@@ -719,6 +737,29 @@ class Loader {
   }
 
  private:
+  // The params a graph file used by one of this file's nodes declares; nothing where it
+  // does not load (its node reports why).
+  std::optional<std::vector<ParamSpec>> used_params(const std::string& type) {
+    const std::string path = std::filesystem::path(resolve_input_path(type.substr(std::string_view(kGraphTypePrefix).size()), base_dir_))
+                                 .lexically_normal().string();
+    if (std::find(includes_.stack.begin(), includes_.stack.end(), path) != includes_.stack.end() ||
+        includes_.stack.size() > static_cast<std::size_t>(kMaxGraphNesting) || ++includes_.count > kMaxGraphIncludes)
+      return std::nullopt;
+    std::optional<std::string> text = includes_.read(path);
+    if (!text) return std::nullopt;
+    includes_.stack.push_back(path);
+    struct Pop {
+      std::vector<std::string>& stack;
+      ~Pop() { stack.pop_back(); }
+    } pop{includes_.stack};
+    try {
+      Loader inner(*text, path, registry_, includes_, true);
+      return inner.parse_part();
+    } catch (const GraphError&) {
+      return std::nullopt;
+    }
+  }
+
   // The declared inputs and outputs: inner ports, their types those of the ports.
   void check_interface() {
     const json& doc = graph_.document;

@@ -122,7 +122,9 @@ std::optional<std::string> read_graph_file(const std::string& path);
 
 // Overrides are "id.param=value": the value is parsed as JSON when it parses, else taken
 // as a string; it goes through the same checks as the file's own params.
-// On a graph's own node, --set hand.h_min=2 reaches a used graph file's declared param.
+// On a node that uses a graph file, --set hand.h_min=2 sets the file's declared param, and
+// --set cam.type=graph:FILE puts a graph file (FILE relative to the working directory) in
+// any node's place, its params then checked against what that file declares.
 Graph load_graph_file(const std::string& path, const Registry& registry,
                       const std::vector<std::string>& overrides = {}, const GraphReader& read = read_graph_file);
 Graph load_graph_text(std::string_view text, const std::string& file, const Registry& registry,

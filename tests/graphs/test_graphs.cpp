@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <sstream>
 
@@ -42,7 +43,7 @@ std::string read(const fs::path& p) {
 
 // Graphs run 3 frames, except those that need their whole (small) input to mean anything.
 std::int64_t frames_for(const fs::path& f) {
-  if (f == "graphs/calibrate.json") return -1;  // needs min_views board views
+  if (f == "graphs/calibrate_stereo.json") return -1;  // needs min_views board views
   return 3;
 }
 
@@ -90,4 +91,71 @@ TEST_CASE("graphs/: every file is a graph or a scene, and every scene loads") {
 TEST_CASE("schemas/graph.schema.json is the file format graphrun knows") {
   mxr::json file = mxr::json::parse(read("schemas/graph.schema.json"));
   CHECK(file == mxr::graph_schema());
+}
+
+namespace {
+
+// The words of one shell command line as sh splits them: '...' and "..." quoting, \x.
+std::vector<std::string> shell_words(const std::string& line) {
+  std::vector<std::string> words;
+  std::string word;
+  bool in_word = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (c == ' ' || c == '\t') {
+      if (in_word) words.push_back(word), word.clear(), in_word = false;
+    } else if (c == '\'' || c == '"') {
+      const std::size_t end = line.find(c, i + 1);
+      REQUIRE(end != std::string::npos);
+      word += line.substr(i + 1, end - i - 1);
+      i = end;
+      in_word = true;
+    } else if (c == '\\' && i + 1 < line.size()) {
+      word += line[++i];
+      in_word = true;
+    } else {
+      word += c;
+      in_word = true;
+    }
+  }
+  if (in_word) words.push_back(word);
+  return words;
+}
+
+}  // namespace
+
+TEST_CASE("README, Live cameras: every graphrun command there loads with its --set (running it needs the cameras)") {
+  const std::string readme = read("README.md");
+  const std::size_t section = readme.find("\n## Live cameras");
+  REQUIRE(section != std::string::npos);
+  const std::size_t begin = readme.find("```sh\n", section), end = readme.find("```\n", begin + 6);
+  REQUIRE(end != std::string::npos);
+  std::istringstream block(readme.substr(begin + 6, end - begin - 6));
+  std::vector<std::string> commands;
+  std::string line, command;
+  while (std::getline(block, line)) {
+    if (auto hash = line.find(" #"); hash != std::string::npos) line.resize(hash);
+    const bool continued = !line.empty() && line.back() == '\\';
+    command += continued ? line.substr(0, line.size() - 1) : line;
+    if (!continued) commands.push_back(command), command.clear();
+  }
+  std::set<std::string> graphs;
+  for (const std::string& c : commands) {
+    std::vector<std::string> words = shell_words(c);
+    if (words.size() < 3 || words[0] != "build/bin/graphrun" || words[1] != "run") continue;
+    CAPTURE(c);
+    std::vector<std::string> sets;
+    for (std::size_t i = 3; i + 1 < words.size(); ++i)
+      if (words[i] == "--set") sets.push_back(words[++i]);
+    CHECK(!sets.empty());
+    try {
+      mxr::load_graph_file(words[2], mxr::builtin_registry(), sets);
+    } catch (const mxr::GraphError& e) {
+      FAIL_CHECK(e.what());
+    }
+    graphs.insert(words[2]);
+  }
+  // One command for each application, and calibration.
+  CHECK(graphs == std::set<std::string>{"graphs/calibrate_stereo.json", "graphs/depth_map.json", "graphs/floating_ui.json",
+                                        "graphs/hand_ar.json", "graphs/marker_ar.json"});
 }

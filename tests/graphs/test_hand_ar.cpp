@@ -1,7 +1,7 @@
 // The end-to-end checks of issue 12 section 6 on graphs/hand_ar.json as shipped, against
 // source.synthetic_ar's truth: its vision nodes run unchanged (the render and the video
-// are left out: tests/render checks what render.scene draws), and sinks added on the
-// source's truth outputs sit beside the graph's own logs.
+// are left out), and sinks added on the source's truth outputs sit beside the graph's own
+// logs. The fourth check renders hand_ar's scene at the true and at the found marker pose.
 #include <doctest/doctest.h>
 
 #include <filesystem>
@@ -11,6 +11,9 @@
 #include <set>
 #include <sstream>
 #include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "nodes/io/synthetic_ar.hpp"
 #include "nodes/register_all.hpp"
@@ -167,4 +170,74 @@ TEST_CASE("hand_ar on the synthetic scene: hand sphere, collisions and marker po
     MESSAGE(unoccluded << " frames with the tag uncovered");
     CHECK(unoccluded > 120);
   }
+}
+
+namespace {
+
+// hand_ar's scene on black, drawn by render.scene at the marker poses from `markers`
+// (cam.marker: the truth; tag.markers: the graph's), one PNG per seq in `dir`.
+void render_scene_at(const std::string& markers, const fs::path& dir, int frames) {
+  fs::create_directories(dir);
+  const json g = {
+      {"format", "mxr.graph"},
+      {"version", 1},
+      {"partitions", {{"vision", {{"threads", 2}}}, {"main", {{"main_thread", true}}}}},
+      {"nodes",
+       {{{"id", "cam"}, {"type", "source.synthetic_ar"}, {"partition", "vision"}, {"params", {{"count", frames}}}},
+        {{"id", "tag"}, {"type", "marker.apriltag"}, {"partition", "vision"}, {"params", {{"tag_size", 0.08}}}},
+        {{"id", "render"},
+         {"type", "render.scene"},
+         {"partition", "main"},
+         {"params", {{"scene", fs::absolute("graphs/scenes/hand_ar.json").string()}, {"background", {0, 0, 0}}}}},
+        {{"id", "save"}, {"type", "sink.image"}, {"partition", "vision"}, {"params", {{"path", (dir / "%06d.png").string()}}}}}},
+      {"edges",
+       {{{"from", "cam.left"}, {"to", "tag.image"}},
+        {{"from", "cam.rig"}, {"to", "tag.rig"}},
+        {{"from", markers}, {"to", "render.markers"}},
+        {{"from", "cam.rig"}, {"to", "render.rig"}},
+        {{"from", "render.image"}, {"to", "save.image"}}}}};
+  mxr::Scheduler s(mxr::load_graph_text(g.dump(), "silhouette.json", mxr::builtin_registry()));
+  s.open();
+  s.run();
+}
+
+}  // namespace
+
+TEST_CASE("hand_ar's model is drawn where the true marker pose puts it: silhouettes within 1 px" * doctest::timeout(300)) {
+  const fs::path dir = fs::temp_directory_path() / ("mxr_test_silhouette_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  // Frames 0-119: the hand comes into view, over the right arrow and past the tag.
+  constexpr int kFrames = 120;
+  render_scene_at("cam.marker", dir / "true", kFrames);
+  render_scene_at("tag.markers", dir / "found", kFrames);
+  int compared = 0, within = 0, with_truth = 0;
+  for (int seq = 0; seq < kFrames; ++seq) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", seq);
+    const cv::Mat t = cv::imread((dir / "true" / name).string()), e = cv::imread((dir / "found" / name).string());
+    REQUIRE(!t.empty());
+    REQUIRE(!e.empty());
+    cv::Mat a, b;
+    cv::cvtColor(t, a, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(e, b, cv::COLOR_BGR2GRAY);
+    a = a > 0, b = b > 0;
+    if (cv::countNonZero(a) == 0) continue;  // the tag covered: no true pose this frame
+    ++with_truth;
+    if (cv::countNonZero(b) == 0) continue;  // not found (the pose test counts those)
+    ++compared;
+    // Within 1 px: each silhouette inside the other grown by one pixel.
+    cv::Mat grown_a, grown_b;
+    const cv::Mat k = cv::Mat::ones(3, 3, CV_8U);
+    cv::dilate(a, grown_a, k);
+    cv::dilate(b, grown_b, k);
+    const int out_a = cv::countNonZero(b & ~grown_a), out_b = cv::countNonZero(a & ~grown_b);
+    CAPTURE(seq);
+    CHECK(out_a == 0);
+    CHECK(out_b == 0);
+    within += out_a == 0 && out_b == 0;
+  }
+  fs::remove_all(dir);
+  MESSAGE(within << " of " << compared << " frames within 1 px (" << with_truth << " with the tag uncovered)");
+  CHECK(with_truth > 80);
+  CHECK(compared == with_truth);
 }

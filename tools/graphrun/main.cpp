@@ -166,7 +166,7 @@ int run(const mxr::Registry& registry, const RunArgs& a) {
   return code;
 }
 
-int validate(const mxr::Registry& registry, const std::vector<std::string>& files) {
+int validate(const mxr::Registry& registry, const std::vector<std::string>& files, const std::vector<std::string>& sets) {
   int code = kOk;
   for (const auto& f : files) {
     try {
@@ -175,7 +175,7 @@ int validate(const mxr::Registry& registry, const std::vector<std::string>& file
       if (text && mxr::is_graph_part(mxr::json::parse(*text, nullptr, false)))
         mxr::load_graph_part(f, registry);
       else
-        mxr::load_graph_file(f, registry);
+        mxr::load_graph_file(f, registry, sets);
       std::cout << f << ": ok\n";
     } catch (const mxr::GraphError& e) {
       for (const auto& m : e.messages()) std::cerr << m << '\n';
@@ -377,6 +377,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> files;
   auto* validate_cmd = app.add_subcommand("validate", "check graph files without running them");
   validate_cmd->add_option("graphs", files, "graph files")->required();
+  std::vector<std::string> validate_sets;
+  validate_cmd->add_option("--set", validate_sets, "override a param as run --set does: ID.PARAM=VALUE");
 
   std::vector<std::string> fmt_files;
   bool fmt_check = false;
@@ -433,7 +435,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*run_cmd) return run(registry, r);
-    if (*validate_cmd) return validate(registry, files);
+    if (*validate_cmd) return validate(registry, files, validate_sets);
     if (*fmt_cmd) return format_files(fmt_files, fmt_check);
     if (*serve_cmd) return mxr::serve::serve(so, registry, g_interrupts);
     if (*nodes_cmd) return list_nodes(registry, as_json);
