@@ -460,7 +460,8 @@ class Loader {
         std::vector<Diagnostic> ps;
         inst.params = validate_params(inst.type->spec, n.value("params", json::object()), ptr + "/params", ps,
                                       base_dir_, set_params_[i]);
-        for (auto& d : ps) problems_.push_back({d.pointer, id, tname, d.message, d.at_key});
+        for (auto& d : ps)
+          if (!(as_part_ && declared_required(id, d.message))) problems_.push_back({d.pointer, id, tname, d.message, d.at_key});
       }
       if (is_part) {
         if (!id.empty() && !duplicate && inst.partition >= 0) use_part(i, id, tname, inst.partition);
@@ -737,6 +738,15 @@ class Loader {
   }
 
  private:
+  // A required inner param that a declared param sets, in a file used as a node: the
+  // using node must give it, and is told so there.
+  bool declared_required(const std::string& node, const std::string& message) const {
+    for (const auto& [name, targets] : declared_params_)
+      for (const auto& [id, param] : targets)
+        if (id == node && message.rfind("missing required param '" + param + "'", 0) == 0) return true;
+    return false;
+  }
+
   // The params a graph file used by one of this file's nodes declares; nothing where it
   // does not load (its node reports why).
   std::optional<std::vector<ParamSpec>> used_params(const std::string& type) {
