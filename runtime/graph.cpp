@@ -190,6 +190,7 @@ struct Override {
   std::string id, param;
   json value;
   std::string where;  // "--set cam.count=3", "graphs/hand_ar.json:40:22"
+  std::string error;  // a --set that names no param: reported in its turn
 };
 
 // A graph file as a node: its interface, in terms of the spliced nodes.
@@ -268,16 +269,16 @@ class Loader {
     for (const std::string& o : overrides) {
       auto eq = o.find('='), dot = o.find('.');
       if (eq == std::string::npos || dot == std::string::npos || dot > eq) {
-        override_errors_.push_back("--set " + o + ": expected ID.PARAM=VALUE");
+        out.push_back({"", "", json(), "", "--set " + o + ": expected ID.PARAM=VALUE"});
         continue;
       }
       if (!valid_utf8(o)) {
-        override_errors_.push_back("--set " + show_json(json(o)) + ": not valid UTF-8");
+        out.push_back({"", "", json(), "", "--set " + show_json(json(o)) + ": not valid UTF-8"});
         continue;
       }
       std::string id = o.substr(0, dot), param = o.substr(dot + 1, eq - dot - 1), text = o.substr(eq + 1);
       JsonSyntaxError not_json;
-      out.push_back({id, param, parse_json(text, not_json).value_or(json(text)), "--set " + o});
+      out.push_back({id, param, parse_json(text, not_json).value_or(json(text)), "--set " + o, ""});
     }
     return out;
   }
@@ -291,6 +292,10 @@ class Loader {
   void apply_overrides(const std::vector<Override>& overrides) {
     json& doc = graph_.document;
     for (const Override& o : overrides) {
+      if (!o.error.empty()) {
+        override_errors_.push_back(o.error);
+        continue;
+      }
       bool found = false;
       if (doc.is_object() && doc.contains("nodes") && doc["nodes"].is_array()) {
         for (std::size_t i = 0; i < doc["nodes"].size(); ++i) {
@@ -517,7 +522,7 @@ class Loader {
       if (ps.empty())
         for (const auto& [name, v] : given.items()) {
           const std::string where = location(ptr + "/params/" + pointer_token(name));
-          for (const auto& [node, param] : inner.declared_targets(name)) overrides.push_back({node, param, values.raw(name), where});
+          for (const auto& [node, param] : inner.declared_targets(name)) overrides.push_back({node, param, values.raw(name), where, ""});
         }
       Part part = inner.load_part(overrides);
       part.spec.type = type;
@@ -884,7 +889,6 @@ class Loader {
   void check_inputs_connected() {
     // Inputs declared as the file's own count as connected: the using graph feeds them.
     std::map<std::pair<int, int>, std::string> connected = declared_targets_;
-    for (const auto& fed : broken_fed_) connected.emplace(fed, "");
     for (const EdgeSpec& e : graph_.edges) {
       auto key = std::make_pair(e.to.node, e.to.port);
       if (auto it = connected.find(key); it != connected.end())
@@ -896,14 +900,16 @@ class Loader {
     }
     for (const auto& [id, used] : parts_)
       for (const PortSpec& in : used.spec.inputs)
-        if (in.required && !connected.count({used.inputs.at(in.name)[0].node, used.inputs.at(in.name)[0].port}))
+        if (const std::pair<int, int> first{used.inputs.at(in.name)[0].node, used.inputs.at(in.name)[0].port};
+            in.required && !connected.count(first) && !broken_fed_.count(first))
           problem(used.pointer, "required input '" + in.name + "' (" + in.type + ") is not connected", id, used.spec.type);
     for (std::size_t n = 0; n < graph_.nodes.size(); ++n) {
       if (spliced_[n]) continue;  // checked in its own file; its declared inputs just above
       const NodeInstance& node = graph_.nodes[n];
       const auto& ins = node.type->spec.inputs;
       for (std::size_t p = 0; p < ins.size(); ++p)
-        if (ins[p].required && !connected.count({static_cast<int>(n), static_cast<int>(p)}))
+        if (const std::pair<int, int> key{static_cast<int>(n), static_cast<int>(p)};
+            ins[p].required && !connected.count(key) && !broken_fed_.count(key))
           node_problem(static_cast<int>(n), node.pointer, "required input '" + ins[p].name + "' (" + ins[p].type + ") is not connected");
     }
   }

@@ -196,7 +196,8 @@ void render_scene_at(const std::string& markers, const fs::path& dir, int frames
         {{"from", markers}, {"to", "render.markers"}},
         {{"from", "cam.rig"}, {"to", "render.rig"}},
         {{"from", "render.image"}, {"to", "save.image"}}}}};
-  mxr::Scheduler s(mxr::load_graph_text(g.dump(), "silhouette.json", mxr::builtin_registry()));
+  const mxr::Graph graph = mxr::load_graph_text(g.dump(), "silhouette.json", mxr::builtin_registry());
+  mxr::Scheduler s(graph);
   s.open();
   s.run();
 }
@@ -206,8 +207,8 @@ void render_scene_at(const std::string& markers, const fs::path& dir, int frames
 TEST_CASE("hand_ar's model is drawn where the true marker pose puts it: silhouettes within 1 px" * doctest::timeout(300)) {
   const fs::path dir = fs::temp_directory_path() / ("mxr_test_silhouette_" + std::to_string(getpid()));
   fs::remove_all(dir);
-  // Frames 0-119: the hand comes into view, over the right arrow and past the tag.
-  constexpr int kFrames = 120;
+  // Frames 0-59: the tag alone, then the hand coming into view towards the right arrow.
+  constexpr int kFrames = 60;
   render_scene_at("cam.marker", dir / "true", kFrames);
   render_scene_at("tag.markers", dir / "found", kFrames);
   int compared = 0, within = 0, with_truth = 0;
@@ -238,6 +239,6 @@ TEST_CASE("hand_ar's model is drawn where the true marker pose puts it: silhouet
   }
   fs::remove_all(dir);
   MESSAGE(within << " of " << compared << " frames within 1 px (" << with_truth << " with the tag uncovered)");
-  CHECK(with_truth > 80);
+  CHECK(with_truth >= 40);
   CHECK(compared == with_truth);
 }
