@@ -56,7 +56,7 @@ void run_graph(benchmark::State& state, int frames, double fps) {
   state.counters["fps"] = stats.frames / stats.wall_s;
   state.counters["latency_p50_ms"] = stats.latency.percentile_ms(0.5);
   state.counters["latency_p99_ms"] = stats.latency.percentile_ms(0.99);
-  std::cerr << state.name() << " (" << threads << " vision threads, " << frames << " frames"
+  std::cerr << "hand_ar (" << threads << " vision threads, " << frames << " frames"
             << (fps > 0 ? " at " + std::to_string(fps) + " fps" : std::string(" unpaced")) << ")\n"
             << stats.table() << '\n';
 }
