@@ -393,6 +393,35 @@ TEST_CASE("serve: PUT ?file= writes only a new NAME.json beside the open file" *
   CHECK(left == std::vector<std::string>{"mine.json", "other.json", "test_pattern.json"});
 }
 
+TEST_CASE("serve: GET /api/files lists the folder's files for path params: no hidden ones, three folders down at most" * doctest::timeout(120)) {
+  Served s("graphs/hand_ar.json");
+  fs::path folder = s.dir() / "graphs";
+  fs::create_directories(folder / "a" / "b" / "c");
+  fs::create_directories(folder / ".hidden");
+  write(folder / "a" / "b" / "two_down.png", "x");
+  write(folder / "a" / "b" / "c" / "three_down.png", "x");
+  write(folder / ".hidden" / "inside.json", "{}");
+  write(folder / ".secret", "x");
+  write(s.dir() / "beside_the_folder.json", "{}");
+  fs::create_directory_symlink(s.dir(), folder / "up");  // not followed
+  json files = body(s.client().Get("/api/files"));
+  CHECK(files["truncated"] == false);
+  std::vector<std::string> names = files["files"];
+  CHECK(std::is_sorted(names.begin(), names.end()));
+  auto has = [&](const std::string& n) { return std::find(names.begin(), names.end(), n) != names.end(); };
+  CHECK(has("hand_ar.json"));
+  CHECK(has("scenes/hand_ar.json"));
+  CHECK(has("a/b/two_down.png"));
+  for (const std::string& n : names) {
+    CAPTURE(n);
+    CHECK(n.find("three_down") == std::string::npos);
+    CHECK(n.find(".hidden") == std::string::npos);
+    CHECK(n.find(".secret") == std::string::npos);
+    CHECK(n.rfind("up/", 0) != 0);
+    CHECK(n.find("beside_the_folder") == std::string::npos);
+  }
+}
+
 TEST_CASE("serve: with no graph, GET /api/graph is 404 and the first save names a file in the current folder" * doctest::timeout(120)) {
   Served s("");
   auto c = s.client();

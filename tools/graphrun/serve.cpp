@@ -4,6 +4,8 @@
 //   GET  /api/session         {file, folder}
 //   GET  /api/nodes           every node type's describe object; the port type hierarchy
 //   GET  /api/graph           the open graph file as it is on disk
+//   GET  /api/files           {files: [...], truncated}: the files under the open file's
+//                             folder, relative to it (input path params resolve there)
 //   PUT  /api/graph[?file=F]  writes the body in the canonical layout to the open file, or
 //                             to a new file F beside it (which then is the open file)
 //   POST /api/validate        {"errors": [{pointer, node, line, col, message}]}: the
@@ -27,6 +29,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -57,6 +60,8 @@ constexpr auto kStatsPeriod = std::chrono::milliseconds(250);
 constexpr auto kFpsWindow = std::chrono::seconds(1);
 constexpr auto kPreviewPeriod = std::chrono::milliseconds(100);  // an output is encoded at most this often
 constexpr auto kHeartbeat = std::chrono::seconds(1);             // finds closed event streams
+constexpr int kFilesDepth = 3;           // /api/files: names at most this many folders down
+constexpr std::size_t kMaxFiles = 2000;  // and at most this many of them
 using Clock = std::chrono::steady_clock;
 
 std::string random_token() {
@@ -455,6 +460,7 @@ class Server {
     http_.Get("/api/session", [this](const auto&, auto& res) { reply(res, 200, session()); });
     http_.Get("/api/nodes", [this](const auto&, auto& res) { reply(res, 200, nodes()); });
     http_.Get("/api/graph", [this](const auto&, auto& res) { get_graph(res); });
+    http_.Get("/api/files", [this](const auto&, auto& res) { reply(res, 200, files()); });
     http_.Put("/api/graph", [this](const auto& req, auto& res) { put_graph(req, res); });
     http_.Post("/api/validate", [this](const auto& req, auto& res) { reply(res, 200, validate(req.body)); });
     http_.Post("/api/run", [this](const auto& req, auto& res) { run(req, res); });
@@ -526,6 +532,35 @@ class Server {
     if (file_.empty()) return refuse(res, 404, "no graph file is open: PUT /api/graph?file=NAME.json saves a new one");
     res.set_header("Cache-Control", "no-store");
     res.set_content(read_file(file_), kJson);
+  }
+
+  // What an input path param may name, for the editor's path fields: regular files under
+  // the folder, hidden ones and hidden folders left out, symlinked folders not followed.
+  json files() const {
+    fs::path folder;
+    {
+      std::lock_guard lock(mutex_);
+      folder = folder_;
+    }
+    std::vector<std::string> names;
+    bool truncated = false;
+    std::error_code ec;
+    for (fs::recursive_directory_iterator it(folder, fs::directory_options::skip_permission_denied, ec), end; !ec && it != end;
+         it.increment(ec)) {
+      bool hidden = it->path().filename().string().front() == '.';
+      if (it->is_directory(ec)) {
+        if (hidden || it.depth() + 1 >= kFilesDepth) it.disable_recursion_pending();
+        continue;
+      }
+      if (hidden || !it->is_regular_file(ec)) continue;
+      if (names.size() == kMaxFiles) {
+        truncated = true;
+        break;
+      }
+      names.push_back(it->path().lexically_relative(folder).generic_string());
+    }
+    std::sort(names.begin(), names.end());
+    return {{"files", names}, {"truncated", truncated}};
   }
 
   // "name.json" in the open file's folder: no other folder, no hidden file.

@@ -157,6 +157,7 @@ function Editor() {
   const [toast, setToast] = useState(null);
   const [saveAs, setSaveAs] = useState(null);
   const [showProblems, setShowProblems] = useState(false);
+  const [files, setFiles] = useState([]);
   const validateSeq = useRef(0);
   const catalog = boot.catalog;
 
@@ -173,7 +174,8 @@ function Editor() {
   useEffect(() => {
     (async () => {
       try {
-        const [session, nodes, text] = await Promise.all([api.getSession(), api.getNodes(), api.getGraph()]);
+        const [session, nodes] = await Promise.all([api.getSession(), api.getNodes()]);
+        const text = session.file ? await api.getGraph() : null;  // no file open: a new graph
         const cat = G.makeCatalog(nodes);
         let d;
         if (text == null) {
@@ -195,6 +197,8 @@ function Editor() {
         setFile(session.file);
         if (!G.hasPositions(d) && d.nodes.length) setViewPos(await layout(d, cat));
         setBoot({ state: 'ready', catalog: cat, session });
+        // For the path fields' suggestions only: the editor works without them.
+        api.getFiles().then(setFiles, () => setFiles([]));
         setTimeout(() => rf.fitView({ padding: 0.12 }), 50);
       } catch (e) {
         setBoot({ state: 'error', error: `cannot reach graphrun serve: ${e.message}` });
@@ -544,8 +548,8 @@ function Editor() {
   }, [dirty]);
 
   const context = useMemo(
-    () => ({ canConnect, selectPreview: (node, port) => setPreview({ node, port }), setComment }),
-    [canConnect, setComment],
+    () => ({ canConnect, selectPreview: (node, port) => setPreview({ node, port }), setComment, files }),
+    [canConnect, setComment, files],
   );
 
   if (boot.state === 'loading') return <div className="mxr-boot">loading…</div>;
@@ -643,7 +647,7 @@ function Editor() {
             )}
           </div>
           <aside className="mxr-side">
-            <Inspector doc={doc} catalog={catalog} selection={selection} placed={placed} edit={edit} types={types} />
+            <Inspector doc={doc} catalog={catalog} selection={selection} select={setSelection} placed={placed} edit={edit} types={types} />
             <Preview target={preview} type={previewType} running={running} runId={run.run} onClose={() => setPreview(null)} />
           </aside>
         </div>

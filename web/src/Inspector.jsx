@@ -1,8 +1,9 @@
 // The side panel for what is selected: a node's id, partition and params (widgets from
 // its spec, defaults greyed, the loader's errors under the field they point to), an
 // edge's queue, or the graph itself.
-import { useEffect, useState } from 'react';
+import { useContext, useEffect, useState } from 'react';
 import { typeColour } from './colours.js';
+import { EditorContext } from './context.js';
 import * as G from './graph.js';
 
 const has = (o, k) => o && Object.prototype.hasOwnProperty.call(o, k);
@@ -50,6 +51,7 @@ function numberText(v) {
 }
 
 function ParamField({ param, given, problems, onChange }) {
+  const { files } = useContext(EditorContext);
   const isSet = given !== undefined;
   const value = isSet ? given : param.default;
   const shown = param.default === null && !isSet ? undefined : value;
@@ -128,18 +130,34 @@ function ParamField({ param, given, problems, onChange }) {
       break;
     case 'string':
     case 'input path':
-    case 'output path':
+    case 'output path': {
+      // An input path resolves against the graph's folder: its files are offered. An
+      // output path is relative to the folder graphrun runs in.
+      const input = param.type === 'input path';
+      const list = input ? `mxr-files-${param.name}` : undefined;
       widget = (
-        <Committed
-          className={cls}
-          value={shown === undefined ? '' : String(shown)}
-          data-param={param.name}
-          placeholder={required ? 'required' : ''}
-          spellCheck={false}
-          onCommit={(t) => onChange(t === '' && !required ? undefined : t)}
-        />
+        <>
+          <Committed
+            className={cls}
+            value={shown === undefined ? '' : String(shown)}
+            data-param={param.name}
+            placeholder={required ? 'required' : ''}
+            spellCheck={false}
+            list={list}
+            title={input ? "a file in the graph's folder" : param.type === 'output path' ? 'written relative to the folder graphrun runs in' : undefined}
+            onCommit={(t) => onChange(t === '' && !required ? undefined : t)}
+          />
+          {input && (
+            <datalist id={list}>
+              {files.map((f) => (
+                <option key={f} value={f} />
+              ))}
+            </datalist>
+          )}
+        </>
       );
       break;
+    }
     default: {
       // int[], float[], json: JSON text; a text that does not parse stays here, marked.
       widget = <JsonField cls={cls} value={shown} param={param} onChange={onChange} required={required} />;
@@ -155,9 +173,16 @@ function ParamField({ param, given, problems, onChange }) {
   );
 }
 
+// Text that JSON could not mean as anything but a string: a json param that names a file
+// (a scene) takes it as typed, without quotes.
+const bareString = (t) => !/^\s*([[{"\-\d]|(true|false|null)\s*$)/.test(t);
+
 function JsonField({ cls, value, param, onChange, required }) {
   const [error, setError] = useState('');
-  const text = value === undefined ? '' : JSON.stringify(value, null, value && typeof value === 'object' && JSON.stringify(value).length > 40 ? 1 : 0);
+  const text =
+    value === undefined ? ''
+    : typeof value === 'string' && value !== '' && bareString(value) ? value
+    : JSON.stringify(value, null, value && typeof value === 'object' && JSON.stringify(value).length > 40 ? 1 : 0);
   return (
     <>
       <Committed
@@ -175,7 +200,7 @@ function JsonField({ cls, value, param, onChange, required }) {
             return;
           }
           try {
-            onChange(JSON.parse(t));
+            onChange(bareString(t) ? t.trim() : JSON.parse(t));
             setError('');
           } catch (e) {
             setError(`not JSON: ${e.message}`);
@@ -183,12 +208,12 @@ function JsonField({ cls, value, param, onChange, required }) {
         }}
       />
       {error && <div className="mxr-field-problem">{error}</div>}
-      <div className="mxr-param-hint">Ctrl+Enter applies</div>
+      <div className="mxr-param-hint">JSON, or a text such as a file name · Ctrl+Enter applies</div>
     </>
   );
 }
 
-function NodeInspector({ doc, index, catalog, problems, edit, types }) {
+function NodeInspector({ doc, index, catalog, problems, edit, types, select }) {
   const node = doc.nodes[index];
   const spec = catalog.types.get(node.type);
   const fields = problems ? problems.fields : new Map();
@@ -210,6 +235,7 @@ function NodeInspector({ doc, index, catalog, problems, edit, types }) {
             if (t !== node.id && G.nodeIndex(doc, t) >= 0) return setIdError(`'${t}' is taken`);
             setIdError('');
             edit((d) => G.renameNode(d, index, t));
+            select({ kind: 'node', id: t });  // the selection follows the node, not its old id
           }}
         />
         {idError && <div className="mxr-field-problem">{idError}</div>}
@@ -435,7 +461,7 @@ function GraphInspector({ doc, edit, problems }) {
   );
 }
 
-export function Inspector({ doc, catalog, selection, placed, edit, types }) {
+export function Inspector({ doc, catalog, selection, select, placed, edit, types }) {
   if (selection && selection.kind === 'node') {
     const index = G.nodeIndex(doc, selection.id);
     if (index >= 0) {
@@ -443,7 +469,7 @@ export function Inspector({ doc, catalog, selection, placed, edit, types }) {
       const own = placed.nodes.get(index);
       const merged = own || edgeProblems.length ? { all: [], fields: new Map(own ? own.fields : []) } : null;
       if (merged && edgeProblems.length) merged.fields.set('', [...(merged.fields.get('') || []), ...edgeProblems]);
-      return <NodeInspector doc={doc} index={index} catalog={catalog} problems={merged} edit={edit} types={types} />;
+      return <NodeInspector doc={doc} index={index} catalog={catalog} problems={merged} edit={edit} types={types} select={select} />;
     }
   }
   if (selection && selection.kind === 'edge' && doc.edges && doc.edges[selection.index])

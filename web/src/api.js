@@ -41,6 +41,13 @@ export async function getGraph() {
   return r.text;
 }
 
+// Files under the open file's folder, relative to it: what an input path may name.
+export async function getFiles() {
+  const r = await call('GET', '/api/files');
+  if (!r.ok) throw failure(r);
+  return r.json.files;
+}
+
 export async function putGraph(doc, file) {
   const q = file ? `?file=${encodeURIComponent(file)}` : '';
   const r = await call('PUT', `/api/graph${q}`, JSON.stringify(doc));

@@ -5,4 +5,5 @@ export const EditorContext = createContext({
   canConnect: () => false,
   selectPreview: () => {},
   setComment: () => {},
+  files: [],
 });
