@@ -10,17 +10,21 @@ export const GRAPHRUN = process.env.GRAPHRUN || join(REPO, 'build/bin/graphrun')
 
 // Copies `graph` (relative to the repo) to SCRATCH/graphs/, with the scenes/ folder beside it
 // when it names a scene file there, and serves it from SCRATCH (the graph's own `out/...`
-// paths land there).
-export async function serve(graph, { webDir } = {}) {
+// paths land there). With `open: false` the copy is left out and graphrun serve opens no
+// file, in SCRATCH/graphs, where a new graph is saved.
+export async function serve(graph, { webDir, open = true } = {}) {
   const scratch = mkdtempSync(join(tmpdir(), 'mxr-editor-'));
   mkdirSync(join(scratch, 'graphs'));
   const file = join(scratch, 'graphs', basename(graph));
-  copyFileSync(join(REPO, graph), file);
-  if (readFileSync(file, 'utf8').includes('"scenes/'))
+  if (readFileSync(join(REPO, graph), 'utf8').includes('"scenes/'))
     cpSync(join(REPO, dirname(graph), 'scenes'), join(scratch, 'graphs', 'scenes'), { recursive: true });
-  const args = ['serve', join('graphs', basename(graph)), '--port', '0'];
+  const args = ['serve', '--port', '0'];
+  if (open) {
+    copyFileSync(join(REPO, graph), file);
+    args.push(join('graphs', basename(graph)));
+  }
   if (webDir) args.push('--web', webDir);
-  const proc = spawn(GRAPHRUN, args, { cwd: scratch, stdio: ['ignore', 'pipe', 'pipe'] });
+  const proc = spawn(GRAPHRUN, args, { cwd: open ? scratch : join(scratch, 'graphs'), stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   const ready = new Promise((ok, fail) => {
     const timer = setTimeout(() => fail(new Error(`graphrun serve printed no address in 20 s:\n${log}`)), 20000);
