@@ -24,7 +24,11 @@ export async function serve(graph, { webDir, open = true } = {}) {
     args.push(join('graphs', basename(graph)));
   }
   if (webDir) args.push('--web', webDir);
-  const proc = spawn(GRAPHRUN, args, { cwd: open ? scratch : join(scratch, 'graphs'), stdio: ['ignore', 'pipe', 'pipe'] });
+  // A run that renders makes a GL context, and Mesa's llvmpipe leaks per context from JIT
+  // code LeakSanitizer cannot name (tests/render/mesa_leak.cpp): leak checks off for this
+  // server only, where it is built with ASan; its address and UB checks stay on.
+  const env = { ...process.env, ASAN_OPTIONS: [process.env.ASAN_OPTIONS, 'detect_leaks=0'].filter(Boolean).join(':') };
+  const proc = spawn(GRAPHRUN, args, { cwd: open ? scratch : join(scratch, 'graphs'), env, stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   const ready = new Promise((ok, fail) => {
     const timer = setTimeout(() => fail(new Error(`graphrun serve printed no address in 20 s:\n${log}`)), 20000);
