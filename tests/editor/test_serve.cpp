@@ -515,6 +515,12 @@ TEST_CASE("serve: POST /api/run refuses a bad request or a graph with problems (
     CHECK(r->status == 400);
     CHECK(body(r)["error"].is_string());
   }
+  // Nested beyond the loader's limit: refused, not a stack overflow in the server.
+  const std::string deep = "{\"graph\": " + std::string(200000, '[') + std::string(200000, ']') + "}";
+  auto too_deep = c.Post("/api/run", s.with_token(), deep, "application/json");
+  REQUIRE(too_deep);
+  CHECK(too_deep->status == 400);
+  CHECK(body(too_deep)["error"].get<std::string>().find("nested deeper than") != std::string::npos);
   json graph = json::parse(read(s.file()));
   auto unknown = post_run(c, s, {{"graph", graph}, {"set", {"src.nope=3"}}});
   REQUIRE(unknown);

@@ -25,6 +25,7 @@
 #include "nodes/register_all.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
+#include "runtime/json_pos.hpp"
 #include "runtime/log.hpp"
 #include "runtime/plugin.hpp"
 #include "runtime/scheduler.hpp"
@@ -172,7 +173,9 @@ int validate(const mxr::Registry& registry, const std::vector<std::string>& file
     try {
       // A graph file meant as a node of other graphs is checked as one (its inputs open).
       std::optional<std::string> text = mxr::read_graph_file(f);
-      if (text && mxr::is_graph_part(mxr::json::parse(*text, nullptr, false)))
+      mxr::JsonSyntaxError syntax;  // reported by the loader below
+      std::optional<mxr::json> doc = text ? mxr::parse_json(*text, syntax) : std::nullopt;
+      if (doc && mxr::is_graph_part(*doc))
         mxr::load_graph_part(f, registry);
       else
         mxr::load_graph_file(f, registry, sets);

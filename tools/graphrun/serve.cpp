@@ -45,6 +45,7 @@
 
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
+#include "runtime/json_pos.hpp"
 #include "runtime/pipeline.hpp"
 #include "tools/graphrun/serve_preview.hpp"
 
@@ -616,8 +617,13 @@ class Server {
 
   // {graph: {...}, set: [...], frames: N}
   void run(const httplib::Request& req, httplib::Response& res) {
-    json body = json::parse(req.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object() || !body.contains("graph"))
+    // parse_json, never json::parse: its nesting limit keeps a deep body from blowing the
+    // stack in the formatter and the copies below.
+    JsonSyntaxError syntax;
+    std::optional<json> parsed = parse_json(req.body, syntax);
+    if (!parsed) return refuse(res, 400, "the body is not JSON: " + syntax.message);
+    json& body = *parsed;
+    if (!body.is_object() || !body.contains("graph"))
       return refuse(res, 400, "expected {\"graph\": {...}, \"set\": [\"id.param=value\"...], \"frames\": N}");
     std::vector<std::string> sets;
     if (body.contains("set")) {
