@@ -184,6 +184,24 @@ struct Includes {
   int count = 0;                   // graph files read so far
 };
 
+// A used graph file on the include stack while it loads.
+class IncludeScope {
+ public:
+  IncludeScope(Includes& includes, std::string path) : includes_(includes) { includes_.stack.push_back(std::move(path)); }
+  ~IncludeScope() { includes_.stack.pop_back(); }
+  IncludeScope(const IncludeScope&) = delete;
+  IncludeScope& operator=(const IncludeScope&) = delete;
+
+ private:
+  Includes& includes_;
+};
+
+// The file a "graph:FILE" type names, read, or why it was not.
+struct PartFile {
+  std::string path, text;
+  std::string refused;  // "" when read
+};
+
 // A value given to a node's param from outside its file: by --set, or by the node that
 // uses the file (through a declared param).
 struct Override {
@@ -286,7 +304,7 @@ class Loader {
   // ID.type=graph:FILE puts a graph file in the node's place (cameras for the synthetic
   // source); FILE is relative to the working directory, as --set paths are.
   static bool replaces_type(const Override& o) {
-    return o.param == "type" && o.value.is_string() && o.value.get<std::string>().rfind(kGraphTypePrefix, 0) == 0;
+    return o.param == "type" && o.value.is_string() && is_graph_type(o.value.get<std::string>());
   }
 
   void apply_overrides(const std::vector<Override>& overrides) {
@@ -413,7 +431,7 @@ class Loader {
         problem(ptr, "a node needs a string 'type'");
       } else {
         std::string t = n["type"].get<std::string>();
-        is_part = t.rfind(kGraphTypePrefix, 0) == 0;
+        is_part = is_graph_type(t);
         inst.type = is_part ? nullptr : registry_.find(t);
         if (inst.type || is_part) tname = t;
       }
@@ -486,28 +504,13 @@ class Loader {
   void use_part(std::size_t i, const std::string& id, const std::string& type, int partition) {
     const std::string ptr = "/nodes/" + std::to_string(i);
     auto fail = [&](const std::string& message) { problem(ptr + "/type", message, id, type); };
-    const std::string file = type.substr(std::string_view(kGraphTypePrefix).size());
-    if (file.empty()) return fail("expected graph:FILE, a graph file relative to this file's folder");
+    if (type.size() == std::string_view(kGraphTypePrefix).size())
+      return fail("expected graph:FILE, a graph file relative to this file's folder");
     const bool from_set = overridden_.count(ptr + "/type") > 0;
-    const std::string path =
-        std::filesystem::path(resolve_input_path(file, from_set ? "" : base_dir_)).lexically_normal().string();
-    std::string chain;
-    for (const std::string& f : includes_.stack) chain += f + " -> ";
-    chain += path;
-    if (std::find(includes_.stack.begin(), includes_.stack.end(), path) != includes_.stack.end())
-      return fail("a graph file that uses itself: " + chain);
-    if (includes_.stack.size() > static_cast<std::size_t>(kMaxGraphNesting))
-      return fail("graph files nest at most " + std::to_string(kMaxGraphNesting) + " deep: " + chain);
-    if (++includes_.count > kMaxGraphIncludes)
-      return fail("one graph reads at most " + std::to_string(kMaxGraphIncludes) + " graph files in all");
-    std::optional<std::string> text = includes_.read(path);
-    if (!text) return fail("cannot open graph file '" + path + "'");
-    includes_.stack.push_back(path);
-    struct Pop {
-      std::vector<std::string>& stack;
-      ~Pop() { stack.pop_back(); }
-    } pop{includes_.stack};
-    Loader inner(*text, path, registry_, includes_, true);
+    const PartFile file = read_part(type, from_set ? "" : base_dir_);
+    if (!file.refused.empty()) return fail(file.refused);
+    IncludeScope scope(includes_, file.path);
+    Loader inner(file.text, file.path, registry_, includes_, true);
     try {
       NodeSpec spec(type, "");
       spec.params = inner.parse_part();
@@ -703,10 +706,10 @@ class Loader {
         const std::string type = node && node->contains("type") && (*node)["type"].is_string() ? (*node)["type"].get<std::string>() : "";
         const NodeType* t = registry_.find(type);
         std::optional<std::vector<ParamSpec>> used;  // a node that uses a graph file: what that declares
-        if (!t && type.rfind(kGraphTypePrefix, 0) == 0) used = used_params(type);
+        if (!t && is_graph_type(type)) used = used_params(type);
         if (!t && !used) {
           // A used file that does not load is reported at its node.
-          if (type.rfind(kGraphTypePrefix, 0) != 0) problem(at, "no node '" + id + "' of a known type in this file");
+          if (!is_graph_type(type)) problem(at, "no node '" + id + "' of a known type in this file");
           continue;
         }
         const std::vector<ParamSpec>& params = t ? t->spec.params : *used;
@@ -752,27 +755,41 @@ class Loader {
     return false;
   }
 
-  // The params a graph file used by one of this file's nodes declares; nothing where it
-  // does not load (its node reports why).
-  std::optional<std::vector<ParamSpec>> used_params(const std::string& type) {
-    const std::string path = std::filesystem::path(resolve_input_path(type.substr(std::string_view(kGraphTypePrefix).size()), base_dir_))
-                                 .lexically_normal().string();
-    if (std::find(includes_.stack.begin(), includes_.stack.end(), path) != includes_.stack.end() ||
-        includes_.stack.size() > static_cast<std::size_t>(kMaxGraphNesting) || ++includes_.count > kMaxGraphIncludes)
-      return std::nullopt;
-    std::optional<std::string> text = includes_.read(path);
-    if (!text) return std::nullopt;
-    includes_.stack.push_back(path);
-    struct Pop {
-      std::vector<std::string>& stack;
-      ~Pop() { stack.pop_back(); }
-    } pop{includes_.stack};
+  // The graph file `type` names, FILE relative to `base`, read for a load inside it, or
+  // why not: a file that uses itself, nesting or reading too much, a file not readable.
+  PartFile read_part(const std::string& type, const std::string& base) {
+    PartFile f;
+    f.path = std::filesystem::path(resolve_input_path(type.substr(std::string_view(kGraphTypePrefix).size()), base))
+                 .lexically_normal().string();
+    std::string chain;
+    for (const std::string& s : includes_.stack) chain += s + " -> ";
+    chain += f.path;
+    if (std::find(includes_.stack.begin(), includes_.stack.end(), f.path) != includes_.stack.end())
+      f.refused = "a graph file that uses itself: " + chain;
+    else if (includes_.stack.size() > static_cast<std::size_t>(kMaxGraphNesting))
+      f.refused = "graph files nest at most " + std::to_string(kMaxGraphNesting) + " deep: " + chain;
+    else if (++includes_.count > kMaxGraphIncludes)
+      f.refused = "one graph reads at most " + std::to_string(kMaxGraphIncludes) + " graph files in all";
+    else if (std::optional<std::string> text = includes_.read(f.path))
+      f.text = std::move(*text);
+    else
+      f.refused = "cannot open graph file '" + f.path + "'";
+    return f;
+  }
+
+  // The params a graph file used by one of this file's nodes declares, read once per file;
+  // nothing where it does not load (its node reports why).
+  const std::optional<std::vector<ParamSpec>>& used_params(const std::string& type) {
+    if (auto known = used_params_.find(type); known != used_params_.end()) return known->second;
+    std::optional<std::vector<ParamSpec>>& params = used_params_[type];
+    const PartFile file = read_part(type, base_dir_);
+    if (!file.refused.empty()) return params;
+    IncludeScope scope(includes_, file.path);
     try {
-      Loader inner(*text, path, registry_, includes_, true);
-      return inner.parse_part();
+      params = Loader(file.text, file.path, registry_, includes_, true).parse_part();
     } catch (const GraphError&) {
-      return std::nullopt;
     }
+    return params;
   }
 
   // The declared inputs and outputs: inner ports, their types those of the ports.
@@ -998,6 +1015,7 @@ class Loader {
     std::map<std::string, Endpoint> outputs;
   };
   std::map<std::string, UsedPart> parts_;  // by node id
+  std::map<std::string, std::optional<std::vector<ParamSpec>>> used_params_;  // by "graph:FILE"
   // What this file declares, for a graph that uses it.
   std::map<std::string, std::vector<std::pair<std::string, std::string>>> declared_params_;  // name -> (node, param)
   std::vector<ParamSpec> declared_params_specs_;

@@ -112,6 +112,7 @@ GraphError json_syntax_error(const JsonSyntaxError& e, std::string_view text, co
 // partition. A problem inside the inner file is reported at the using node, followed by
 // the inner file's own file:line:col, pointer and node.
 inline constexpr const char* kGraphTypePrefix = "graph:";
+inline bool is_graph_type(std::string_view type) { return type.starts_with(kGraphTypePrefix); }
 inline constexpr int kMaxGraphNesting = 8;     // graph files inside graph files
 inline constexpr int kMaxGraphIncludes = 256;  // graph files one load reads in all
 

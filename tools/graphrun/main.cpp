@@ -268,7 +268,7 @@ int list_nodes(const mxr::Registry& registry, bool as_json) {
 int describe(const mxr::Registry& registry, const std::string& type, bool as_json) {
   mxr::NodeType part;
   const mxr::NodeType* t = registry.find(type);
-  if (!t && type.rfind(mxr::kGraphTypePrefix, 0) == 0) {
+  if (!t && mxr::is_graph_type(type)) {
     try {
       part.spec = mxr::load_graph_part(type.substr(std::string(mxr::kGraphTypePrefix).size()), registry);
     } catch (const mxr::GraphError& e) {
