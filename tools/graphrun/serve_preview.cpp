@@ -1,8 +1,11 @@
 #include "tools/graphrun/serve_preview.hpp"
 
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "nodes/stereo/depth.hpp"
 
 namespace mxr::serve {
 
@@ -11,22 +14,17 @@ namespace {
 constexpr int kMaxWidth = 640;  // previews are for looking, not for measuring
 constexpr int kJpegQuality = 80;
 
-// One channel of floats (the z of a point map) scaled over its finite values and
-// colourised (turbo: near = red for disparity, as in the papers); invalid pixels black.
+// One channel of floats (the z of a point map) over the frame's finite range, as
+// stereo.colorize draws disparity (turbo: near = red); invalid pixels black.
 cv::Mat colourised(const cv::Mat& m) {
   cv::Mat f;
-  if (m.channels() == 3) cv::extractChannel(m, f, 2);
-  else if (m.channels() == 1) f = m;
-  else cv::extractChannel(m, f, 0);
+  cv::extractChannel(m, f, m.channels() == 3 ? 2 : 0);
   f.convertTo(f, CV_32F);
-  cv::Mat valid = (f == f) & (f > -1e30) & (f < 1e30);  // NaN fails f == f
+  f.setTo(std::numeric_limits<float>::quiet_NaN(), cv::abs(f) > std::numeric_limits<float>::max());  // inf
   double lo = 0, hi = 0;
-  cv::minMaxLoc(f, &lo, &hi, nullptr, nullptr, valid);
-  cv::Mat grey;
-  f.convertTo(grey, CV_8U, hi > lo ? 255.0 / (hi - lo) : 0, hi > lo ? -lo * 255.0 / (hi - lo) : 0);
-  cv::Mat out;
-  cv::applyColorMap(grey, out, cv::COLORMAP_TURBO);
-  out.setTo(cv::Scalar::all(0), ~valid);
+  cv::minMaxLoc(f, &lo, &hi, nullptr, nullptr, f == f);  // NaN fails f == f
+  cv::Mat scaled, valid, out;
+  stereo::colorize_disparity(f, lo, hi, cv::COLORMAP_TURBO, scaled, valid, out);
   return out;
 }
 
