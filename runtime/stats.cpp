@@ -46,6 +46,12 @@ void Histogram::merge(const Histogram& other) {
   sum_ += other.sum_;
 }
 
+void Histogram::subtract(const Histogram& earlier) {
+  for (int b = 0; b < kBuckets; ++b) counts_[b] -= std::min(counts_[b], earlier.counts_[b]);
+  count_ -= std::min(count_, earlier.count_);
+  sum_ -= std::min(sum_, earlier.sum_);
+}
+
 json RunStats::to_json() const {
   json j = {{"frames", frames}, {"wall_s", wall_s}, {"nodes", json::object()}};
   for (const NodeStats& n : nodes)

@@ -22,6 +22,8 @@ class Histogram {
   double mean_ms() const { return count_ ? static_cast<double>(sum_) / count_ / 1e6 : 0; }
   double percentile_ms(double q) const;  // q in [0, 1]
   void merge(const Histogram& other);
+  // What was added since `earlier`, a snapshot of this same histogram (a window of a run).
+  void subtract(const Histogram& earlier);
 
  private:
   static constexpr int kSubBuckets = 32;  // per power of two

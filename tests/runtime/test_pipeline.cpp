@@ -392,3 +392,15 @@ TEST_CASE("source.push: stop() ends a run whose full inbox waits behind a closed
 }
 
 }  // TEST_SUITE
+
+TEST_CASE("stats: a histogram less its earlier snapshot holds only the window between them") {
+  Histogram h;
+  for (int i = 0; i < 90; ++i) h.add(1'000'000);  // 1 ms
+  const Histogram earlier = h;
+  for (int i = 0; i < 10; ++i) h.add(50'000'000);  // 50 ms
+  CHECK(h.percentile_ms(0.5) == doctest::Approx(1).epsilon(0.02));
+  h.subtract(earlier);
+  CHECK(h.count() == 10);
+  CHECK(h.percentile_ms(0.01) == doctest::Approx(50).epsilon(0.02));
+  CHECK(h.mean_ms() == doctest::Approx(50));
+}
