@@ -29,11 +29,23 @@ json point(cv::Point2f p) { return json::array({p.x, p.y}); }
 
 }  // namespace
 
-json to_json(const cv::Mat& m) {
+namespace {
+
+std::string type_name(const cv::Mat& m) {
   static const char* depths[] = {"8U", "8S", "16U", "16S", "32S", "32F", "64F", "16F"};
-  json j = {{"rows", m.rows},
-            {"cols", m.cols},
-            {"type", std::string(depths[m.depth()]) + "C" + std::to_string(m.channels())}};
+  return std::string(depths[m.depth()]) + "C" + std::to_string(m.channels());
+}
+
+}  // namespace
+
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string describe(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " CV_" + type_name(m);
+}
+
+json to_json(const cv::Mat& m) {
+  json j = {{"rows", m.rows}, {"cols", m.cols}, {"type", type_name(m)}};
   if (!m.empty()) {
     cv::Scalar mean = cv::mean(m);
     j["mean"] = json::array();

@@ -86,4 +86,10 @@ json to_json(const Spheres3d& spheres);
 json to_json(const Markers& markers);
 json to_json(const Events& events);
 
+// JSON has no NaN: a score that is undefined (NaN) or infinite is written as null.
+json finite_or_null(double v);
+
+// "640x480 CV_8UC3": a matrix as error messages name it (what was got, beside what was wanted).
+std::string describe(const cv::Mat& m);
+
 }  // namespace mxr

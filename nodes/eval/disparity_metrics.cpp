@@ -13,13 +13,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-std::string describe(const cv::Mat& m) {
-  return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " " +
-         to_json(m)["type"].get<std::string>();
-}
-
 }  // namespace
 
 DisparityCounts& DisparityCounts::operator+=(const DisparityCounts& o) {
@@ -87,14 +80,14 @@ void nonoccluded_mask(const cv::Mat& truth_left, const cv::Mat& truth_right, dou
 }
 
 json to_json(const DisparityScores& s, const DisparityCounts& c) {
-  return {{"bad1", number(s.bad[0])},
-          {"bad2", number(s.bad[1])},
-          {"bad4", number(s.bad[2])},
-          {"bad1_valid", number(s.bad_valid[0])},
-          {"bad2_valid", number(s.bad_valid[1])},
-          {"bad4_valid", number(s.bad_valid[2])},
-          {"mae", number(s.mae)},
-          {"density", number(s.density)},
+  return {{"bad1", finite_or_null(s.bad[0])},
+          {"bad2", finite_or_null(s.bad[1])},
+          {"bad4", finite_or_null(s.bad[2])},
+          {"bad1_valid", finite_or_null(s.bad_valid[0])},
+          {"bad2_valid", finite_or_null(s.bad_valid[1])},
+          {"bad4_valid", finite_or_null(s.bad_valid[2])},
+          {"mae", finite_or_null(s.mae)},
+          {"density", finite_or_null(s.density)},
           {"pixels", c.scored}};
 }
 

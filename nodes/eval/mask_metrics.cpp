@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "nodes/io/image_files.hpp"
+#include "nodes/types.hpp"
 
 namespace mxr {
 
@@ -18,20 +19,12 @@ double ratio(std::int64_t a, std::int64_t b) {
   return b == 0 ? kNaN : static_cast<double>(a) / static_cast<double>(b);
 }
 
-std::string size_text(const cv::Mat& m) {
-  return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " type " +
-         std::to_string(m.type());
-}
-
-// JSON has no NaN: undefined scores are written as null.
-json number(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
-
 json scores_json(const MaskScores& s) {
-  return {{"v_c", number(s.v_c)},
-          {"v_i", number(s.v_i)},
-          {"precision", number(s.precision)},
-          {"recall", number(s.recall)},
-          {"f1", number(s.f1)}};
+  return {{"v_c", finite_or_null(s.v_c)},
+          {"v_i", finite_or_null(s.v_i)},
+          {"precision", finite_or_null(s.precision)},
+          {"recall", finite_or_null(s.recall)},
+          {"f1", finite_or_null(s.f1)}};
 }
 
 }  // namespace
@@ -48,12 +41,12 @@ MaskCounts& MaskCounts::operator+=(const MaskCounts& o) {
 
 MaskCounts count_mask(const cv::Mat& mask, const cv::Mat& truth, TruthEncoding encoding,
                       const cv::Mat& roi) {
-  if (mask.type() != CV_8UC1) throw Error("mask must be CV_8UC1, got " + size_text(mask));
+  if (mask.type() != CV_8UC1) throw Error("mask must be CV_8UC1, got " + describe(mask));
   if (truth.type() != CV_8UC1 || truth.size() != mask.size())
-    throw Error("truth is " + size_text(truth) + ", mask is " + size_text(mask) +
+    throw Error("truth is " + describe(truth) + ", mask is " + describe(mask) +
                 " (want the same size, CV_8UC1)");
   if (!roi.empty() && (roi.type() != CV_8UC1 || roi.size() != mask.size()))
-    throw Error("roi is " + size_text(roi) + ", mask is " + size_text(mask));
+    throw Error("roi is " + describe(roi) + ", mask is " + describe(mask));
   MaskCounts c;
   for (int y = 0; y < mask.rows; ++y) {
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
@@ -184,8 +177,8 @@ json MaskEvaluator::summary() const {
                            {"tp", f.counts.tp},
                            {"fp", f.counts.fp},
                            {"fn", f.counts.fn},
-                           {"v_c", number(s.v_c)},
-                           {"v_i", number(s.v_i)},
+                           {"v_c", finite_or_null(s.v_c)},
+                           {"v_i", finite_or_null(s.v_i)},
                            {"bbox", f.bbox}});
     if (f.counts.truth_positive() == 0) continue;
     ++with_truth;
@@ -210,11 +203,11 @@ json MaskEvaluator::summary() const {
             {"mean_per_frame", scores_json(mean)},
             {"bbox", {{"frames", bbox_frames},
                       {"success", bbox_success},
-                      {"rate", number(ratio(bbox_success, bbox_frames))}}}};
+                      {"rate", finite_or_null(ratio(bbox_success, bbox_frames))}}}};
   if (encoding_ == TruthEncoding::Cdnet)
     j["shadow"] = {{"pixels", total.shadow},
                    {"as_foreground", total.shadow_fp},
-                   {"error_rate", number(ratio(total.shadow_fp, total.shadow))}};
+                   {"error_rate", finite_or_null(ratio(total.shadow_fp, total.shadow))}};
   if (per_frame_) j["per_frame"] = per_frame;
   return j;
 }

@@ -8,22 +8,18 @@
 #include <vector>
 
 #include "nodes/io/image_files.hpp"
+#include "nodes/types.hpp"
 
 namespace mxr {
 
 namespace {
 
-std::string size_text(const cv::Mat& m) {
-  return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " with " +
-         std::to_string(m.channels()) + " channel(s), depth " + std::to_string(m.depth());
-}
-
 void check_pair(const cv::Mat& image, const cv::Mat& background, int type, const char* what) {
   if (image.type() != type)
     throw Error(std::string("foreground extractor needs ") + what + " images, got " +
-                size_text(image));
+                describe(image));
   if (background.size() != image.size() || background.type() != image.type())
-    throw Error("background is " + size_text(background) + ", image is " + size_text(image));
+    throw Error("background is " + describe(background) + ", image is " + describe(image));
 }
 
 // Unsigned 8-bit |a - b| without widening, so the loops stay 16 or 32 lanes wide.
@@ -125,8 +121,8 @@ void median_background(const std::vector<cv::Mat>& frames, cv::Mat& background) 
   const cv::Mat& first = frames.front();
   for (const cv::Mat& f : frames)
     if (f.size() != first.size() || f.type() != first.type() || f.depth() != CV_8U)
-      throw Error("median background needs 8-bit frames of one size: got " + size_text(f) +
-                  " after " + size_text(first));
+      throw Error("median background needs 8-bit frames of one size: got " + describe(f) +
+                  " after " + describe(first));
   background.create(first.size(), first.type());
   // nth_element over each value's samples: O(frames) per value, and it runs once.
   const int n = static_cast<int>(frames.size()), rank = n / 2;
@@ -193,7 +189,7 @@ void ForegroundExtractor::open(const Params& params, OpenContext&) {
 
 void ForegroundExtractor::set_background(const cv::Mat& background) {
   if (background.type() != CV_8UC3)
-    throw Error("background must be 8-bit BGR (CV_8UC3), got " + size_text(background));
+    throw Error("background must be 8-bit BGR (CV_8UC3), got " + describe(background));
   background_ = background.clone();
   if (gray_) cv::cvtColor(background_, background_gray_, cv::COLOR_BGR2GRAY);
   if (learn_rate_ > 0) background_.convertTo(accumulator_, CV_32F);
@@ -201,7 +197,7 @@ void ForegroundExtractor::set_background(const cv::Mat& background) {
 
 void ForegroundExtractor::learn(const cv::Mat& image) {
   if (learned_ > 0 && image.size() != accumulator_.size())
-    throw Error("frame size changed while learning the background: " + size_text(image));
+    throw Error("frame size changed while learning the background: " + describe(image));
   if (learned_ == 0) accumulator_ = cv::Mat::zeros(image.size(), CV_32FC3);
   if (learn_median_)
     learning_.push_back(image);  // packets are immutable: holding the reference is enough
@@ -232,7 +228,7 @@ void ForegroundExtractor::update(const cv::Mat& image, const cv::Mat& mask) {
 void ForegroundExtractor::process(Context& ctx) {
   const cv::Mat& image = ctx.in(kImage);
   if (image.type() != CV_8UC3)
-    throw Error("image must be 8-bit BGR (CV_8UC3), got " + size_text(image));
+    throw Error("image must be 8-bit BGR (CV_8UC3), got " + describe(image));
   cv::Mat mask = pool_.acquire(image.size(), CV_8UC1);
 
   if (method_ == Method::Mog2) {

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "nodes/extract/hsv.hpp"
+#include "nodes/types.hpp"
 
 namespace mxr {
 
@@ -43,23 +44,18 @@ void shadow_row(const std::uint8_t* px, const std::uint8_t* bg, const std::uint8
   }
 }
 
-std::string size_text(const cv::Mat& m) {
-  return std::to_string(m.cols) + "x" + std::to_string(m.rows) + " type " +
-         std::to_string(m.type());
-}
-
 }  // namespace
 
 void shadow_suppress_hsv(const cv::Mat& image, const cv::Mat& background_hsv,
                          const cv::Mat& mask, const ShadowParams& params, cv::Mat& object,
                          cv::Mat& shadow) {
   if (image.type() != CV_8UC3)
-    throw Error("shadow suppressor needs an 8-bit BGR image (CV_8UC3), got " + size_text(image));
+    throw Error("shadow suppressor needs an 8-bit BGR image (CV_8UC3), got " + describe(image));
   if (background_hsv.type() != CV_8UC3 || background_hsv.size() != image.size())
-    throw Error("background is " + size_text(background_hsv) + ", image is " +
-                size_text(image) + " (want the same size, CV_8UC3)");
+    throw Error("background is " + describe(background_hsv) + ", image is " +
+                describe(image) + " (want the same size, CV_8UC3)");
   if (mask.type() != CV_8UC1 || mask.size() != image.size())
-    throw Error("mask is " + size_text(mask) + ", image is " + size_text(image) +
+    throw Error("mask is " + describe(mask) + ", image is " + describe(image) +
                 " (want the same size, CV_8UC1)");
   object.create(image.size(), CV_8UC1);
   shadow.create(image.size(), CV_8UC1);
@@ -74,7 +70,7 @@ void shadow_suppress_hsv(const cv::Mat& image, const cv::Mat& background_hsv,
 void shadow_suppress(const cv::Mat& image, const cv::Mat& background, const cv::Mat& mask,
                      const ShadowParams& params, cv::Mat& object, cv::Mat& shadow) {
   if (background.type() != CV_8UC3)
-    throw Error("background must be 8-bit BGR (CV_8UC3), got " + size_text(background));
+    throw Error("background must be 8-bit BGR (CV_8UC3), got " + describe(background));
   cv::Mat background_hsv;
   cv::cvtColor(background, background_hsv, cv::COLOR_BGR2HSV);
   shadow_suppress_hsv(image, background_hsv, mask, params, object, shadow);
@@ -120,7 +116,7 @@ void ShadowSuppressor::process(Context& ctx) {
   }
   if (background->data != background_.data || background->size() != background_.size()) {
     if (background->type() != CV_8UC3)
-      throw Error("background must be 8-bit BGR (CV_8UC3), got " + size_text(*background));
+      throw Error("background must be 8-bit BGR (CV_8UC3), got " + describe(*background));
     background_ = *background;
     cv::cvtColor(background_, background_hsv_, cv::COLOR_BGR2HSV);
   }

@@ -83,8 +83,8 @@ TEST_CASE("foreground functions reject mismatched or wrong-typed inputs") {
   CHECK_THROWS_AS(mxr::foreground_bgr(bgr, cv::Mat(5, 4, CV_8UC3, kBackground), 30,
                                       mxr::ChannelCombine::All, mask),
                   mxr::Error);
-  CHECK_THROWS_AS(mxr::foreground_euclidean(bgr, cv::Mat(4, 4, CV_8UC1, cv::Scalar(0)), 30, mask),
-                  mxr::Error);
+  CHECK_THROWS_WITH_AS(mxr::foreground_euclidean(bgr, cv::Mat(4, 4, CV_8UC1, cv::Scalar(0)), 30, mask),
+                       doctest::Contains("background is 4x4 CV_8UC1, image is 4x4 CV_8UC3"), mxr::Error);
   CHECK_THROWS_AS(mxr::foreground_gray(bgr, bgr, 30, mask), mxr::Error);
 }
 
