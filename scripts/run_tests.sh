@@ -9,17 +9,26 @@ cd "$(dirname "$0")/.."
 quick=0
 [ "${1:-}" = "--quick" ] && quick=1
 jobs=$(nproc)
+# Each stage's wall time, so a slow CI run says where its time went.
+t0=$SECONDS t=$SECONDS
+stage() { echo "== $* (the stage before took $((SECONDS - t)) s, $((SECONDS - t0)) s so far)"; t=$SECONDS; }
+# The sanitizer trees build at -O1 with line tables only (-g1): ASan and TSan reports keep
+# file:line, and a file compiles in about half the CPU time of RelWithDebInfo's -O2 -g.
+sanitizer_flags=(-DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG")
 
+stage "Release: set-up and build"
 scripts/setup.sh build
+stage "Release: the whole suite"
 ctest --test-dir build --output-on-failure -j"$jobs"
-echo "== Every package the build uses is installed by scripts/setup.sh"
+stage "Every package the build uses is installed by scripts/setup.sh"
 scripts/check_setup_deps.py build
-echo "== Installed: find_package(mxr), pkg-config, examples/plugin through MXR_PLUGIN_PATH"
+stage "Installed: find_package(mxr), pkg-config, examples/plugin through MXR_PLUGIN_PATH"
 scripts/check_install.sh build
-((quick)) && exit 0
+((quick)) && { stage "done"; exit 0; }
 
-echo "== ASan + UBSan: the whole suite"
-scripts/setup.sh build-asan -DMXR_SANITIZE=address,undefined -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+stage "ASan + UBSan: build"
+scripts/setup.sh build-asan -DMXR_SANITIZE=address,undefined "${sanitizer_flags[@]}"
+stage "ASan + UBSan: the whole suite"
 # Leak checking is on (ASan's default) except where a binary opts out in code
 # (tests/render/mesa_leak.cpp: Mesa llvmpipe leaks per GL context).
 ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
@@ -29,8 +38,10 @@ ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 # (two on its first full run), and a landing cannot hang on a random find. Its finds are
 # replayed by the suite above (fuzz/regressions, ctest label fuzz).
 
-echo "== TSan: the scheduler tests"
-MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread -DMXR_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+stage "TSan: build the scheduler tests"
+MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread "${sanitizer_flags[@]}"
+stage "TSan: the scheduler tests"
 TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-tsan --output-on-failure -j"$jobs" -L scheduler
-echo "== ... and the sanitizer builds"
+stage "... and the sanitizer builds use only packages setup.sh installs"
 scripts/check_setup_deps.py build-asan build-tsan
+stage "done"
