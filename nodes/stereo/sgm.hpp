@@ -18,8 +18,10 @@
 //
 // The left pixel (x, y) matches the right pixel (x - d, y), d = min_disparity + 0 ..
 // num_disparities - 1; candidates outside the right image cost the census maximum.
-// Memory: the cost volume (1 byte) and the summed cost (2 bytes, twice with threads >= 2)
-// per pixel and disparity.
+// Memory: no cost volume (each sweep computes the census cost where it uses it); the sums
+// of the sweep that reaches a row first, 2 bytes per pixel and disparity on any thread
+// count (546 MB for 1282x1110 with 192 disparities); the census, 8 bytes per pixel and
+// view; per sweep two rows of path costs, 6 x 2 bytes per pixel and disparity.
 #pragma once
 
 #include <memory>
@@ -54,7 +56,10 @@ std::string check(const SgmParams& p);
 
 class SemiGlobalMatcher {
  public:
-  explicit SemiGlobalMatcher(const SgmParams& params);  // throws mxr::Error on bad params
+  // Throws mxr::Error when check(params) fails or `simd` is not supported by this CPU.
+  // Avx512 (BW + BITALG) needs num_disparities a multiple of 32; otherwise the matcher
+  // runs the AVX2 sweeps.
+  explicit SemiGlobalMatcher(const SgmParams& params, Simd simd = Simd::Auto);
   ~SemiGlobalMatcher();
   SemiGlobalMatcher(const SemiGlobalMatcher&) = delete;
   SemiGlobalMatcher& operator=(const SemiGlobalMatcher&) = delete;
@@ -63,6 +68,7 @@ class SemiGlobalMatcher {
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity);
 
   const SgmParams& params() const;
+  Simd simd() const;  // the instruction set asked for (Auto resolved)
 
  private:
   struct Impl;

@@ -202,5 +202,6 @@ TEST_CASE("sgm on the Middlebury pairs: within 1.5x of Hirschmueller's SGM on Co
   MESSAGE("Cones non-occluded bad-1: mxr sgm " << sgm << " %, cv::StereoSGBM " << sgbm
                                                << " %, Hirschmueller's SGM 3.06 %");
   CHECK(sgm <= 1.5 * 3.06);
+  CHECK(sgm <= 3.9);  // issue 13: the speed may not cost accuracy
   CHECK(sgm < sgbm);
 }

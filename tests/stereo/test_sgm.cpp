@@ -1,6 +1,8 @@
 // mxr's semi-global matcher on synthetic pairs with exact disparity, and on bad input.
 #include <doctest/doctest.h>
 
+#include <array>
+#include <climits>
 #include <opencv2/imgproc.hpp>
 
 #include "nodes/stereo/sgm.hpp"
@@ -10,6 +12,8 @@
 using mxr::stereo::HoleFill;
 using mxr::stereo::SemiGlobalMatcher;
 using mxr::stereo::SgmParams;
+using mxr::stereo::Simd;
+using mxr::stereo::Subpixel;
 
 namespace {
 
@@ -49,7 +53,167 @@ bool identical(const cv::Mat& a, const cv::Mat& b) {
   return cv::countNonZero(diff) == 0;
 }
 
+
+// Semi-global matching as Hirschmueller 2008 writes it, one path at a time over a cost
+// volume, in int: census 9x7 (replicated border, bit set where the neighbour is darker),
+// Hamming cost (the maximum where the right pixel is outside), L_r(p, d) = C + min(L_r(p-r,
+// d), L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2') - min_k L_r(p-r, k), P2' = max(P1 + 1,
+// P2 * g / (g + |I(p) - I(p-r)|)); winner with uniqueness and sub-pixel fit; the right
+// view's winners from the same sums; left-right check. No postfilters.
+cv::Mat reference_sgm(const cv::Mat& left, const cv::Mat& right, const SgmParams& p) {
+  const int w = left.cols, h = left.rows, n = p.num_disparities;
+  auto census = [&](const cv::Mat& img) {
+    std::vector<std::uint64_t> c(std::size_t(w) * h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        std::uint64_t bits = 0;
+        const int centre = img.at<std::uint8_t>(y, x);
+        for (int dy = -3; dy <= 3; ++dy)
+          for (int dx = -4; dx <= 4; ++dx) {
+            if (dx == 0 && dy == 0) continue;
+            const int v = img.at<std::uint8_t>(std::clamp(y + dy, 0, h - 1), std::clamp(x + dx, 0, w - 1));
+            bits = bits << 1 | std::uint64_t(v < centre);
+          }
+        c[std::size_t(y) * w + x] = bits;
+      }
+    return c;
+  };
+  const auto cl = census(left), cr = census(right);
+  const auto at = [&](int x, int y, int d) { return (std::size_t(y) * w + x) * n + d; };
+  std::vector<int> cost(std::size_t(w) * h * n), sum(cost.size(), 0);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int d = 0; d < n; ++d) {
+        const int xr = x - p.min_disparity - d;
+        cost[at(x, y, d)] = xr < 0 || xr >= w ? 63
+                                              : __builtin_popcountll(cl[std::size_t(y) * w + x] ^
+                                                                     cr[std::size_t(y) * w + xr]);
+      }
+  const int dirs[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {-1, 1}, {1, -1}};
+  std::vector<int> path(cost.size());
+  for (int r = 0; r < p.paths; ++r) {
+    const int dx = dirs[r][0], dy = dirs[r][1];
+    // Visit pixels so that p - r always comes first.
+    for (int yi = 0; yi < h; ++yi)
+      for (int xi = 0; xi < w; ++xi) {
+        const int y = dy >= 0 ? yi : h - 1 - yi, x = dx >= 0 ? xi : w - 1 - xi;
+        const int px = x - dx, py = y - dy;
+        const bool start = px < 0 || px >= w || py < 0 || py >= h;
+        int m = INT_MAX;
+        if (!start)
+          for (int d = 0; d < n; ++d) m = std::min(m, path[at(px, py, d)]);
+        const int step = start ? 0 : std::abs(left.at<std::uint8_t>(y, x) - left.at<std::uint8_t>(py, px));
+        const int p2 = p.p2_gradient == 0 ? p.p2 : std::max(p.p1 + 1, p.p2 * p.p2_gradient / (p.p2_gradient + step));
+        for (int d = 0; d < n; ++d) {
+          int v = cost[at(x, y, d)];
+          if (!start) {
+            int best = std::min(path[at(px, py, d)], m + p2);
+            if (d > 0) best = std::min(best, path[at(px, py, d - 1)] + p.p1);
+            if (d < n - 1) best = std::min(best, path[at(px, py, d + 1)] + p.p1);
+            v += best - m;
+          }
+          path[at(x, y, d)] = v;
+          sum[at(x, y, d)] += v;
+        }
+      }
+  }
+  cv::Mat out(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (int y = 0; y < h; ++y) {
+    std::vector<int> best(w, -1), right_best(w, -1), right_cost(w, INT_MAX);
+    for (int x = 0; x < w; ++x)
+      for (int d = 0; d < n; ++d) {
+        const int xr = x - p.min_disparity - d;
+        if (xr >= 0 && xr < w && sum[at(x, y, d)] < right_cost[xr]) {
+          right_cost[xr] = sum[at(x, y, d)];
+          right_best[xr] = d;
+        }
+      }
+    for (int x = 0; x < w; ++x) {
+      const int* s = &sum[at(x, y, 0)];
+      const int bd = int(std::min_element(s, s + n) - s), bc = s[bd];
+      bool unique = true;
+      if (p.uniqueness_ratio > 0)
+        for (int d = 0; d < n; ++d)
+          if (std::abs(d - bd) > 1 && s[d] <= bc + bc * p.uniqueness_ratio / 100) unique = false;
+      if (!unique) continue;
+      if (p.lr_check >= 0) {
+        const int xr = x - p.min_disparity - bd;
+        if (xr < 0 || xr >= w || std::abs(right_best[xr] - bd) > p.lr_check) continue;
+      }
+      float shift = 0;
+      if (p.subpixel != Subpixel::None && bd > 0 && bd < n - 1) {
+        const float cm = s[bd - 1], c = s[bd], cp = s[bd + 1];
+        const float denom = p.subpixel == Subpixel::Parabola ? 2 * (cm - 2 * c + cp) : 2 * (std::max(cm, cp) - c);
+        if (denom > 0) shift = (cm - cp) / denom;
+      }
+      out.at<float>(y, x) = std::lround((p.min_disparity + bd + shift) * 16) / 16.0f;
+    }
+  }
+  return out;
+}
+
+std::vector<Simd> simds() {
+  std::vector<Simd> s{Simd::Baseline};
+  if (__builtin_cpu_supports("avx2")) s.push_back(Simd::Avx2);
+  if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512bitalg")) s.push_back(Simd::Avx512);
+  return s;
+}
 }  // namespace
+
+TEST_CASE("sgm: equals the plain one-path-at-a-time reference, every instruction set and thread count") {
+  // A noisy shifted pair (near-ties everywhere, so tie rules, uniqueness and the fit all
+  // decide somewhere) and the planes scene, cropped small.
+  cv::RNG rng(7);
+  cv::Mat noisy(37, 151, CV_8UC1), noise(37, 151, CV_8UC1), shifted = cv::Mat::zeros(37, 151, CV_8UC1), right;
+  rng.fill(noisy, cv::RNG::UNIFORM, 0, 256);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 40);
+  noisy.colRange(9, noisy.cols).copyTo(shifted.colRange(0, noisy.cols - 9));
+  cv::add(shifted, noise, right);
+  const auto planes = mxr::test::planes_with_patch({140, 50}, 6, 21, {70, 10, 40, 30});
+  struct Case {
+    const cv::Mat *left, *right;
+    int num_disparities, min_disparity, paths, p2_gradient, uniqueness_ratio, lr_check;
+    Subpixel subpixel;
+  };
+  const Case cases[] = {
+      {&noisy, &right, 32, 0, 8, 8, 5, 1, Subpixel::Parabola},
+      {&noisy, &right, 16, 4, 4, 0, 0, 0, Subpixel::Equiangular},
+      {&noisy, &right, 48, -7, 8, 3, 10, -1, Subpixel::None},
+      {&noisy, &right, 64, -3, 8, 8, 5, 2, Subpixel::Parabola},
+      {&planes.left, &planes.right, 32, 0, 8, 8, 5, 1, Subpixel::Parabola},
+      {&planes.left, &planes.right, 64, -20, 4, 8, 15, 1, Subpixel::Equiangular},
+  };
+  for (const Case& c : cases) {
+    SgmParams p;
+    p.num_disparities = c.num_disparities;
+    p.min_disparity = c.min_disparity;
+    p.paths = c.paths;
+    p.p2_gradient = c.p2_gradient;
+    p.uniqueness_ratio = c.uniqueness_ratio;
+    p.lr_check = c.lr_check;
+    p.subpixel = c.subpixel;
+    p.speckle_window = 0;
+    p.fill = HoleFill::None;
+    p.median = false;
+    const cv::Mat expected = reference_sgm(*c.left, *c.right, p);
+    REQUIRE(cv::countNonZero(mxr::test::valid(expected)) > 0);
+    for (Simd simd : simds())
+      for (int threads : {1, 2}) {
+        CAPTURE(c.num_disparities);
+        CAPTURE(c.min_disparity);
+        CAPTURE(c.paths);
+        CAPTURE(mxr::stereo::to_string(simd));
+        CAPTURE(threads);
+        p.threads = threads;
+        SemiGlobalMatcher m(p, simd);
+        cv::Mat disp;
+        m.compute(*c.left, *c.right, disp);
+        CHECK(identical(disp, expected));
+        m.compute(*c.left, *c.right, disp);  // buffers kept from the first frame
+        CHECK(identical(disp, expected));
+      }
+  }
+}
 
 TEST_CASE("sgm: fronto-parallel planes with an occluding patch, >= 99% within 1 px") {
   for (int paths : {8, 4}) {

@@ -1,0 +1,65 @@
+// The semi-global matcher's sweeps in AVX2 (this file is compiled with -mavx2 and only
+// called when the CPU has it): 16 disparities per register; the census Hamming distance
+// from a nibble lookup (pshufb) per byte.
+#include <immintrin.h>
+
+#include "nodes/stereo/sgm_kernel.hpp"
+
+namespace mxr::stereo::sgm {
+namespace {
+
+struct Avx2Ops {
+  using V = __m256i;
+  static constexpr int kLanes = 16;
+
+  static V set1(std::uint16_t a) { return _mm256_set1_epi16(static_cast<short>(a)); }
+  static V load(const std::uint16_t* p) { return _mm256_loadu_si256(reinterpret_cast<const V*>(p)); }
+  static V loadu(const std::uint16_t* p) { return load(p); }
+  static void store(std::uint16_t* p, V a) { _mm256_storeu_si256(reinterpret_cast<V*>(p), a); }
+  static V add(V a, V b) { return _mm256_add_epi16(a, b); }
+  static V sub(V a, V b) { return _mm256_sub_epi16(a, b); }
+  static V min(V a, V b) { return _mm256_min_epu16(a, b); }
+  // [before[15], here[0 .. 14]] and [here[1 .. 15], after[0]].
+  static V shift_down(V before, V here) {
+    return _mm256_alignr_epi8(here, _mm256_permute2x128_si256(before, here, 0x21), 14);
+  }
+  static V shift_up(V here, V after) {
+    return _mm256_alignr_epi8(_mm256_permute2x128_si256(here, after, 0x21), here, 2);
+  }
+  static std::uint16_t hmin(V a) {
+    const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(a), _mm256_extracti128_si256(a, 1));
+    return static_cast<std::uint16_t>(_mm_extract_epi16(_mm_minpos_epu16(m), 0));
+  }
+  // Bits per byte of a ^ b, from a table of the 16 nibbles.
+  static V byte_bits(V a, const std::uint16_t* b) {
+    const V table = _mm256_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1,
+                                     2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4);
+    const V nibble = _mm256_set1_epi8(0x0f), v = _mm256_xor_si256(a, load(b));
+    return _mm256_add_epi8(_mm256_shuffle_epi8(table, _mm256_and_si256(v, nibble)),
+                           _mm256_shuffle_epi8(table, _mm256_and_si256(_mm256_srli_epi16(v, 4), nibble)));
+  }
+  static V cost(V l0, V l1, V l2, V l3, const std::uint16_t* r0, const std::uint16_t* r1,
+                const std::uint16_t* r2, const std::uint16_t* r3) {
+    // Per byte at most 4 * 8; then the two bytes of each lane added.
+    const V bytes = _mm256_add_epi8(_mm256_add_epi8(byte_bits(l0, r0), byte_bits(l1, r1)),
+                                    _mm256_add_epi8(byte_bits(l2, r2), byte_bits(l3, r3)));
+    return _mm256_maddubs_epi16(bytes, _mm256_set1_epi8(1));
+  }
+  // Lanes d .. d + 15 outside lo .. hi take `value`.
+  static V outside(V c, V value, int d, int lo, int hi) {
+    const V index = _mm256_add_epi16(_mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+                                      _mm256_set1_epi16(static_cast<short>(d)));
+    const V out = _mm256_or_si256(_mm256_cmpgt_epi16(_mm256_set1_epi16(static_cast<short>(lo)), index),
+                                  _mm256_cmpgt_epi16(index, _mm256_set1_epi16(static_cast<short>(hi))));
+    return _mm256_blendv_epi8(c, value, out);
+  }
+};
+
+}  // namespace
+
+void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
+                void* context) {
+  sweep<Avx2Ops>(f, diagonals, rows, pass, sink, context);
+}
+
+}  // namespace mxr::stereo::sgm

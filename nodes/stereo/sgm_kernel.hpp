@@ -1,0 +1,304 @@
+// The semi-global matcher's sweeps, written once over an `Ops` policy that does the work on
+// a chunk of disparities held in one vector register of 16-bit lanes (SSE2-width plain
+// loops, AVX2, AVX-512). Included by sgm.cpp (baseline), sgm_avx2.cpp and sgm_avx512.cpp;
+// everything here but the declarations of the per-ISA entry points has internal linkage,
+// so the compilations never merge.
+//
+// What one sweep computes, per pixel p in sweep order and for each of its paths r (along
+// the row, and from the previous row: diagonal behind, straight, diagonal ahead):
+//
+//   L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d-+1) + P1, m + P2') - m,
+//   m = min_k L_r(p-r, k),   C(p, d) = popcount(census_L(p) ^ census_R(p - d))
+//
+// and the sum of its paths, which it either stores (the first half of the rows it meets)
+// or adds to the other sweep's stored sum and hands to the winner search (the second
+// half). The cost is computed where it is used, so no cost volume exists; a path's start
+// reads an all-zero predecessor, which makes L = C without a branch.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <utility>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "nodes/stereo/sgm.hpp"
+
+namespace mxr::stereo::sgm {
+
+inline constexpr std::uint16_t kMaxCost = 63;  // bits of a 9x7 census
+// Path costs stay below kMaxCost + P2 <= 1063 and sums of 8 paths below 2^14, so 16-bit
+// lanes hold them and a sentinel above them all.
+inline constexpr std::uint16_t kSentinel = 0x3fff;
+inline constexpr int kMaxLanes = 32;
+
+// Grow-only, 64-byte aligned storage for vectors of 16-bit lanes.
+class Buffer {
+ public:
+  std::uint16_t* get(std::size_t count) {
+    if (count > size_) {
+      data_.reset(static_cast<std::uint16_t*>(
+          std::aligned_alloc(64, (count * sizeof(std::uint16_t) + 63) / 64 * 64)));
+      if (!data_) throw std::bad_alloc();
+      size_ = count;
+    }
+    return data_.get();
+  }
+
+ private:
+  struct Free {
+    void operator()(std::uint16_t* p) const { std::free(p); }
+  };
+  std::unique_ptr<std::uint16_t[], Free> data_;
+  std::size_t size_ = 0;
+};
+
+// What both sweeps read and write.
+struct Frame {
+  // Census transforms as four 16-bit planes (bits 16j .. 16j + 15 in plane j). Left:
+  // pixel (x, y) at y * width + x. Right: rows mirrored and padded, so that right pixel
+  // xr sits at y * right_stride + pad + width - 1 - xr and the candidates x - min - d of a
+  // left pixel lie at increasing addresses for d = 0 .. n - 1.
+  const std::uint16_t* left[4];
+  const std::uint16_t* right[4];
+  int right_stride, pad;
+  const cv::Mat* grey;  // the left image, for P2' from the grey-level step
+  int width, height, n, min_disparity;
+  std::uint16_t p1;
+  const std::uint16_t* p2_by_step;  // P2' for each grey-level step 0 .. 255
+  std::uint16_t* sums;              // [y][x][d]: the first sweep to reach a row stores here
+};
+
+// A sweep direction's state between the calls that run its rows.
+struct Pass {
+  Buffer along;  // the path along the row: two pixels of n lanes
+  // The three paths from the previous row, for two rows (previous, current): each row
+  // (width + 2) pixels, the values of pixels -1 and width zero (paths that start at the
+  // border); a pixel is `stride` lanes with its n values at offset kLanes, the lanes
+  // before hold kSentinel, read as d = -1 and, from the pixel before, as d = n (after the
+  // last row, kLanes more sentinels).
+  Buffer rows;
+  std::vector<std::uint16_t> mins;  // [row][path][x + 1]
+  Buffer total;                     // one row's full sums, width * n
+  Buffer zero;                      // a zero pixel: the predecessor on a sweep's first row
+  int current = 0;                  // which of the two rows is the current one
+  bool started = false;             // a row of this frame has been swept; reset per frame
+  int laid_out_width = -1, laid_out_stride = -1;  // the layout its sentinels were written for
+};
+
+// Receives each row's full sums (total: [x][d]) in the second half.
+using RowSink = void (*)(void* context, int y, const std::uint16_t* total);
+
+// Sweep direction s = +1 runs top to bottom and left to right (paths from the left, top
+// left, top, top right), s = -1 the opposite. Rows y (in sweep order) from `from` up to,
+// not including, `to`; combine: add the stored sums and call sink, else store them.
+struct Rows {
+  int s, from, to;
+  bool combine;
+};
+
+void sweep_baseline(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
+                    void* context);
+void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
+                void* context);
+// n a multiple of 32; the CPU has AVX-512 BW and BITALG.
+void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
+                  void* context);
+
+namespace {
+
+// The Ops of N 16-bit lanes in GCC's vector extensions: the compiler picks the
+// instructions of whatever target it builds for (the baseline x86-64: SSE2).
+typedef std::uint16_t U16x8 __attribute__((vector_size(16)));
+typedef std::uint16_t U16x16 __attribute__((vector_size(32)));
+typedef std::uint16_t U16x32 __attribute__((vector_size(64)));
+
+template <class Vector>
+struct VectorOps {
+  using V = Vector;
+  static constexpr int N = sizeof(V) / sizeof(std::uint16_t);
+  static constexpr int kLanes = N;
+
+  template <std::size_t... I>
+  static constexpr V iota(int first, std::index_sequence<I...>) {
+    return V{std::uint16_t(first + int(I))...};
+  }
+  static constexpr V lanes(int first) { return iota(first, std::make_index_sequence<N>{}); }
+
+  static V set1(std::uint16_t a) { return V{} + a; }
+  static V load(const std::uint16_t* p) {
+    V v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  }
+  static V loadu(const std::uint16_t* p) { return load(p); }
+  static void store(std::uint16_t* p, V a) { std::memcpy(p, &a, sizeof a); }
+  static V add(V a, V b) { return a + b; }
+  static V sub(V a, V b) { return a - b; }
+  static V min(V a, V b) { return a < b ? a : b; }
+  // [before[N - 1], here[0 .. N - 2]] and [here[1 .. N - 1], after[0]].
+  static V shift_down(V before, V here) { return __builtin_shuffle(before, here, lanes(N - 1)); }
+  static V shift_up(V here, V after) { return __builtin_shuffle(here, after, lanes(1)); }
+  static std::uint16_t hmin(V a) {
+    std::uint16_t m = a[0];
+    for (int i = 1; i < N; ++i) m = std::min<std::uint16_t>(m, a[i]);
+    return m;
+  }
+  // Bits per lane by halves (SWAR): the baseline x86-64 has no popcount.
+  static V bits(V v) {
+    v = v - ((v >> 1) & 0x5555);
+    v = (v & 0x3333) + ((v >> 2) & 0x3333);
+    v = (v + (v >> 4)) & 0x0f0f;
+    return (v + (v >> 8)) & 0x1f;
+  }
+  static V cost(V l0, V l1, V l2, V l3, const std::uint16_t* r0, const std::uint16_t* r1,
+                const std::uint16_t* r2, const std::uint16_t* r3) {
+    return bits(l0 ^ load(r0)) + bits(l1 ^ load(r1)) + bits(l2 ^ load(r2)) + bits(l3 ^ load(r3));
+  }
+  // Lanes d .. d + N - 1 outside lo .. hi take `value`.
+  static V outside(V c, V value, int d, int lo, int hi) {
+    const V index = lanes(d);
+    return index < std::uint16_t(lo) || index > std::uint16_t(hi) ? value : c;
+  }
+};
+
+// One row of one sweep. Ops::V holds Ops::kLanes disparities.
+template <class Ops, bool kDiagonals, bool kCombine>
+void sweep_row(const Frame& f, int s, int y, bool first_row, Pass& pass, RowSink sink,
+               void* context) {
+  using V = typename Ops::V;
+  constexpr int L = Ops::kLanes;
+  const int w = f.width, n = f.n, chunks = n / L, stride = n + L;
+  const std::size_t row_size = std::size_t(w + 2) * stride;
+  std::uint16_t* rows = pass.rows.get(2 * 3 * row_size + L);
+  const int cur = pass.current, prev = cur ^ 1;
+  // Path i (0: diagonal behind, 1: straight, 2: diagonal ahead) of row `which`, pixel x.
+  const auto path = [&](int which, int i, int x) {
+    return rows + (std::size_t(which) * 3 + i) * row_size + std::size_t(x + 1) * stride + L;
+  };
+  const auto min_of = [&](int which, int i, int x) -> std::uint16_t& {
+    return pass.mins[(std::size_t(which) * 3 + i) * (w + 2) + (x + 1)];
+  };
+  std::uint16_t* along = pass.along.get(2 * std::size_t(n));
+  std::uint16_t* total = pass.total.get(std::size_t(w) * n);
+  const std::uint16_t* zero = pass.zero.get(stride + 1) + L;
+
+  const std::uint8_t* grey = f.grey->ptr<std::uint8_t>(y);
+  const std::uint8_t* grey_prev = first_row ? grey : f.grey->ptr<std::uint8_t>(y - s);
+  const std::size_t left_row = std::size_t(y) * w;
+  const std::size_t right_row = std::size_t(y) * f.right_stride + f.pad + w - 1 + f.min_disparity;
+  const V sentinel = Ops::set1(kSentinel), p1 = Ops::set1(f.p1), max_cost = Ops::set1(kMaxCost);
+
+  const int x0 = s > 0 ? 0 : w - 1;
+  std::fill(along, along + n, std::uint16_t(0));  // the row's first pixel starts the path
+  std::uint16_t along_min = 0;
+  for (int x = x0, a = 1; x >= 0 && x < w; x += s, a ^= 1) {
+    const V l0 = Ops::set1(f.left[0][left_row + x]), l1 = Ops::set1(f.left[1][left_row + x]),
+            l2 = Ops::set1(f.left[2][left_row + x]), l3 = Ops::set1(f.left[3][left_row + x]);
+    const std::size_t r0 = right_row - x;
+    // Candidates with the right pixel x - min - d outside the image cost the maximum.
+    const int lo = std::max(0, x - f.min_disparity - w + 1), hi = std::min(n - 1, x - f.min_disparity);
+    const bool clipped = lo > 0 || hi < n - 1;
+
+    const std::uint16_t* along_prev = along + (a ^ 1) * n;
+    std::uint16_t* along_cur = along + a * n;
+    const int step_along = x == x0 ? 0 : std::abs(int(grey[x]) - int(grey[x - s]));
+    const V along_m = Ops::set1(along_min);
+    const V along_jump = Ops::set1(std::uint16_t(along_min + f.p2_by_step[step_along]));
+
+    // Predecessors on the previous row: x - s, x, x + s (the zero pixel on a first row,
+    // or past the border, where pixels -1 and width are zero).
+    const std::uint16_t* pp[3] = {zero, zero, zero};
+    std::uint16_t* pc[3] = {nullptr, nullptr, nullptr};
+    V pm[3], jump[3];
+    for (int i = 0; i < 3; ++i) {
+      if (!kDiagonals && i != 1) continue;
+      const int xp = x + (i - 1) * s;
+      pp[i] = first_row ? zero : path(prev, i, xp);
+      pc[i] = path(cur, i, x);
+      const std::uint16_t m = first_row ? 0 : min_of(prev, i, xp);
+      const int step = first_row || xp < 0 || xp >= w ? 0 : std::abs(int(grey[x]) - int(grey_prev[xp]));
+      pm[i] = Ops::set1(m);
+      jump[i] = Ops::set1(std::uint16_t(m + f.p2_by_step[step]));
+    }
+
+    V acc_along = sentinel, acc[3] = {sentinel, sentinel, sentinel};
+    V before = sentinel, here = Ops::load(along_prev);  // along path: chunks k - 1 and k
+    std::uint16_t* const out = kCombine ? total + std::size_t(x) * n
+                                        : f.sums + (std::size_t(y) * w + x) * n;
+    for (int k = 0; k < chunks; ++k) {
+      const int d = k * L;
+      V c = Ops::cost(l0, l1, l2, l3, f.right[0] + r0 + d, f.right[1] + r0 + d,
+                      f.right[2] + r0 + d, f.right[3] + r0 + d);
+      if (clipped) c = Ops::outside(c, max_cost, d, lo, hi);
+
+      // Along the row: the predecessor's chunks k - 1, k, k + 1 from registers.
+      const V after = k + 1 < chunks ? Ops::load(along_prev + d + L) : sentinel;
+      const V near = Ops::min(Ops::shift_down(before, here), Ops::shift_up(here, after));
+      V v = Ops::add(c, Ops::sub(Ops::min(Ops::min(here, Ops::add(near, p1)), along_jump), along_m));
+      Ops::store(along_cur + d, v);
+      acc_along = Ops::min(acc_along, v);
+      V sum = v;
+      before = here;
+      here = after;
+
+      for (int i = 0; i < 3; ++i) {
+        if (!kDiagonals && i != 1) continue;
+        const std::uint16_t* q = pp[i] + d;
+        const V nb = Ops::min(Ops::loadu(q - 1), Ops::loadu(q + 1));
+        const V u = Ops::add(c, Ops::sub(Ops::min(Ops::min(Ops::load(q), Ops::add(nb, p1)), jump[i]), pm[i]));
+        Ops::store(pc[i] + d, u);
+        acc[i] = Ops::min(acc[i], u);
+        sum = Ops::add(sum, u);
+      }
+      if constexpr (kCombine)
+        Ops::store(out + d, Ops::add(sum, Ops::load(f.sums + (std::size_t(y) * w + x) * n + d)));
+      else
+        Ops::store(out + d, sum);
+    }
+    along_min = Ops::hmin(acc_along);
+    for (int i = 0; i < 3; ++i)
+      if (kDiagonals || i == 1) min_of(cur, i, x) = Ops::hmin(acc[i]);
+  }
+  pass.current = prev;
+  if constexpr (kCombine) sink(context, y, total);
+}
+
+template <class Ops>
+void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink sink, void* context) {
+  constexpr int L = Ops::kLanes;
+  const int w = f.width, n = f.n, stride = n + L;
+  if (pass.laid_out_width != w || pass.laid_out_stride != stride) {
+    // Sentinel lanes, zero border pixels, a zero predecessor: the sweeps never write them.
+    const std::size_t row_size = std::size_t(w + 2) * stride;
+    std::uint16_t* rows = pass.rows.get(2 * 3 * row_size + L);
+    for (std::size_t row = 0; row < 6; ++row)
+      for (int x = -1; x <= w; ++x) {
+        std::uint16_t* px = rows + row * row_size + std::size_t(x + 1) * stride;
+        std::fill(px, px + L, kSentinel);
+        std::fill(px + L, px + stride, std::uint16_t(0));
+      }
+    std::fill(rows + 6 * row_size, rows + 6 * row_size + L, kSentinel);
+    pass.mins.assign(std::size_t(6) * (w + 2), 0);
+    std::uint16_t* zero = pass.zero.get(stride + 1);
+    std::fill(zero, zero + stride + 1, std::uint16_t(0));
+    pass.laid_out_width = w;
+    pass.laid_out_stride = stride;
+  }
+  for (int y = r.from; y != r.to; y += r.s) {
+    const bool first_row = !pass.started;
+    pass.started = true;
+    if (diagonals)
+      r.combine ? sweep_row<Ops, true, true>(f, r.s, y, first_row, pass, sink, context)
+                : sweep_row<Ops, true, false>(f, r.s, y, first_row, pass, sink, context);
+    else
+      r.combine ? sweep_row<Ops, false, true>(f, r.s, y, first_row, pass, sink, context)
+                : sweep_row<Ops, false, false>(f, r.s, y, first_row, pass, sink, context);
+  }
+}
+
+}  // namespace
+}  // namespace mxr::stereo::sgm
