@@ -76,21 +76,13 @@ enum Hole : std::uint8_t { kValid = 0, kOccluded = 1, kMismatch = 2 };
   }
 }
 
-// The disparities d in [lo, hi] whose right pixel x - min_disparity - d is in the image.
-struct Candidates {
-  int lo, hi;
-};
-inline Candidates candidates(int x, int min_disparity, int n, int width) {
-  return {std::max(0, x - min_disparity - width + 1), std::min(n - 1, x - min_disparity)};
-}
-
-// Per-thread buffers of the winner search.
+// Per-thread buffers of the winner search: the right view's winners, pad lanes either side.
 struct WinnerScratch {
   std::vector<std::uint16_t> right_cost, right_disp;
   std::vector<std::int16_t> best;
-  void resize(int width) {
-    right_cost.resize(width);
-    right_disp.resize(width);
+  void resize(int width, int pad) {
+    right_cost.resize(width + 2 * pad);
+    right_disp.resize(width + 2 * pad);
     best.resize(width);
   }
 };
@@ -98,48 +90,26 @@ struct WinnerScratch {
 // Winner, uniqueness and sub-pixel fit of the left view of row y; winners of the right
 // view from the same sums; then the left-right check, which also says why a pixel failed.
 // total: the row's sums, [x][d].
-[[gnu::target_clones("avx2", "default")]] void winner_row(const SgmParams& p,
-                                                         const std::uint16_t* total, int y,
-                                                         WinnerScratch& scratch, cv::Mat& fixed,
-                                                         cv::Mat& holes) {
+void winner_row(const SgmParams& p, void (*winners)(const sgm::WinnerRow&), int pad,
+                const std::uint16_t* total, int y, WinnerScratch& scratch, cv::Mat& fixed,
+                cv::Mat& holes) {
   const int n = p.num_disparities, width = fixed.cols;
-  // Mirrored: right pixel xr at width - 1 - xr, so a left pixel's candidates run upwards.
-  std::uint16_t* right_cost = scratch.right_cost.data();
-  std::uint16_t* right_disp = scratch.right_disp.data();
+  std::fill(scratch.right_cost.begin(), scratch.right_cost.end(),
+            std::numeric_limits<std::uint16_t>::max());
+  std::fill(scratch.right_disp.begin(), scratch.right_disp.end(), std::uint16_t(0));
   std::int16_t* best = scratch.best.data();
+  winners({total, width, n, p.min_disparity, pad, p.uniqueness_ratio, scratch.right_cost.data(),
+           scratch.right_disp.data(), best});
   std::int16_t* out = fixed.ptr<std::int16_t>(y);
   std::uint8_t* hole = holes.ptr<std::uint8_t>(y);
-  std::fill(right_cost, right_cost + width, std::numeric_limits<std::uint16_t>::max());
-  std::fill(right_disp, right_disp + width, std::uint16_t(0));
   for (int x = 0; x < width; ++x, total += n) {
-    std::uint16_t bc = std::numeric_limits<std::uint16_t>::max();
-    for (int d = 0; d < n; ++d) bc = std::min(bc, total[d]);
-    std::uint16_t bd16 = std::uint16_t(n);
-    for (int d = 0; d < n; ++d) bd16 = std::min(bd16, total[d] == bc ? std::uint16_t(d) : std::uint16_t(n));
-    const int bd = bd16;
-    const auto [lo, hi] = candidates(x, p.min_disparity, n, width);
-    std::uint16_t* rc = right_cost + (width - 1 - x + p.min_disparity);
-    std::uint16_t* rd = right_disp + (width - 1 - x + p.min_disparity);
-    for (int d = lo; d <= hi; ++d) {
-      const bool lower = total[d] < rc[d];
-      rc[d] = lower ? total[d] : rc[d];
-      rd[d] = lower ? std::uint16_t(d) : rd[d];
-    }
-    best[x] = std::int16_t(bd);
-    hole[x] = kValid;
-    // No disparity but the best and its neighbours within the ratio (0 = no check).
-    const std::uint16_t limit = std::uint16_t(
-        std::min<std::uint32_t>(bc + std::uint32_t(bc) * p.uniqueness_ratio / 100, 0xffff));
-    std::uint16_t close = 0;
-    if (p.uniqueness_ratio > 0)
-      for (int d = 0; d < n; ++d)
-        close = std::uint16_t(close + ((total[d] <= limit) & (unsigned(d - bd + 1) > 2u)));
-    if (close != 0) {
+    const int bd = best[x];
+    if (bd < 0) {
       out[x] = kInvalid;
       hole[x] = kMismatch;
-      best[x] = -1;
       continue;
     }
+    hole[x] = kValid;
     float shift = 0;
     if (p.subpixel != Subpixel::None && bd > 0 && bd < n - 1) {
       const float cm = total[bd - 1], c = total[bd], cp = total[bd + 1];
@@ -150,6 +120,7 @@ struct WinnerScratch {
     out[x] = static_cast<std::int16_t>(std::lround((p.min_disparity + bd + shift) * 16));
   }
   if (p.lr_check < 0) return;
+  const std::uint16_t* right_disp = scratch.right_disp.data() + pad;
   for (int x = 0; x < width; ++x) {
     if (best[x] < 0) continue;
     const int xr = x - p.min_disparity - best[x];
@@ -178,6 +149,8 @@ void sgm::sweep_baseline(const Frame& f, bool diagonals, const Rows& rows, Pass&
   sweep<VectorOps<U16x8>>(f, diagonals, rows, pass, sink, context);
 }
 
+void sgm::winners_baseline(const WinnerRow& r) { winners<U16x8>(r); }
+
 struct SemiGlobalMatcher::Impl {
   SgmParams p;
   Simd simd = Simd::Baseline;
@@ -203,42 +176,52 @@ struct SemiGlobalMatcher::Impl {
                              : std::max(p.p1 + 1, p.p2 * p.p2_gradient / (p.p2_gradient + step)));
   }
 
+  // Hirschmueller 2008, 4.3: each hole takes the disparities first met along 8
+  // directions; occlusions the second lowest (the background), mismatches the median.
   void fill_holes() {
-    const int w = fixed.cols, h = fixed.rows;
+    const int w = fixed.cols, h = fixed.rows, threads = pool.size();
     constexpr int kDirs = 8;
     static const int dx[kDirs] = {1, -1, 0, 0, 1, -1, 1, -1};
     static const int dy[kDirs] = {0, 0, 1, -1, 1, -1, -1, 1};
-    // nearest[k]: the valid disparity first met from each pixel going against direction k.
-    for (int k = 0; k < kDirs; ++k) {
-      nearest[k].create(h, w, CV_16SC1);
-      const int sy = dy[k] > 0 ? 1 : -1, sx = dx[k] > 0 ? 1 : -1;
-      for (int y = sy > 0 ? 0 : h - 1; y >= 0 && y < h; y += sy)
-        for (int x = sx > 0 ? 0 : w - 1; x >= 0 && x < w; x += sx) {
-          const std::int16_t d = fixed.at<std::int16_t>(y, x);
-          const int px = x - dx[k], py = y - dy[k];
-          nearest[k].at<std::int16_t>(y, x) =
-              d != kInvalid                                 ? d
-              : px < 0 || px >= w || py < 0 || py >= h      ? kInvalid
-                                                            : nearest[k].at<std::int16_t>(py, px);
+    for (int k = 0; k < kDirs; ++k) nearest[k].create(h, w, CV_16SC1);
+    // nearest[k]: the valid disparity first met from each pixel going against direction k;
+    // the threads take the directions in turn.
+    pool.run([&](int i) {
+      for (int k = i; k < kDirs; k += threads) {
+        const int sy = dy[k] > 0 ? 1 : -1, sx = dx[k] > 0 ? 1 : -1;
+        for (int y = sy > 0 ? 0 : h - 1; y >= 0 && y < h; y += sy) {
+          const std::int16_t* f = fixed.ptr<std::int16_t>(y);
+          std::int16_t* out = nearest[k].ptr<std::int16_t>(y);
+          const int py = y - dy[k];
+          const std::int16_t* before = py < 0 || py >= h ? nullptr : nearest[k].ptr<std::int16_t>(py);
+          for (int x = sx > 0 ? 0 : w - 1; x >= 0 && x < w; x += sx) {
+            const int px = x - dx[k];
+            out[x] = f[x] != kInvalid                           ? f[x]
+                     : before == nullptr || px < 0 || px >= w ? kInvalid
+                                                              : before[px];
+          }
         }
-    }
-    fixed.copyTo(filled);
-    std::array<std::int16_t, kDirs> found;
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
-        if (fixed.at<std::int16_t>(y, x) != kInvalid) continue;
-        int m = 0;  // found[0..m) sorted
-        for (int k = 0; k < kDirs; ++k) {
-          const std::int16_t d = nearest[k].at<std::int16_t>(y, x);
-          if (d == kInvalid) continue;
-          int i = m++;
-          for (; i > 0 && found[i - 1] > d; --i) found[i] = found[i - 1];
-          found[i] = d;
-        }
-        if (m == 0) continue;
-        filled.at<std::int16_t>(y, x) =
-            holes.at<std::uint8_t>(y, x) == kOccluded ? found[std::min(1, m - 1)] : found[m / 2];
       }
+    });
+    fixed.copyTo(filled);
+    pool.run([&](int i) {
+      std::array<std::int16_t, kDirs> found;
+      for (int y = h * i / threads; y < h * (i + 1) / threads; ++y)
+        for (int x = 0; x < w; ++x) {
+          if (fixed.at<std::int16_t>(y, x) != kInvalid) continue;
+          int m = 0;  // found[0..m) sorted
+          for (int k = 0; k < kDirs; ++k) {
+            const std::int16_t d = nearest[k].at<std::int16_t>(y, x);
+            if (d == kInvalid) continue;
+            int j = m++;
+            for (; j > 0 && found[j - 1] > d; --j) found[j] = found[j - 1];
+            found[j] = d;
+          }
+          if (m == 0) continue;
+          filled.at<std::int16_t>(y, x) =
+              holes.at<std::uint8_t>(y, x) == kOccluded ? found[std::min(1, m - 1)] : found[m / 2];
+        }
+    });
     std::swap(fixed, filled);
   }
 
@@ -258,11 +241,13 @@ struct SemiGlobalMatcher::Impl {
   struct Sink {
     Impl* impl;
     int thread;
+    void (*winners)(const sgm::WinnerRow&);
+    int pad;
   };
   static void winners_of(void* context, int y, const std::uint16_t* total) {
     const Sink& sink = *static_cast<const Sink*>(context);
     Impl& m = *sink.impl;
-    winner_row(m.p, total, y, m.winners[sink.thread], m.fixed, m.holes);
+    winner_row(m.p, sink.winners, sink.pad, total, y, m.winners[sink.thread], m.fixed, m.holes);
   }
 
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
@@ -294,15 +279,15 @@ struct SemiGlobalMatcher::Impl {
     fixed.create(h, w, CV_16SC1);
     holes.create(h, w, CV_8UC1);
     for (int i = 0; i < 2; ++i) {
-      winners[i].resize(w);
+      winners[i].resize(w, pad);
       passes[i].started = false;
     }
 
-    const auto sweep = simd == Simd::Avx512 && n % 32 == 0 ? &sgm::sweep_avx512
-                       : simd != Simd::Baseline           ? &sgm::sweep_avx2
-                                                          : &sgm::sweep_baseline;
+    const bool avx512 = simd == Simd::Avx512 && n % 32 == 0, avx2 = simd != Simd::Baseline;
+    const auto sweep = avx512 ? &sgm::sweep_avx512 : avx2 ? &sgm::sweep_avx2 : &sgm::sweep_baseline;
+    const auto pick = avx512 ? &sgm::winners_avx512 : avx2 ? &sgm::winners_avx2 : &sgm::winners_baseline;
     const bool diagonals = p.paths == 8;
-    std::array<Sink, 2> sinks{Sink{this, 0}, Sink{this, 1}};
+    std::array<Sink, 2> sinks{Sink{this, 0, pick, pad}, Sink{this, 1, pick, pad}};
     if (threads == 1) {
       // Top to bottom storing the sums, then bottom to top adding and picking winners.
       sweep(f, diagonals, {+1, 0, h, false}, passes[0], winners_of, &sinks[0]);

@@ -62,4 +62,6 @@ void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, Ro
   sweep<Avx2Ops>(f, diagonals, rows, pass, sink, context);
 }
 
+void winners_avx2(const WinnerRow& r) { winners<U16x16>(r); }
+
 }  // namespace mxr::stereo::sgm

@@ -59,4 +59,6 @@ void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, 
   sweep<Avx512Ops>(f, diagonals, rows, pass, sink, context);
 }
 
+void winners_avx512(const WinnerRow& r) { winners<U16x32>(r); }
+
 }  // namespace mxr::stereo::sgm

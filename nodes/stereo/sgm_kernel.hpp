@@ -108,6 +108,25 @@ void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, Ro
 void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
                   void* context);
 
+// One row of the winner search. For each left pixel x: best[x] = the disparity of the
+// lowest sum (the first on ties), or -1 where a disparity not next to it sums within
+// uniqueness_ratio % of it (0: no check). For each right pixel xr: right_cost and
+// right_disp at pad + width - 1 - xr (mirrored, so a left pixel's candidates run upwards;
+// pad lanes on either side take the candidates outside the image) keep the lowest sum of
+// the left pixels landing on it and its disparity (the first on ties); the caller fills
+// them with 0xffff and 0 per row.
+struct WinnerRow {
+  const std::uint16_t* total;  // [x][d]
+  int width, n, min_disparity, pad, uniqueness_ratio;
+  std::uint16_t* right_cost;
+  std::uint16_t* right_disp;
+  std::int16_t* best;
+};
+
+void winners_baseline(const WinnerRow& r);
+void winners_avx2(const WinnerRow& r);
+void winners_avx512(const WinnerRow& r);  // n a multiple of 32
+
 namespace {
 
 // The Ops of N 16-bit lanes in GCC's vector extensions: the compiler picks the
@@ -122,11 +141,14 @@ struct VectorOps {
   static constexpr int N = sizeof(V) / sizeof(std::uint16_t);
   static constexpr int kLanes = N;
 
+  // Lane i holds (i + shift) % N.
   template <std::size_t... I>
-  static constexpr V iota(int first, std::index_sequence<I...>) {
-    return V{std::uint16_t(first + int(I))...};
+  static constexpr V rotation(int shift, std::index_sequence<I...>) {
+    return V{std::uint16_t((int(I) + shift) % N)...};
   }
-  static constexpr V lanes(int first) { return iota(first, std::make_index_sequence<N>{}); }
+  template <int kShift>
+  static constexpr V kRotation = rotation(kShift, std::make_index_sequence<N>{});
+  static V lanes(int first) { return kRotation<0> + std::uint16_t(first); }
 
   static V set1(std::uint16_t a) { return V{} + a; }
   static V load(const std::uint16_t* p) {
@@ -140,12 +162,24 @@ struct VectorOps {
   static V sub(V a, V b) { return a - b; }
   static V min(V a, V b) { return a < b ? a : b; }
   // [before[N - 1], here[0 .. N - 2]] and [here[1 .. N - 1], after[0]].
-  static V shift_down(V before, V here) { return __builtin_shuffle(before, here, lanes(N - 1)); }
-  static V shift_up(V here, V after) { return __builtin_shuffle(here, after, lanes(1)); }
+  static V shift_down(V before, V here) {
+    return __builtin_shuffle(before, here, kRotation<0> + std::uint16_t(N - 1));
+  }
+  static V shift_up(V here, V after) { return __builtin_shuffle(here, after, kRotation<0> + 1); }
+  // By halves: log2(N) rotations.
+  template <int kShift = N / 2>
   static std::uint16_t hmin(V a) {
-    std::uint16_t m = a[0];
-    for (int i = 1; i < N; ++i) m = std::min<std::uint16_t>(m, a[i]);
-    return m;
+    a = min(a, __builtin_shuffle(a, kRotation<kShift>));
+    if constexpr (kShift == 1) return a[0];
+    else return hmin<kShift / 2>(a);
+  }
+  // Whether any lane of a comparison's result is set.
+  template <class Mask>
+  static bool any(Mask m) {
+    std::uint64_t words[sizeof m / 8], all = 0;
+    std::memcpy(words, &m, sizeof m);
+    for (std::uint64_t w : words) all |= w;
+    return all != 0;
   }
   // Bits per lane by halves (SWAR): the baseline x86-64 has no popcount.
   static V bits(V v) {
@@ -164,6 +198,43 @@ struct VectorOps {
     return index < std::uint16_t(lo) || index > std::uint16_t(hi) ? value : c;
   }
 };
+
+template <class V>
+void winners(const WinnerRow& r) {
+  using Ops = VectorOps<V>;
+  using Mask = decltype(V{} < V{});
+  constexpr int L = Ops::kLanes;
+  const int n = r.n;
+  const V none = Ops::set1(std::uint16_t(n));
+  for (int x = 0; x < r.width; ++x) {
+    const std::uint16_t* t = r.total + std::size_t(x) * n;
+    V m = Ops::load(t);
+    for (int d = L; d < n; d += L) m = Ops::min(m, Ops::load(t + d));
+    const std::uint16_t bc = Ops::hmin(m);
+    const V lowest = Ops::set1(bc);
+    V first = none;
+    std::uint16_t* rc = r.right_cost + (r.pad + r.width - 1 - x + r.min_disparity);
+    std::uint16_t* rd = r.right_disp + (r.pad + r.width - 1 - x + r.min_disparity);
+    for (int d = 0; d < n; d += L) {
+      const V v = Ops::load(t + d), c = Ops::load(rc + d), index = Ops::lanes(d);
+      first = Ops::min(first, v == lowest ? index : none);
+      const Mask lower = v < c;
+      Ops::store(rc + d, lower ? v : c);
+      Ops::store(rd + d, lower ? index : Ops::load(rd + d));
+    }
+    const std::uint16_t bd = Ops::hmin(first);
+    r.best[x] = std::int16_t(bd);
+    if (r.uniqueness_ratio == 0) continue;
+    const V limit = Ops::set1(std::uint16_t(
+        std::min<std::uint32_t>(bc + std::uint32_t(bc) * r.uniqueness_ratio / 100, 0xffff)));
+    // d - (bd - 1) > 2 in 16 bits: d is neither bd nor next to it.
+    const V before = Ops::set1(std::uint16_t(bd - 1));
+    Mask close{};
+    for (int d = 0; d < n; d += L)
+      close |= (Ops::load(t + d) <= limit) & (Ops::lanes(d) - before > 2);
+    if (Ops::any(close)) r.best[x] = -1;
+  }
+}
 
 // One row of one sweep. Ops::V holds Ops::kLanes disparities.
 template <class Ops, bool kDiagonals, bool kCombine>
