@@ -557,6 +557,11 @@ class Loader {
     for (auto& [name, ends] : part.inputs)
       for (Endpoint e : ends) used.inputs[name].push_back(moved(e));
     for (auto& [name, e] : part.outputs) used.outputs[name] = moved(e);
+    for (const auto& [name, e] : used.outputs) graph_.part_outputs[id + "." + name] = e;
+    for (const auto& [name, ends] : used.inputs) graph_.part_inputs[id + "." + name] = ends;
+    for (const auto& [name, e] : part.graph.part_outputs) graph_.part_outputs[id + "/" + name] = moved(e);
+    for (const auto& [name, ends] : part.graph.part_inputs)
+      for (Endpoint e : ends) graph_.part_inputs[id + "/" + name].push_back(moved(e));
     node_ids_.push_back(id);
   }
 

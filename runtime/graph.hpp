@@ -4,6 +4,7 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -66,6 +67,11 @@ struct Graph {
   std::vector<EdgeSpec> edges;
   const PortTypeRegistry* port_types = nullptr;
   json document;  // the file as read (with --set applied), `ui` and all
+  // The ports of the nodes that use a graph file ("hand.spheres", "cam/pair.left" inside
+  // one), as the spliced nodes' ports they stand for: an output is one inner output, an
+  // input feeds one inner input or more.
+  std::map<std::string, Endpoint> part_outputs;
+  std::map<std::string, std::vector<Endpoint>> part_inputs;
 
   int find_node(const std::string& id) const;
   std::string port_name(Endpoint e, bool output) const;  // "cam.left"

@@ -43,8 +43,8 @@ void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::i
 // `graphrun serve` on a scratch folder holding a copy of a graph, on a free port.
 class Served {
  public:
-  // `graph`: a file under the repo to copy into SCRATCH/graphs/, with the scenes/ folder
-  // beside it when it names a scene file there, and open ("" opens none).
+  // `graph`: a file under the repo to copy into SCRATCH/graphs/, with the scenes/ and
+  // parts/ folders beside it when it names a file there, and open ("" opens none).
   explicit Served(const std::string& graph, std::vector<std::string> extra = {}) {
     static int counter = 0;
     dir_ = fs::temp_directory_path() / ("mxr_test_serve_" + std::to_string(getpid()) + "_" + std::to_string(counter++));
@@ -54,8 +54,9 @@ class Served {
     if (!graph.empty()) {
       file_ = dir_ / "graphs" / fs::path(graph).filename();
       fs::copy_file(graph, file_);
-      if (read(graph).find("\"scenes/") != std::string::npos)
-        fs::copy(fs::path(graph).parent_path() / "scenes", dir_ / "graphs" / "scenes", fs::copy_options::recursive);
+      for (const char* folder : {"scenes", "parts"})
+        if (read(graph).find(std::string(folder) + "/") != std::string::npos)
+          fs::copy(fs::path(graph).parent_path() / folder, dir_ / "graphs" / folder, fs::copy_options::recursive);
       args.push_back(file_.string());
     }
     for (auto& a : extra) args.push_back(std::move(a));
@@ -440,7 +441,7 @@ TEST_CASE("serve: POST /api/validate gives the loader's problems as {pointer, no
   auto ok = c.Post("/api/validate", s.with_token(), doc.dump(), "application/json");
   REQUIRE(ok);
   CHECK(ok->status == 200);
-  CHECK(body(ok) == json::parse(R"({"errors": []})"));
+  CHECK(body(ok)["errors"] == json::array());
 
   doc["nodes"][1]["params"]["block_size"] = 4;    // disparity: out of range
   doc["nodes"][1]["params"]["num_disparities"] = 60;  // not a multiple of 16
@@ -470,6 +471,75 @@ TEST_CASE("serve: POST /api/validate gives the loader's problems as {pointer, no
   REQUIRE(syntax);
   CHECK(body(syntax)["errors"].size() == 1);
   CHECK(body(syntax)["errors"][0]["line"] == 1);
+}
+
+// What a graph file used as a node shows in the editor, as `graphrun describe graph:FILE`
+// gives it; a file that makes no node is an error on the node, not a node without ports.
+TEST_CASE("serve: graph files as nodes: the folder's parts in /api/nodes, the ones a graph uses in /api/validate" * doctest::timeout(120)) {
+  Served s("graphs/floating_ui.json");
+  fs::path folder = s.dir() / "graphs";
+  // Declares an output of a node it does not have.
+  write(folder / "parts" / "broken.json",
+        R"({"format": "mxr.graph", "version": 1, "outputs": {"out": {"from": "nobody.image"}}, "nodes": []})");
+  write(folder / "parts" / ".hidden.json", read(folder / "parts" / "hand.json"));
+  auto c = s.client();
+  json api = body(c.Get("/api/nodes"));
+  std::map<std::string, json> parts;
+  for (const json& p : api["parts"]) parts[p["type"]] = p;
+  // The shipped parts and the broken one; not the graphs that declare nothing (floating_ui
+  // itself), nor the scene files, nor a hidden file.
+  CHECK(parts.size() == 5);
+  for (const char* t : {"graph:parts/hand.json", "graph:parts/v4l2_pair.json", "graph:parts/v4l2_stereo.json",
+                        "graph:parts/v4l2_side_by_side.json", "graph:parts/broken.json"})
+    CHECK_MESSAGE(parts.count(t), t);
+  const json& hand = parts["graph:parts/hand.json"];
+  CHECK(hand.value("error", json()).is_null());
+  CHECK(hand["doc"].get<std::string>().rfind("The thesis's hand", 0) == 0);
+  REQUIRE(hand["inputs"].size() == 3);
+  CHECK(hand["inputs"][0]["name"] == "image");
+  CHECK(hand["inputs"][0]["type"] == "image.bgr8");
+  CHECK(hand["inputs"][0]["required"] == true);
+  CHECK(hand["inputs"][2]["name"] == "rig");
+  CHECK(hand["inputs"][2]["required"] == false);  // sphere.rig is optional
+  std::map<std::string, std::string> outputs;
+  for (const json& o : hand["outputs"]) outputs[o["name"]] = o["type"];
+  CHECK(outputs == std::map<std::string, std::string>{{"spheres", "spheres3d"}, {"blobs", "blobs2d"}, {"mask", "mask"}});
+  const json& h_min = hand["params"][0];
+  CHECK(h_min["name"] == "h_min");
+  CHECK(h_min["type"] == "int");
+  CHECK(h_min["default"] == 0);
+  CHECK(h_min["min"] == 0);
+  CHECK(h_min["max"] == 179);
+  CHECK(h_min["doc"] == "skin hue, lowest");
+  // v4l2_stereo uses v4l2_pair: its params are the pair's and the rectifier's.
+  CHECK(parts["graph:parts/v4l2_stereo.json"]["outputs"].size() == 3);
+  const json& broken = parts["graph:parts/broken.json"];
+  CHECK(broken["outputs"].empty());
+  CHECK(broken["error"].get<std::string>().find("nobody") != std::string::npos);
+
+  // A graph using parts: each graph:FILE type it names described, resolved as the loader
+  // resolves it (against the file's folder); the broken and the missing one are errors on
+  // their nodes.
+  json doc = json::parse(read(s.file()));
+  doc["nodes"].push_back({{"id", "bad"}, {"type", "graph:parts/broken.json"}});
+  doc["nodes"].push_back({{"id", "gone"}, {"type", "graph:parts/missing.json"}});
+  doc["nodes"].push_back({{"id", "hand2"}, {"type", "graph:./parts/../parts/hand.json"}, {"params", {{"h_min", 500}}}});
+  json v = body(c.Post("/api/validate", s.with_token(), doc.dump(), "application/json"));
+  REQUIRE(v["parts"].size() == 4);
+  CHECK(v["parts"]["graph:parts/hand.json"] == hand);
+  json other_spelling = v["parts"]["graph:./parts/../parts/hand.json"];
+  other_spelling["type"] = "graph:parts/hand.json";
+  CHECK(other_spelling == hand);
+  CHECK(v["parts"]["graph:parts/broken.json"] == broken);
+  CHECK(v["parts"]["graph:parts/missing.json"]["error"].get<std::string>().find("cannot open graph file") != std::string::npos);
+  std::map<std::string, std::vector<std::string>> at;  // node -> pointers of its problems
+  for (const json& e : v["errors"]) at[e["node"].is_string() ? e["node"].get<std::string>() : ""].push_back(e["pointer"]);
+  const std::string n = std::to_string(doc["nodes"].size() - 3);
+  CHECK(at["bad"] == std::vector<std::string>{"/nodes/" + n + "/type"});
+  CHECK(at["gone"] == std::vector<std::string>{"/nodes/" + std::to_string(std::stoi(n) + 1) + "/type"});
+  const std::string h = "/nodes/" + std::to_string(std::stoi(n) + 2);
+  CHECK(std::count(at["hand2"].begin(), at["hand2"].end(), h + "/params/h_min") == 1);
+  CHECK(at.count("hand") == 0);
 }
 
 TEST_CASE("serve: GET / is the editor's page with the session's token in it" * doctest::timeout(120)) {

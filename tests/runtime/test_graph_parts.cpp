@@ -91,6 +91,28 @@ TEST_CASE("a graph file used as a node runs as its nodes, named ID/INNER, with i
   CHECK(run_values(set) == std::vector<std::int64_t>{2, 4, 8, 10});
 }
 
+TEST_CASE("a graph-file node's ports name the inner ports they stand for, nested files' too" * doctest::timeout(30)) {
+  // quad.json uses double.json (beside it) as node `first`.
+  const char* quad = R"({"format": "mxr.graph", "version": 1,
+"inputs": {"x": {"to": "first.x"}}, "outputs": {"y": {"from": "first.y"}},
+"nodes": [{"id": "first", "type": "graph:double.json"}]})";
+  Files files{{"g/parts/double.json", kDouble}, {"g/parts/quad.json", quad}};
+  Graph g = load_graph_text(user("", "graph:parts/quad.json"), "g/user.json", test_registry(), {}, reader(files));
+  auto output = [&](const std::string& name) { return g.port_name(g.part_outputs.at(name), true); };
+  auto inputs = [&](const std::string& name) {
+    std::vector<std::string> out;
+    for (Endpoint e : g.part_inputs.at(name)) out.push_back(g.port_name(e, false));
+    return out;
+  };
+  CHECK(g.part_outputs.size() == 2);
+  CHECK(output("twice.y") == "twice/first/drop.out");
+  CHECK(output("twice/first.y") == "twice/first/drop.out");
+  CHECK(g.part_inputs.size() == 2);
+  CHECK(inputs("twice.x") == std::vector<std::string>{"twice/first/add.a", "twice/first/add.b"});
+  CHECK(inputs("twice/first.x") == inputs("twice.x"));
+  CHECK(run_values(g) == std::vector<std::int64_t>{0, 2, 4, 6, 8, 10});
+}
+
 TEST_CASE("what the file declares is its node's spec (graphrun describe graph:FILE)") {
   Files files{{"parts/double.json", kDouble}};
   NodeSpec spec = load_graph_part("parts/double.json", test_registry(), reader(files));

@@ -2,15 +2,18 @@
 //
 //   GET  /                    the editor (web/dist), this session's token in the page
 //   GET  /api/session         {file, folder}
-//   GET  /api/nodes           every node type's describe object; the port type hierarchy
+//   GET  /api/nodes           every node type's describe object; the port type hierarchy;
+//                             `parts`: the graph files under the folder meant as nodes
+//                             ("type": "graph:FILE"), described the same way
 //   GET  /api/graph           the open graph file as it is on disk
 //   GET  /api/files           {files: [...], truncated}: the files under the open file's
 //                             folder, relative to it (input path params resolve there)
 //   PUT  /api/graph[?file=F]  writes the body in the canonical layout to the open file, or
 //                             to a new file F beside it (which then is the open file)
-//   POST /api/validate        {"errors": [{pointer, node, line, col, message}]}: the
-//                             loader's own messages, all of them, at the line and column
-//                             they would have in the saved file
+//   POST /api/validate        {"errors": [{pointer, node, line, col, message}], "parts":
+//                             {...}}: the loader's own messages, all of them, at the line
+//                             and column they would have in the saved file; and the node
+//                             each graph:FILE type the body uses makes
 //   POST /api/run             {graph, set: ["id.param=value"...], frames}: runs that
 //                             document (saved or not) on the main thread; one run at a time
 //   POST /api/stop            sources end their streams, the graph drains
@@ -21,7 +24,8 @@
 //   GET  /api/preview/N/P     the newest packet on output N.P: JPEG or JSON, from a
 //                             `latest` tap, so watching never slows the graph
 //
-// Nothing outside the open file's folder is read or written. The server listens on
+// Nothing outside the open file's folder is read or written, but for the graph files a
+// graph uses as nodes, read where the loader reads them when it runs the graph. The server listens on
 // loopback unless --host asks otherwise. Every request but a GET needs the token it
 // prints (X-MXR-Token); a request whose Origin is not this server's, or whose Host does not
 // name it (DNS rebinding), is refused.
@@ -34,8 +38,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <memory>
@@ -63,6 +69,7 @@ constexpr auto kPreviewPeriod = std::chrono::milliseconds(100);  // an output is
 constexpr auto kHeartbeat = std::chrono::seconds(1);             // finds closed event streams
 constexpr int kFilesDepth = 3;           // /api/files: names at most this many folders down
 constexpr std::size_t kMaxFiles = 2000;  // and at most this many of them
+constexpr std::uintmax_t kMaxPartBytes = 1 << 20;  // larger .json files are not read for the palette
 using Clock = std::chrono::steady_clock;
 
 std::string random_token() {
@@ -525,7 +532,50 @@ class Server {
     }
     for (const PortType* t : registry_.port_types().all())
       port_types.push_back({{"name", t->name}, {"doc", t->doc}, {"parent", t->parent.empty() ? json() : json(t->parent)}});
-    return {{"types", types}, {"port_types", port_types}, {"any", kAnyType}};
+    return {{"types", types}, {"port_types", port_types}, {"any", kAnyType}, {"parts", parts()}};
+  }
+
+  // The node a graph file makes for `type` ("graph:FILE", FILE relative to `base`, as the
+  // loader resolves it), described as a C++ node is; where the file makes none, the
+  // loader's messages in `error` and no ports, so the editor shows why on the node.
+  json describe_part(const std::string& type, const fs::path& base) const {
+    const std::string file = type.substr(std::strlen(kGraphTypePrefix));
+    try {
+      NodeSpec spec = load_graph_part(resolve_input_path(file, base.string()), registry_);
+      spec.type = type;
+      return spec.describe();
+    } catch (const Error& e) {
+      std::string why;
+      if (const auto* g = dynamic_cast<const GraphError*>(&e))
+        for (const std::string& m : g->messages()) why += (why.empty() ? "" : "\n") + m;
+      else
+        why = e.what();
+      return {{"type", type}, {"doc", ""}, {"inputs", json::array()}, {"outputs", json::array()},
+              {"params", json::array()}, {"error", why}};
+    }
+  }
+
+  // The palette's "graphs": files under the folder that are graphs meant as nodes (they
+  // declare inputs, outputs or params), by their type relative to the folder.
+  json parts() const {
+    fs::path folder;
+    {
+      std::lock_guard lock(mutex_);
+      folder = folder_;
+    }
+    json out = json::array();
+    for (const std::string& name : folder_files(folder).first) {
+      std::error_code ec;
+      fs::path p = folder / name;
+      if (p.extension() != ".json" || fs::file_size(p, ec) > kMaxPartBytes || ec) continue;
+      std::ifstream in(p, std::ios::binary);
+      std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      JsonSyntaxError not_json;
+      std::optional<json> doc = parse_json(text, not_json);
+      if (!in || !doc || !is_graph_part(*doc) || doc->value("format", json()) != "mxr.graph") continue;
+      out.push_back(describe_part(kGraphTypePrefix + name, folder));
+    }
+    return out;
   }
 
   void get_graph(httplib::Response& res) const {
@@ -535,14 +585,20 @@ class Server {
     res.set_content(read_file(file_), kJson);
   }
 
-  // What an input path param may name, for the editor's path fields: regular files under
-  // the folder, hidden ones and hidden folders left out, symlinked folders not followed.
+  // What an input path param may name, for the editor's path fields.
   json files() const {
     fs::path folder;
     {
       std::lock_guard lock(mutex_);
       folder = folder_;
     }
+    auto [names, truncated] = folder_files(folder);
+    return {{"files", names}, {"truncated", truncated}};
+  }
+
+  // Regular files under `folder`, relative to it and sorted, hidden ones and hidden folders
+  // left out, symlinked folders not followed; and whether there were more than kMaxFiles.
+  static std::pair<std::vector<std::string>, bool> folder_files(const fs::path& folder) {
     std::vector<std::string> names;
     bool truncated = false;
     std::error_code ec;
@@ -561,7 +617,7 @@ class Server {
       names.push_back(it->path().lexically_relative(folder).generic_string());
     }
     std::sort(names.begin(), names.end());
-    return {{"files", names}, {"truncated", truncated}};
+    return {std::move(names), truncated};
   }
 
   // "name.json" in the open file's folder: no other folder, no hidden file.
@@ -606,14 +662,25 @@ class Server {
 
   json validate(const std::string& body) const {
     std::string name = graph_name();
+    json errors = json::array();
     try {
       load_graph_text(format_graph_text(body, name), name, registry_);
     } catch (const GraphError& e) {
-      return {{"errors", problems_json(e.problems())}};
+      errors = problems_json(e.problems());
     }
-    return {{"errors", json::array()}};
+    // The nodes its graph:FILE types make, for the editor to draw them with their ports.
+    json parts = json::object();
+    JsonSyntaxError not_json;
+    std::optional<json> doc = parse_json(body, not_json);
+    if (doc && doc->is_object() && doc->contains("nodes") && (*doc)["nodes"].is_array())
+      for (const json& n : (*doc)["nodes"]) {
+        if (!n.is_object() || !n.contains("type") || !n["type"].is_string()) continue;
+        std::string type = n["type"];
+        if (type.rfind(kGraphTypePrefix, 0) == 0 && !parts.contains(type) && parts.size() < kMaxGraphIncludes)
+          parts[type] = describe_part(type, fs::path(name).parent_path());
+      }
+    return {{"errors", errors}, {"parts", parts}};
   }
-
 
   // {graph: {...}, set: [...], frames: N}
   void run(const httplib::Request& req, httplib::Response& res) {

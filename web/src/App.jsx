@@ -116,6 +116,17 @@ function hulls(doc, rfNodes, colours) {
   return out;
 }
 
+// A graph:FILE node runs as its file's nodes, ID/INNER: its stats are theirs together, the
+// rate of the slowest, the latencies summed (the time a packet spends in them one after
+// the other at most), drops and errors summed.
+function partStats(nodeStats, id) {
+  const inner = Object.entries(nodeStats).filter(([k]) => k.startsWith(`${id}/`)).map(([, v]) => v);
+  if (!inner.length) return null;
+  const sum = (key) => inner.reduce((a, v) => a + (v[key] || 0), 0);
+  const min = (key) => Math.min(...inner.map((v) => v[key] || 0));
+  return { fired: min('fired'), dropped: sum('dropped'), errors: sum('errors'), p50_ms: sum('p50_ms'), p99_ms: sum('p99_ms'), fps: min('fps'), inner: inner.length };
+}
+
 // React Flow draws an edge, and starts a drag from a port, only once both nodes have handle
 // bounds. A node re-adopted while its size was known but before our state held it keeps the
 // size and loses the bounds (xyflow issue 4888), and nothing measures it again since its size
@@ -159,7 +170,9 @@ function Editor() {
   const [showProblems, setShowProblems] = useState(false);
   const [files, setFiles] = useState([]);
   const validateSeq = useRef(0);
-  const catalog = boot.catalog;
+  // The node types: the server's, with the graph:FILE nodes each validation describes.
+  const [catalog, setCatalog] = useState(null);
+  const ready = catalog !== null;
 
   const say = useCallback((text, kind = 'info') => {
     setToast({ text, kind, at: Date.now() });
@@ -196,7 +209,8 @@ function Editor() {
         setSaved(text == null ? null : JSON.stringify(d));
         setFile(session.file);
         if (!G.hasPositions(d) && d.nodes.length) setViewPos(await layout(d, cat));
-        setBoot({ state: 'ready', catalog: cat, session });
+        setCatalog(cat);
+        setBoot({ state: 'ready', session });
         // For the path fields' suggestions only: the editor works without them.
         api.getFiles().then(setFiles, () => setFiles([]));
         setTimeout(() => rf.fitView({ padding: 0.12 }), 50);
@@ -208,16 +222,20 @@ function Editor() {
 
   // The loader checks every version, a moment after the last edit.
   useEffect(() => {
-    if (!doc || !catalog) return undefined;
+    if (!doc || !ready) return undefined;
     const seq = ++validateSeq.current;
     const t = setTimeout(() => {
       api
         .validate(doc)
-        .then((errs) => seq === validateSeq.current && setErrors(errs))
+        .then(({ errors: errs, parts }) => {
+          if (seq !== validateSeq.current) return;
+          setErrors(errs);
+          setCatalog((c) => G.withParts(c, parts));
+        })
         .catch((e) => seq === validateSeq.current && setErrors([{ pointer: '', node: null, message: `validation failed: ${e.message}` }]));
     }, VALIDATE_DELAY_MS);
     return () => clearTimeout(t);
-  }, [doc, catalog]);
+  }, [doc, ready]);
 
   // Run state and stats, pushed by the server.
   useEffect(() => {
@@ -283,7 +301,7 @@ function Editor() {
             spec: catalog.types.get(n.type),
             colour: colours.get(typeof n.partition === 'string' ? n.partition : 'default') || '#7b8494',
             problems: [...((placed.nodes.get(i) || {}).all || []), ...(edgeProblems.get(n.id) || [])],
-            stats: nodeStats ? nodeStats[n.id] : null,
+            stats: nodeStats ? nodeStats[n.id] || partStats(nodeStats, n.id) : null,
             types,
             preview: preview && preview.node === n.id ? preview : null,
           },

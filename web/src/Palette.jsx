@@ -1,7 +1,7 @@
 // The node types by area, with their docs; search by name or doc. Drag one onto the
 // canvas, or double-click it to add it in the middle of the view.
 import { useMemo, useState } from 'react';
-import { area } from './graph.js';
+import { area, shortName } from './graph.js';
 import { typeColour } from './colours.js';
 
 export function Palette({ catalog, onAdd }) {
@@ -46,7 +46,7 @@ export function Palette({ catalog, onAdd }) {
                 types.map((t) => (
                   <div
                     key={t.type}
-                    className="mxr-palette-item"
+                    className={`mxr-palette-item${t.error ? ' broken' : ''}`}
                     draggable
                     data-type={t.type}
                     onDragStart={(e) => {
@@ -57,8 +57,8 @@ export function Palette({ catalog, onAdd }) {
                     onMouseEnter={() => setHover(t.type)}
                     onMouseLeave={() => setHover(null)}
                   >
-                    <div className="name">{t.type.slice(a.length + 1) || t.type}</div>
-                    <div className="doc">{t.doc}</div>
+                    <div className="name">{shortName(t.type)}</div>
+                    <div className="doc">{t.error || t.doc}</div>
                   </div>
                 ))}
             </div>
@@ -70,6 +70,7 @@ export function Palette({ catalog, onAdd }) {
         <div className="mxr-palette-doc">
           <div className="mono">{shown.type}</div>
           <div>{shown.doc}</div>
+          {shown.error && <div className="mxr-field-problem">{shown.error}</div>}
           <div className="mxr-palette-ports">
             {shown.inputs.map((p) => (
               <span key={`i${p.name}`} className="chip" style={{ '--chip': typeColour(p.type) }}>

@@ -55,10 +55,11 @@ export async function putGraph(doc, file) {
   return r.json;
 }
 
+// {errors, parts}: the loader's problems, and the nodes the graph:FILE types make.
 export async function validate(doc) {
   const r = await call('POST', '/api/validate', JSON.stringify(doc));
   if (!r.ok) throw failure(r);
-  return r.json.errors;
+  return { errors: r.json.errors, parts: r.json.parts || {} };
 }
 
 export async function run(doc, overrides, frames) {

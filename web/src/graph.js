@@ -13,11 +13,28 @@
 
 export const ANY = 'any';
 
-// /api/nodes -> {types: Map type -> spec, parents: Map type -> parent}
+// A graph file used as a node: "graph:parts/hand.json", the file relative to the open
+// file's folder. The server describes the node it makes as it describes a C++ node, or
+// gives `error` (why the file makes no node) and no ports.
+export const GRAPH_PREFIX = 'graph:';
+export const isGraphType = (type) => typeof type === 'string' && type.startsWith(GRAPH_PREFIX);
+
+// /api/nodes -> {types: Map type -> spec, parents: Map type -> parent}; the graph files of
+// the folder that are meant as nodes are types too.
 export function makeCatalog(api) {
-  const types = new Map(api.types.map((t) => [t.type, t]));
+  const types = new Map([...api.types, ...(api.parts || [])].map((t) => [t.type, t]));
   const parents = new Map(api.port_types.map((p) => [p.name, p.parent || '']));
   return { types, parents, portTypes: api.port_types };
+}
+
+// The catalogue with the graph:FILE nodes a validation described ({type: spec}); the same
+// catalogue when it already holds them as they are.
+export function withParts(catalog, parts) {
+  const changed = Object.entries(parts || {}).filter(([type, p]) => JSON.stringify(catalog.types.get(type)) !== JSON.stringify(p));
+  if (!changed.length) return catalog;
+  const types = new Map(catalog.types);
+  for (const [type, p] of changed) types.set(type, p);
+  return { ...catalog, types };
 }
 
 export function compatible(catalog, from, to) {
@@ -27,8 +44,16 @@ export function compatible(catalog, from, to) {
 }
 
 export function area(type) {
+  if (isGraphType(type)) return 'graphs';
   const dot = type.indexOf('.');
   return dot < 0 ? type : type.slice(0, dot);
+}
+
+// A type's name within its area: "block_match", "parts/hand.json".
+export function shortName(type) {
+  if (isGraphType(type)) return type.slice(GRAPH_PREFIX.length);
+  const dot = type.indexOf('.');
+  return dot < 0 ? type : type.slice(dot + 1);
 }
 
 export function parseEndpoint(s) {
@@ -158,7 +183,8 @@ export function uniqueId(doc, base) {
 
 export function addNode(doc, type, pos, partition) {
   const d = clone(doc);
-  const id = uniqueId(d, type.slice(type.indexOf('.') + 1));
+  // A graph file's node is named after the file: graph:parts/hand.json -> hand.
+  const id = uniqueId(d, isGraphType(type) ? shortName(type).replace(/^.*\//, '').replace(/\.json$/, '') : shortName(type));
   const node = { id, type };
   if (partition) node.partition = partition;
   node.ui = { pos: [Math.round(pos[0]), Math.round(pos[1])] };

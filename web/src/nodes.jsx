@@ -28,7 +28,7 @@ export const GraphNode = memo(function GraphNode({ id, data, selected }) {
   const { node, spec, colour, problems, stats, types, preview } = data;
   const { selectPreview } = useContext(EditorContext);
   const verdict = useDragVerdict(id);
-  const unknown = !spec;
+  const unknown = !spec || !!spec.error;  // an unknown type, or a graph file that makes no node
   const inputs = spec ? spec.inputs : [];
   const outputs = spec ? spec.outputs : [];
   const rows = Math.max(inputs.length, outputs.length);
@@ -37,7 +37,7 @@ export const GraphNode = memo(function GraphNode({ id, data, selected }) {
       className={`mxr-node${selected ? ' selected' : ''}${problems.length ? ' has-problems' : ''}${unknown ? ' unknown' : ''}`}
       style={{ '--part': colour }}
       data-node={node.id}
-      title={spec ? spec.doc : `unknown node type ${node.type}`}
+      title={spec ? spec.error || spec.doc : `unknown node type ${node.type}`}
     >
       <div className="mxr-node-head">
         <span className="mxr-node-id">{node.id}</span>
@@ -85,7 +85,11 @@ export const GraphNode = memo(function GraphNode({ id, data, selected }) {
         })}
       </div>
       {stats && (
-        <div className="mxr-node-stats" data-stats={node.id}>
+        <div
+          className="mxr-node-stats"
+          data-stats={node.id}
+          title={stats.inner ? `its ${stats.inner} inner nodes: the slowest one's fps, p99 summed, drops summed, the fewest fired` : undefined}
+        >
           <span className="fps">{fmt(stats.fps)} fps</span>
           <span>p99 {fmt(stats.p99_ms, 2)} ms</span>
           <span className={stats.dropped ? 'warn' : ''}>{stats.dropped} drop</span>

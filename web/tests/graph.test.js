@@ -120,3 +120,33 @@ test('placeProblems: node fields, edges and the rest', () => {
   assert.equal(placed.edges.get(1).length, 1);
   assert.equal(placed.global.length, 1);
 });
+
+test('graph files as nodes: typed like any node, in the "graphs" area, named after the file', () => {
+  const hand = {
+    type: 'graph:parts/hand.json',
+    doc: 'the hand',
+    inputs: [port('image', 'image.bgr8'), port('disparity', 'disparity')],
+    outputs: [port('mask', 'mask')],
+    params: [{ name: 'h_min', type: 'int', default: 0, min: 0, max: 179 }],
+  };
+  const broken = { type: 'graph:parts/broken.json', doc: '', inputs: [], outputs: [], params: [], error: 'no node nobody' };
+  const withHand = G.makeCatalog({ port_types: [...catalog.portTypes], types: [...catalog.types.values()], parts: [hand] });
+  assert.equal(G.area(hand.type), 'graphs');
+  assert.equal(G.shortName(hand.type), 'parts/hand.json');
+  assert.equal(G.shortName('stereo.block_match'), 'block_match');
+  const added = G.addNode(doc([]), hand.type, [0, 0]);
+  assert.equal(added.id, 'hand');
+  const d = doc([n('cam', 'source.cam'), n('hand', hand.type), n('gray', 'util.gray'), n('bad', broken.type)]);
+  assert.equal(G.connectionProblem(d, withHand, { node: 'cam', port: 'image' }, { node: 'hand', port: 'image' }), '');
+  assert.equal(G.connectionProblem(d, withHand, { node: 'hand', port: 'mask' }, { node: 'gray', port: 'image' }), '');
+  assert.equal(
+    G.connectionProblem(d, withHand, { node: 'cam', port: 'image' }, { node: 'hand', port: 'disparity' }),
+    "type mismatch: cam.image gives 'image.bgr8', hand.disparity expects 'disparity'",
+  );
+  // A validation adds what it described; the same descriptions leave the catalogue as it is.
+  const after = G.withParts(withHand, { [broken.type]: broken, [hand.type]: hand });
+  assert.notEqual(after, withHand);
+  assert.equal(after.types.get(broken.type).error, 'no node nobody');
+  assert.equal(G.withParts(after, { [broken.type]: { ...broken } }), after);
+  assert.equal(G.connectionProblem(d, after, { node: 'cam', port: 'image' }, { node: 'bad', port: 'image' }), "bad has no input 'image'");
+});
