@@ -20,6 +20,7 @@
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -719,4 +720,43 @@ TEST_CASE("serve: run with overrides, stats tick, queues fill, previews change, 
   CHECK(end3["status"] == "failed");
   CHECK(end3["exit"] == 1);
   CHECK(end3["error"].get<std::string>().find("slow") != std::string::npos);
+}
+
+TEST_CASE("serve: a graph-file node's outputs preview, and its edges' stats name its ports, as the graph does" * doctest::timeout(120)) {
+  Served s("graphs/test_pattern.json");
+  fs::create_directories(s.dir() / "graphs" / "parts");
+  write(s.dir() / "graphs" / "parts" / "find.json", R"({"format": "mxr.graph", "version": 1,
+    "inputs": {"image": {"to": "colour.image"}},
+    "outputs": {"mask": {"from": "colour.mask"}, "blobs": {"from": "bbox.blobs"}},
+    "nodes": [{"id": "colour", "type": "extract.colour"}, {"id": "bbox", "type": "body.bounding_box"}],
+    "edges": [{"from": "colour.mask", "to": "bbox.mask"}]})");
+  json graph = json::parse(R"({"format": "mxr.graph", "version": 1,
+    "nodes": [
+      {"id": "src", "type": "source.test_pattern", "params": {"pattern": "ball", "width": 160, "height": 120, "count": 8}},
+      {"id": "find", "type": "graph:parts/find.json"},
+      {"id": "end_blobs", "type": "sink.null"}, {"id": "end_mask", "type": "sink.null"}
+    ],
+    "edges": [{"from": "src.image", "to": "find.image"}, {"from": "find.blobs", "to": "end_blobs.in"},
+              {"from": "find.mask", "to": "end_mask.in"}]})");
+  auto c = s.client();
+  EventStream events(s);
+  REQUIRE(post_run(c, s, {{"graph", graph}})->status == 202);
+  auto seen = events.wait([](const auto& e) { return end_of(e, 1) != nullptr; });
+  CHECK((*end_of(seen, 1))["status"] == "ok");
+  json stats = named(seen, "stats").back().data;  // the run's last
+  CHECK(stats["nodes"]["find/colour"]["fired"] == 8);
+  std::set<std::pair<std::string, std::string>> edges;
+  for (const json& e : stats["edges"]) edges.insert({e["from"].get<std::string>(), e["to"].get<std::string>()});
+  CHECK(edges.count({"src.image", "find.image"}));
+  CHECK(edges.count({"find.blobs", "end_blobs.in"}));
+  CHECK(edges.count({"find.mask", "end_mask.in"}));
+  auto mask = c.Get("/api/preview/find/mask");
+  REQUIRE(mask);
+  CHECK(mask->status == 200);
+  CHECK(mask->get_header_value("Content-Type") == "image/jpeg");
+  auto blobs = c.Get("/api/preview/find/blobs");
+  REQUIRE(blobs);
+  CHECK(blobs->status == 200);
+  CHECK(json::parse(blobs->body).is_array());
+  CHECK(c.Get("/api/preview/find/colour")->status == 404);  // not a port it declares
 }

@@ -166,6 +166,21 @@ class Runner {
         view.tap = pipeline->tap(name, {1, QueuePolicy::Latest});
         view.type = flowing_type(g, {static_cast<int>(n), static_cast<int>(o)});
       }
+    // A node that uses a graph file shows its ports as the file declares them: the preview
+    // of hand.spheres is hand/sphere.spheres', stats of an edge into hand.image are those of
+    // the edges into the inner inputs it feeds.
+    auto depth = [](const std::string& name) { return std::count(name.begin(), name.end(), '/'); };
+    auto outermost = [&](std::map<std::string, std::string>& names, const std::string& inner, const std::string& outer) {
+      auto [it, added] = names.emplace(inner, outer);
+      if (!added && depth(outer) < depth(it->second)) it->second = outer;
+    };
+    for (const auto& [name, e] : g.part_outputs) {
+      std::string inner = g.port_name(e, true);
+      run->aliases[name] = inner;
+      outermost(run->outer_outputs, inner, name);
+    }
+    for (const auto& [name, ends] : g.part_inputs)
+      for (Endpoint e : ends) outermost(run->outer_inputs, g.port_name(e, false), name);
     std::lock_guard lock(mutex_);
     if (state_ != "idle" || pending_) return false;
     run->id = ++runs_;
@@ -273,7 +288,8 @@ class Runner {
       run = current_;
     }
     if (!run) return Preview::NoRun;
-    auto it = run->previews.find(port);
+    auto alias = run->aliases.find(port);
+    auto it = run->previews.find(alias == run->aliases.end() ? port : alias->second);
     if (it == run->previews.end()) return Preview::NoPort;
     View& view = it->second;
     std::lock_guard lock(view.mutex);
@@ -306,6 +322,9 @@ class Runner {
     std::uint64_t id = 0;
     std::shared_ptr<Pipeline> pipeline;
     std::map<std::string, View> previews;  // "node.port" -> its tap; built before the run
+    // Graph-file nodes' ports: "hand.spheres" -> "hand/sphere.spheres", and back, the
+    // outermost name of an inner port ("hand/sphere.disparity" -> "hand.disparity").
+    std::map<std::string, std::string> aliases, outer_outputs, outer_inputs;
   };
 
   // The type an output carries as the loader resolved it: an `any` output has its edges'.
@@ -345,9 +364,13 @@ class Runner {
                      {"fps", fps}};
     }
     json edges = json::array();
+    auto named = [](const std::map<std::string, std::string>& outer, const std::string& port) {
+      auto it = outer.find(port);
+      return it == outer.end() ? port : it->second;
+    };
     for (const EdgeStats& e : stats.edges)
-      edges.push_back({{"from", e.from}, {"to", e.to}, {"fill", e.queued}, {"capacity", e.capacity},
-                       {"high_water", e.high_water}, {"dropped", e.dropped}});
+      edges.push_back({{"from", named(current_->outer_outputs, e.from)}, {"to", named(current_->outer_inputs, e.to)},
+                       {"fill", e.queued}, {"capacity", e.capacity}, {"high_water", e.high_water}, {"dropped", e.dropped}});
     return {{"run", runs_}, {"elapsed_s", elapsed}, {"frames", stats.frames}, {"nodes", nodes}, {"edges", edges}};
   }
 

@@ -331,7 +331,13 @@ function Editor() {
     if (!doc || !catalog) return [];
     const ids = new Set(rfNodes.filter((n) => n.type === 'mxr').map((n) => n.id));
     const specOf = new Map((doc.nodes || []).filter((n) => n && ids.has(n.id)).map((n) => [n.id, catalog.types.get(n.type)]));
-    const edgeStats = new Map((stats && stats.edges ? stats.edges : []).map((e) => [`${e.from}->${e.to}`, e]));
+    // An edge into a graph-file node's input feeds each inner input it stands for: the
+    // fullest of their queues is the edge's.
+    const edgeStats = new Map();
+    for (const e of stats && stats.edges ? stats.edges : []) {
+      const key = `${e.from}->${e.to}`, seen = edgeStats.get(key);
+      if (!seen || e.fill / e.capacity > seen.fill / seen.capacity) edgeStats.set(key, e);
+    }
     return (doc.edges || []).flatMap((e, j) => {
       const a = G.parseEndpoint(e && e.from), b = G.parseEndpoint(e && e.to);
       if (!a || !b || !specOf.get(a.node) || !specOf.get(b.node)) return [];

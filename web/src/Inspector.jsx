@@ -245,7 +245,6 @@ function NodeInspector({ doc, index, catalog, problems, edit, types, select }) {
         <span className="mono">{node.type}</span>
       </div>
       {spec && <div className="mxr-type-doc">{spec.doc}</div>}
-      {spec && spec.error && <div className="mxr-field-problem" data-part-error>{spec.error}</div>}
       <Problems list={[...(fields.get('') || []), ...(fields.get('type') || [])]} />
       <div className="mxr-row2">
         <div className="mxr-param">
