@@ -699,7 +699,7 @@ class Server {
       for (const json& n : (*doc)["nodes"]) {
         if (!n.is_object() || !n.contains("type") || !n["type"].is_string()) continue;
         std::string type = n["type"];
-        if (type.rfind(kGraphTypePrefix, 0) == 0 && !parts.contains(type) && parts.size() < kMaxGraphIncludes)
+        if (is_graph_type(type) && !parts.contains(type) && parts.size() < kMaxGraphIncludes)
           parts[type] = describe_part(type, fs::path(name).parent_path());
       }
     return {{"errors", errors}, {"parts", parts}};
