@@ -87,10 +87,17 @@ class Served {
   }
   ~Served() {
     kill(pid_, SIGTERM);  // as SIGINT, which a shell may have left ignored
-    while (drain(1000)) {
-    }
+    // It drains and exits; one that does not is a failure, not a hung test.
+    auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     int status = 0;
-    waitpid(pid_, &status, 0);
+    bool exited = false;
+    while (!(exited = waitpid(pid_, &status, WNOHANG) == pid_) && std::chrono::steady_clock::now() < until) drain(100);
+    if (!exited) {
+      const std::string why = "graphrun serve did not stop within 20 s of SIGTERM: " + log_;
+      FAIL_CHECK(why);
+      kill(pid_, SIGKILL);
+      waitpid(pid_, &status, 0);
+    }
     close(err_);
     fs::remove_all(dir_);
   }

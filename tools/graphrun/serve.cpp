@@ -402,6 +402,9 @@ class Server {
       : options_(o), registry_(registry), token_(random_token()), runner_(registry) {}
 
   int run(const std::atomic<int>& interrupts) {
+    // Counted from here: a signal sent as soon as the address is printed (before the
+    // watcher below starts) still stops the server.
+    const int interrupted_at_start = interrupts.load();
     if (!open_graph()) return 2;
     routes();
     int port = options_.port;
@@ -421,10 +424,15 @@ class Server {
     if (!fs::exists(fs::path(options_.web_dir) / "index.html"))
       std::fprintf(stderr, "graphrun: serve: no front end in %s (scripts/setup.sh builds it); the API works\n",
                    options_.web_dir.c_str());
-    std::thread listener([this] { http_.listen_after_bind(); });
+    std::atomic<bool> listened{false};
+    std::thread listener([&] {
+      http_.listen_after_bind();
+      listened = true;
+    });
+    // cpp-httplib's stop() does nothing before the listener runs: wait until it does.
+    while (!http_.is_running() && !listened) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     std::thread watcher([&] {
-      for (int seen = interrupts.load(); interrupts.load() == seen;)
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      while (interrupts.load() == interrupted_at_start) std::this_thread::sleep_for(std::chrono::milliseconds(50));
       std::fputs("graphrun: serve: stopping\n", stderr);
       runner_.shutdown();
     });
