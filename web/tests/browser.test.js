@@ -138,15 +138,17 @@ test('save after those edits and their undos: the file keeps every byte', { time
   await page.locator('[data-action="save"]').click();
   await page.locator('[data-toast]', { hasText: 'saved hand_ar.json' }).waitFor();
   assert.equal(readFileSync(server.file, 'utf8'), original);
-  // A real edit is saved, in the canonical layout, and undone the same way.
-  await node('colour').locator('.mxr-node-head').click();
+  // A real edit is saved, in the canonical layout, and undone the same way: a param that
+  // the graph file graphs/parts/hand.json declares, set on the node that uses it.
+  await node('hand').locator('.mxr-node-head').click();
   await page.locator('input[data-param="h_min"]').fill('2');
   await page.locator('input[data-param="h_min"]').press('Enter');
   await page.locator('.mxr-brand .dirty').waitFor();
   await page.keyboard.press('Control+s');
   await page.waitForFunction(() => !document.querySelector('.mxr-brand .dirty'));
   const edited = readFileSync(server.file, 'utf8');
-  assert.equal(edited, original.replace('"h_min": 0,', '"h_min": 2,'));
+  assert.equal(edited, original.replace('"partition": "vision",\n      "ui": {"pos": [520', '"partition": "vision",\n      "params": {"h_min": 2},\n      "ui": {"pos": [520'));
+  assert.notEqual(edited, original);
   await page.locator('.react-flow__pane').click({ position: { x: 20, y: 20 } });
   await page.keyboard.press('Control+z');
   await page.keyboard.press('Control+s');
@@ -158,11 +160,12 @@ test('run: stats tick on the nodes and edges, a preview changes; stop ends the r
   await page.locator('input.overrides').fill('cam.count=-1 cam.fps=15');
   await page.locator('[data-action="run"]').click();
   await page.locator('[data-run-state="running"]').waitFor();
-  const fired = async () => Number(await page.locator('[data-stats="colour"] .fired').innerText());
-  await page.locator('[data-stats="colour"] .fired').waitFor();
+  // hand (graphs/parts/hand.json) shows its inner nodes' stats together.
+  const fired = async () => Number(await page.locator('[data-stats="hand"] .fired').innerText());
+  await page.locator('[data-stats="hand"] .fired').waitFor();
   const first = await fired();
-  await page.waitForFunction((n) => Number(document.querySelector('[data-stats="colour"] .fired')?.textContent) > n + 5, first);
-  assert.match(await page.locator('[data-stats="colour"] .fps').innerText(), /^\d+\.\d fps$/);
+  await page.waitForFunction((n) => Number(document.querySelector('[data-stats="hand"] .fired')?.textContent) > n + 5, first);
+  assert.match(await page.locator('[data-stats="hand"] .fps').innerText(), /^\d+\.\d fps$/);
   assert.ok((await count('.mxr-edge-label .queue')) > 0, 'queue fill on the edges');
 
   // The preview of cam.left: the ball moves, so two frames a moment apart differ.

@@ -3,7 +3,7 @@
 // (dropped where the shipped file has it), its id and params in the inspector, every edge
 // dragged from an output to an input, Layout, Save as, Run. The saved file must hold the
 // shipped graph's nodes, partitions, params and edges, and run.
-// Not in ctest (about a minute): `node --test web/tests/build_hand_ar.test.js`.
+// Not in ctest (40-80 s): `node --test web/tests/build_hand_ar.test.js`.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync } from 'node:fs';
@@ -156,7 +156,8 @@ test('build hand_ar in the editor, save it, run it', { timeout: 240000 }, async 
   assert.deepEqual(saved.partitions.vision.threads, shipped.partitions.vision.threads);
   assert.equal(saved.partitions.main.main_thread, true);
   // What a node means: a param typed in at its default value is left out, as unset.
-  const specs = new Map((await (await fetch(`${server.url}api/nodes`)).json()).types.map((t) => [t.type, t]));
+  const api = await (await fetch(`${server.url}api/nodes`)).json();
+  const specs = new Map([...api.types, ...api.parts].map((t) => [t.type, t]));  // hand is graphs/parts/hand.json
   const meaning = (n) => {
     const params = {};
     for (const p of specs.get(n.type).params) params[p.name] = n.params && p.name in n.params ? n.params[p.name] : p.default;

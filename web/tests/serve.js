@@ -1,23 +1,26 @@
 // Starts `graphrun serve` on a copy of a graph in a scratch folder, on a free port, and
 // reads the address and the token it prints.
 import { spawn } from 'node:child_process';
-import { copyFileSync, cpSync, mkdirSync, mkdtempSync, readFileSync } from 'node:fs';
+import { copyFileSync, cpSync, existsSync, mkdirSync, mkdtempSync, readFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { basename, dirname, join, resolve } from 'node:path';
 
 export const REPO = resolve(new URL('../..', import.meta.url).pathname);
 export const GRAPHRUN = process.env.GRAPHRUN || join(REPO, 'build/bin/graphrun');
 
-// Copies `graph` (relative to the repo) to SCRATCH/graphs/, with the scenes/ folder beside it
-// when it names a scene file there, and serves it from SCRATCH (the graph's own `out/...`
+// Copies `graph` (relative to the repo) to SCRATCH/graphs/, with the scenes/ and parts/
+// folders beside it when it names a file there, and serves it from SCRATCH (the graph's own `out/...`
 // paths land there). With `open: false` the copy is left out and graphrun serve opens no
 // file, in SCRATCH/graphs, where a new graph is saved.
 export async function serve(graph, { webDir, open = true } = {}) {
   const scratch = mkdtempSync(join(tmpdir(), 'mxr-editor-'));
   mkdirSync(join(scratch, 'graphs'));
   const file = join(scratch, 'graphs', basename(graph));
-  if (readFileSync(join(REPO, graph), 'utf8').includes('"scenes/'))
-    cpSync(join(REPO, dirname(graph), 'scenes'), join(scratch, 'graphs', 'scenes'), { recursive: true });
+  const text = readFileSync(join(REPO, graph), 'utf8');
+  for (const folder of ['scenes', 'parts']) {
+    const beside = join(REPO, dirname(graph), folder);
+    if (text.includes(`${folder}/`) && existsSync(beside)) cpSync(beside, join(scratch, 'graphs', folder), { recursive: true });
+  }
   const args = ['serve', '--port', '0'];
   if (open) {
     copyFileSync(join(REPO, graph), file);
