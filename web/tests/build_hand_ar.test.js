@@ -3,7 +3,7 @@
 // (dropped where the shipped file has it), its id and params in the inspector, every edge
 // dragged from an output to an input, Layout, Save as, Run. The saved file must hold the
 // shipped graph's nodes, partitions, params and edges, and run.
-// Not in ctest (40-80 s): `node --test web/tests/build_hand_ar.test.js`.
+// Not in ctest (73 s under load): `node --test web/tests/build_hand_ar.test.js`.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync } from 'node:fs';
