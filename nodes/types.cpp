@@ -1,6 +1,8 @@
 #include "nodes/types.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "nodes/scene.hpp"
 
@@ -118,6 +120,169 @@ json to_json(const Events& events) {
                    {"sphere", e.sphere},
                    {"distance", e.distance}});
   return out;
+}
+
+namespace {
+
+// Reading a JSON view back, each value with its JSON pointer for the message.
+[[noreturn]] void wrong(const std::string& where, const std::string& expected, const json& got) {
+  throw Error((where.empty() ? "/" : where) + ": expected " + expected + ", got " + got.dump());
+}
+
+const json& array_of(const json& j, const std::string& where, std::size_t n = 0) {
+  if (!j.is_array() || (n > 0 && j.size() != n))
+    wrong(where, n > 0 ? "an array of " + std::to_string(n) + " numbers" : "an array", j);
+  return j;
+}
+
+double number(const json& j, const std::string& where) {
+  if (!j.is_number()) wrong(where, "a number", j);
+  return j.get<double>();
+}
+
+int integer(const json& j, const std::string& where) {
+  if (!j.is_number_integer() || j.get<std::int64_t>() < std::numeric_limits<int>::min() ||
+      j.get<std::int64_t>() > std::numeric_limits<int>::max())
+    wrong(where, "an integer", j);
+  return j.get<int>();
+}
+
+template <std::size_t N>
+std::array<double, N> numbers(const json& j, const std::string& where) {
+  array_of(j, where, N);
+  std::array<double, N> out;
+  for (std::size_t i = 0; i < N; ++i) out[i] = number(j[i], where + "/" + std::to_string(i));
+  return out;
+}
+
+cv::Point2f point_of(const json& j, const std::string& where) {
+  auto [x, y] = numbers<2>(j, where);
+  return {static_cast<float>(x), static_cast<float>(y)};
+}
+
+// One element of a list: an object with these fields, the required ones present.
+struct Fields {
+  const json& j;
+  std::string where;
+
+  Fields(const json& object, std::string at, std::initializer_list<const char*> known) : j(object), where(std::move(at)) {
+    if (!j.is_object()) wrong(where, "an object", j);
+    for (const auto& [key, value] : j.items())
+      if (std::none_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) {
+        std::string names;
+        for (const char* k : known) names += (names.empty() ? "" : ", ") + std::string(k);
+        throw Error(where + ": unknown field \"" + key + "\" (the fields are " + names + ")");
+      }
+  }
+  bool has(const char* key) const { return j.contains(key); }
+  const json& operator[](const char* key) const {
+    if (!has(key)) throw Error(where + ": missing field \"" + key + "\"");
+    return j[key];
+  }
+  std::string at(const char* key) const { return where + "/" + key; }
+};
+
+template <class T, class Item>
+std::vector<T> list_of(const json& j, Item item) {
+  array_of(j, "");
+  std::vector<T> out;
+  for (std::size_t i = 0; i < j.size(); ++i) out.push_back(item(j[i], "/" + std::to_string(i)));
+  return out;
+}
+
+std::string text(const json& j, const std::string& where) {
+  if (!j.is_string()) wrong(where, "a string", j);
+  return j.get<std::string>();
+}
+
+}  // namespace
+
+Blobs2d blobs2d_from_json(const json& j) {
+  return list_of<Blob2d>(j, [](const json& item, const std::string& where) {
+    Fields f(item, where, {"bbox", "ellipse", "centre", "area"});
+    Blob2d b;
+    auto box = numbers<4>(f["bbox"], f.at("bbox"));
+    for (std::size_t i = 0; i < 4; ++i)
+      if (box[i] != std::floor(box[i])) wrong(f.at("bbox"), "an array of 4 integers (x, y, width, height)", f["bbox"]);
+    b.bbox = cv::Rect(static_cast<int>(box[0]), static_cast<int>(box[1]), static_cast<int>(box[2]), static_cast<int>(box[3]));
+    Fields e(f["ellipse"], f.at("ellipse"), {"centre", "size", "angle"});
+    auto size = numbers<2>(e["size"], e.at("size"));
+    b.ellipse = cv::RotatedRect(point_of(e["centre"], e.at("centre")),
+                                cv::Size2f(static_cast<float>(size[0]), static_cast<float>(size[1])),
+                                static_cast<float>(number(e["angle"], e.at("angle"))));
+    b.centre = point_of(f["centre"], f.at("centre"));
+    b.area = number(f["area"], f.at("area"));
+    return b;
+  });
+}
+
+Spheres3d spheres3d_from_json(const json& j) {
+  return list_of<Sphere3d>(j, [](const json& item, const std::string& where) {
+    Fields f(item, where, {"centre", "radius", "blob"});
+    Sphere3d s;
+    auto [x, y, z] = numbers<3>(f["centre"], f.at("centre"));
+    s.centre = {x, y, z};
+    s.radius = number(f["radius"], f.at("radius"));
+    if (f.has("blob")) s.blob = integer(f["blob"], f.at("blob"));
+    return s;
+  });
+}
+
+Markers markers_from_json(const json& j) {
+  return list_of<Marker>(j, [](const json& item, const std::string& where) {
+    Fields f(item, where, {"id", "family", "corners", "centre", "hamming", "decision_margin", "rotation",
+                           "translation", "reprojection_error"});
+    Marker m;
+    m.id = integer(f["id"], f.at("id"));
+    m.family = text(f["family"], f.at("family"));
+    const json& corners = f["corners"];
+    if (!corners.is_array() || corners.size() != 4) wrong(f.at("corners"), "an array of 4 points", corners);
+    for (std::size_t i = 0; i < 4; ++i) m.corners[i] = point_of(corners[i], f.at("corners") + "/" + std::to_string(i));
+    m.centre = point_of(f["centre"], f.at("centre"));
+    if (f.has("hamming")) m.hamming = integer(f["hamming"], f.at("hamming"));
+    if (f.has("decision_margin"))
+      m.decision_margin = static_cast<float>(number(f["decision_margin"], f.at("decision_margin")));
+    // A pose is rotation and translation together, as to_json writes it.
+    m.has_pose = f.has("rotation") || f.has("translation");
+    if (m.has_pose) {
+      const json& r = f["rotation"];
+      if (!r.is_array() || r.size() != 3) wrong(f.at("rotation"), "3 rows of 3 numbers", r);
+      for (int row = 0; row < 3; ++row) {
+        auto v = numbers<3>(r[row], f.at("rotation") + "/" + std::to_string(row));
+        for (int c = 0; c < 3; ++c) m.rotation(row, c) = v[c];
+      }
+      auto [x, y, z] = numbers<3>(f["translation"], f.at("translation"));
+      m.translation = {x, y, z};
+      if (f.has("reprojection_error")) m.reprojection_error = number(f["reprojection_error"], f.at("reprojection_error"));
+    }
+    return m;
+  });
+}
+
+Events events_from_json(const json& j) {
+  return list_of<Event>(j, [](const json& item, const std::string& where) {
+    Fields f(item, where, {"kind", "object", "sphere", "distance"});
+    Event e;
+    e.kind = text(f["kind"], f.at("kind"));
+    if (e.kind != "enter" && e.kind != "stay" && e.kind != "exit")
+      wrong(f.at("kind"), "\"enter\", \"stay\" or \"exit\"", f["kind"]);
+    e.object = text(f["object"], f.at("object"));
+    e.sphere = integer(f["sphere"], f.at("sphere"));
+    e.distance = number(f["distance"], f.at("distance"));
+    return e;
+  });
+}
+
+std::optional<Packet> packet_from_json(const PortType& type, const json& j, std::int64_t seq, Nanos capture) {
+  try {
+    if (type.cpp_type == typeid(Blobs2d)) return Packet::make(blobs2d_from_json(j), seq, capture);
+    if (type.cpp_type == typeid(Spheres3d)) return Packet::make(spheres3d_from_json(j), seq, capture);
+    if (type.cpp_type == typeid(Markers)) return Packet::make(markers_from_json(j), seq, capture);
+    if (type.cpp_type == typeid(Events)) return Packet::make(events_from_json(j), seq, capture);
+  } catch (const Error& e) {
+    throw Error("'" + type.name + "' at " + e.what());
+  }
+  return std::nullopt;
 }
 
 void register_vision_types(PortTypeRegistry& types) {

@@ -15,6 +15,7 @@
 
 #include <array>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,19 @@ json to_json(const Blobs2d& blobs);
 json to_json(const Spheres3d& spheres);
 json to_json(const Markers& markers);
 json to_json(const Events& events);
+
+// The inverse of to_json for the struct types, for values made outside C++ (Python's push
+// and a Python node's emit): the same fields, those with a default (a sphere's blob, a
+// marker's hamming, margin and pose) optional, any other field refused. A wrong value
+// throws mxr::Error naming its JSON pointer and what was expected:
+// "/0/centre: expected an array of 3 numbers, got [1,2]".
+Blobs2d blobs2d_from_json(const json& j);
+Spheres3d spheres3d_from_json(const json& j);
+Markers markers_from_json(const json& j);
+Events events_from_json(const json& j);
+// A packet of port type `type` from its JSON view (errors prefixed with the type's name);
+// nullopt for a type with no inverse (images, rig, scene_state, int, scalar).
+std::optional<Packet> packet_from_json(const PortType& type, const json& j, std::int64_t seq, Nanos capture);
 
 // JSON has no NaN: a score that is undefined (NaN) or infinite is written as null.
 json finite_or_null(double v);

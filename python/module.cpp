@@ -26,6 +26,7 @@
 #include <opencv2/core.hpp>
 
 #include "nodes/register_all.hpp"
+#include "nodes/types.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/pipeline.hpp"
 
@@ -56,8 +57,9 @@ py::object to_python(const json& j) {
   }
 }
 
-// Python values as JSON: what a graph document or a --set value may hold. numpy scalars
-// count as the number they are.
+// Python values as JSON: what a graph document, a --set value or a pushed or emitted
+// struct value (spheres, markers) may hold. numpy arrays and scalars count as the lists
+// and numbers they are.
 json from_python(py::handle h, const std::string& where) {
   if (h.is_none()) return nullptr;
   if (py::isinstance<py::bool_>(h)) return h.cast<bool>();
@@ -80,6 +82,7 @@ json from_python(py::handle h, const std::string& where) {
     for (auto item : h) j.push_back(from_python(item, where + "/" + std::to_string(i++)));
     return j;
   }
+  if (py::hasattr(h, "tolist")) return from_python(h.attr("tolist")(), where);  // a numpy array or scalar
   if (py::hasattr(h, "__index__")) return py::reinterpret_borrow<py::object>(h).attr("__index__")().cast<std::int64_t>();
   if (py::hasattr(h, "__float__")) return py::reinterpret_borrow<py::object>(h).attr("__float__")().cast<double>();
   throw py::type_error(where + ": " + py::repr(h).cast<std::string>() + " is not a JSON value");
@@ -297,9 +300,11 @@ Packet packet_from_python(const py::handle& value, const PortType& port, std::in
   if (port.cpp_type == std::type_index(typeid(std::int64_t)))
     return Packet::make<std::int64_t>(value.cast<std::int64_t>(), seq, 0);
   if (port.cpp_type == std::type_index(typeid(double))) return Packet::make<double>(value.cast<double>(), seq, 0);
+  // The struct types (spheres, markers, ...) as the dicts and lists a tap gives them.
+  if (std::optional<Packet> p = packet_from_json(port, from_python(value, port.name), seq, 0)) return std::move(*p);
   throw py::type_error("push: '" + port.name +
-                       "' values cannot be made in Python (images, masks, disparity, depth, points3d, int and "
-                       "scalar can)");
+                       "' values cannot be made in Python (images, masks, disparity, depth, points3d, int, "
+                       "scalar, blobs2d, spheres3d, markers and events can)");
 }
 
 // ---- Python nodes: a class registered with mxr.register, used as "py.<name>" ----
@@ -437,10 +442,12 @@ py::object register_node(py::object cls) {
   i = 0;
   for (const auto& [name, t] : ports("outputs")) {
     const PortType* p = port_type(name, t);
+    // A struct type can be emitted when its JSON view reads back: an empty list does for each.
     if (p->cpp_type != std::type_index(typeid(cv::Mat)) && p->cpp_type != std::type_index(typeid(std::int64_t)) &&
-        p->cpp_type != std::type_index(typeid(double)))
+        p->cpp_type != std::type_index(typeid(double)) && !packet_from_json(*p, json::array(), 0, 0))
       throw py::value_error("mxr.register: " + type + ": output '" + name + "' of type '" + t +
-                            "': Python nodes emit images, masks, disparity, depth, points3d, int or scalar");
+                            "': Python nodes emit images, masks, disparity, depth, points3d, int, scalar, "
+                            "blobs2d, spheres3d, markers or events");
     s.output(Out<Packet>{i++, name.c_str()}, t, "");
     s.outputs.back().cpp_type = p->cpp_type;
   }
@@ -625,7 +632,12 @@ class PyGraph {
     if (n < 0 || graph_.nodes[n].type->spec.type != "source.push")
       throw Error("push: no source.push node '" + node + "' in " + graph_.file);
     const PortType* port = registry().port_types().find(graph_.output_type({n, 0}));
-    Packet packet = packet_from_python(value, *port, seq.value_or(-1));
+    Packet packet;
+    try {
+      packet = packet_from_python(value, *port, seq.value_or(-1));
+    } catch (const Error& e) {
+      throw Error("push into '" + node + "': " + e.what());
+    }
     auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout.value_or(0));
     for (;;) {
       PushResult result;
@@ -681,7 +693,7 @@ py::list node_types() {
   return out;
 }
 
-py::object describe(const std::string& type) {
+py::object describe_type(const std::string& type) {
   const NodeType* t = registry().find(type);
   if (!t) throw py::key_error("unknown node type '" + type + "' (mxr.node_types() lists them)");
   return to_python(t->spec.describe());
@@ -790,5 +802,5 @@ PYBIND11_MODULE(_mxr, m) {
         "process(self, ctx); open(self, params) and close(self, ctx) if it needs them");
 
   m.def("node_types", &node_types, "Every node type's ports and params (graphrun nodes --json)");
-  m.def("describe", &describe, py::arg("type"), "One node type's ports and params (graphrun describe --json)");
+  m.def("describe", &describe_type, py::arg("type"), "One node type's ports and params (graphrun describe --json)");
 }

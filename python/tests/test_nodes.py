@@ -113,8 +113,59 @@ def test_register_refuses_what_it_cannot_run():
     with pytest.raises(ValueError, match="no.such.type"):
         mxr.register(UnknownPort)
 
-    class EmitsMarkers:
-        type = "py.test_emits_markers"
-        outputs = {"m": "markers"}
-    with pytest.raises(ValueError, match="emit images"):
-        mxr.register(EmitsMarkers)
+    class EmitsRig:
+        type = "py.test_emits_rig"
+        outputs = {"r": "rig"}
+    with pytest.raises(ValueError, match="emit images.*markers or events"):
+        mxr.register(EmitsRig)
+
+
+@mxr.register
+class MarkerAtBall:
+    """one marker a frame, its centre and pose from the frame number (numpy values too)"""
+    type = "py.test_marker_at_ball"
+    inputs = {"image": "image.bgr8"}
+    outputs = {"markers": "markers", "spheres": "spheres3d"}
+
+    def process(self, ctx):
+        n = ctx.seq
+        corners = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], np.float32) + n
+        ctx.emit("markers", [{"id": n, "family": "tag36h11", "corners": corners, "centre": [5.0 + n, 5.0 + n],
+                              "rotation": np.eye(3), "translation": [0, 0, 0.5 + n], "reprojection_error": 0.5}])
+        ctx.emit("spheres", [{"centre": (0.0, 0.1, np.float32(1.5)), "radius": 0.05}])
+
+
+@mxr.register
+class BadSphere:
+    type = "py.test_bad_sphere"
+    inputs = {"image": "image.bgr8"}
+    outputs = {"spheres": "spheres3d"}
+
+    def process(self, ctx):
+        ctx.emit("spheres", [{"centre": [0, 0], "radius": 0.05}])
+
+
+def pattern_into(py_type):
+    return graph([{"id": "src", "type": "source.test_pattern", "params": {"width": 32, "height": 24, "count": 3}},
+                  {"id": "py", "type": py_type}], [("src.image", "py.image")])
+
+
+def test_python_node_emits_markers_and_spheres():
+    g = mxr.Graph.from_json(pattern_into("py.test_marker_at_ball"))
+    got = run_taps(g, "py.markers", "py.spheres")
+    assert g.wait(timeout=60) and g.state == "succeeded"
+    assert [p.seq for p in got["py.markers"]] == [0, 1, 2]
+    m = got["py.markers"][2].value[0]
+    assert m["id"] == 2 and m["family"] == "tag36h11" and m["corners"][1] == [12.0, 2.0] and m["hamming"] == 0
+    assert m["rotation"] == [[1, 0, 0], [0, 1, 0], [0, 0, 1]] and m["translation"] == [0, 0, 2.5]
+    assert got["py.spheres"][0].value == [{"centre": [0.0, 0.1, 1.5], "radius": 0.05, "blob": -1}]
+
+
+def test_python_node_emitting_a_wrong_sphere_stops_the_run_naming_the_field():
+    g = mxr.Graph.from_json(pattern_into("py.test_bad_sphere"))
+    g.start()
+    with pytest.raises(mxr.Error) as info:
+        g.wait(timeout=60)
+    message = str(info.value)
+    assert "'py'" in message and "seq 0" in message
+    assert "'spheres3d' at /0/centre: expected an array of 3 numbers, got [0,0]" in message

@@ -149,6 +149,41 @@ def test_push_round_trip_and_end_stream():
         np.testing.assert_array_equal(p.value, f)
 
 
+def test_push_spheres_and_events_as_a_tap_gives_them():
+    g = mxr.Graph.from_json(graph(
+        [{"id": "s", "type": "source.push", "params": {"type": "spheres3d"}},
+         {"id": "e", "type": "source.push", "params": {"type": "events"}},
+         {"id": "out", "type": "sink.null"}, {"id": "out2", "type": "sink.null"}],
+        [("s.out", "out.in"), ("e.out", "out2.in")]))
+    spheres, events = g.tap("s.out", capacity=8, policy="block"), g.tap("e.out", capacity=8, policy="block")
+    g.start()
+    pushed_spheres = [[{"centre": [0.1 * i, 0.0, 0.5], "radius": 0.04, "blob": i}] for i in range(3)]
+    for s in pushed_spheres:
+        assert g.push("s", s)
+    assert g.push("s", [{"centre": np.array([1.0, 2.0, 3.0]), "radius": np.float64(0.5)}])
+    assert g.push("e", [{"kind": "enter", "object": "cube", "sphere": 0, "distance": -0.01}])
+    g.end_stream("s")
+    g.end_stream("e")
+    got = list(spheres)
+    assert [p.value for p in got[:3]] == pushed_spheres
+    assert got[3].value == [{"centre": [1.0, 2.0, 3.0], "radius": 0.5, "blob": -1}]
+    assert [p.value for p in events] == [[{"kind": "enter", "object": "cube", "sphere": 0, "distance": -0.01}]]
+    assert g.wait(timeout=30)
+
+
+def test_push_a_wrong_struct_value_names_the_field():
+    g = mxr.Graph.from_json(pushed("markers"))
+    g.start()
+    with pytest.raises(mxr.Error, match=r"push into 'in': 'markers' at /0: missing field \"corners\""):
+        g.push("in", [{"id": 1, "family": "tag36h11", "centre": [0, 0]}])
+    with pytest.raises(mxr.Error, match=r"'markers' at /0/id: expected an integer, got \"one\""):
+        g.push("in", [{"id": "one"}])
+    with pytest.raises(TypeError, match="is not a JSON value"):
+        g.push("in", [{"id": object()}])
+    g.stop()
+    g.wait(timeout=30)
+
+
 def test_push_back_pressure_times_out():
     # A block inbox of one behind a block tap nobody reads: the graph holds back, so a
     # push finds no room.
