@@ -126,6 +126,13 @@ void Pipeline::run() {
 // open and run on one thread (render.scene's OpenGL context is current where it was made).
 void Pipeline::start() {
   if (impl_->ran) throw Error("a pipeline runs once; load the graph again to run it again");
+  if (impl_->opened)
+    for (const PartitionSpec& part : impl_->graph.partitions)
+      if (part.main_thread)
+        throw Error("start(): partition '" + part.name +
+                    "' is main_thread, so its nodes open and run on one thread, but open() has already "
+                    "opened them on this one: call start() without open() (it opens on the thread it "
+                    "runs on), or run() on the thread that called open()");
   std::promise<void> opened;
   std::future<void> open_result = opened.get_future();
   impl_->thread = std::thread([impl = impl_.get(), opened = std::move(opened)]() mutable {

@@ -61,7 +61,9 @@ class Pipeline {
   // Runs on the calling thread until the run ends; throws mxr::Error if it failed.
   void run();
   // Opens (throwing as open() does, once opening is over) and runs on a thread of its
-  // own: the same thread, so a main-thread partition works unless open() came first.
+  // own: the same thread, so a main-thread partition works. After an explicit open() a
+  // graph with a main-thread partition is refused (mxr::Error saying what to do instead):
+  // its nodes were opened on the caller's thread and would run on another.
   void start();
   // Sources end their streams now, taps stop holding back, the graph drains.
   void stop();

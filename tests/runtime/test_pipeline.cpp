@@ -95,6 +95,31 @@ TEST_CASE("pipeline: start() opens and runs a main_thread partition on the threa
   for (auto id : r.threads) CHECK(id == r.opened_on);  // as render.scene's GL context needs
 }
 
+TEST_CASE("pipeline: start() after open() refuses a main_thread partition and run() then runs it here" * doctest::timeout(30)) {
+  json doc = counter_to_record(20);
+  doc["partitions"]["main"] = {{"main_thread", true}};
+  doc["nodes"][1]["partition"] = "main";
+  Pipeline p = pipeline(doc);
+  p.open();
+  CHECK_THROWS_WITH_AS(p.start(), doctest::Contains("partition 'main' is main_thread"), Error);
+  CHECK_THROWS_WITH_AS(p.start(), doctest::Contains("call start() without open()"), Error);
+  CHECK(p.state() == Pipeline::State::Loaded);
+  p.run();  // on the thread that opened it
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  Recorded r = Recorder::get().at("rec");
+  REQUIRE(r.threads.size() == 20);
+  CHECK(r.opened_on == std::this_thread::get_id());
+  for (auto id : r.threads) CHECK(id == r.opened_on);
+}
+
+TEST_CASE("pipeline: start() after open() runs a graph without a main_thread partition" * doctest::timeout(30)) {
+  Pipeline p = pipeline(counter_to_record(20));
+  p.open();
+  p.start();
+  p.wait();
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 20));
+}
+
 TEST_CASE("pipeline: start() throws what opening throws and the pipeline has failed" * doctest::timeout(30)) {
   json doc = graph_doc(json::array({{{"id", "src"}, {"type", "source.video"}, {"params", {{"path", "no-such-video.avi"}}}},
                                     {{"id", "out"}, {"type", "sink.null"}}}),
