@@ -23,13 +23,21 @@ void collision_events(const Spheres3d& spheres, const Markers& markers, double m
     ObjectState& s = state.objects[i];
     if (!object.collide) continue;
     const Contact c = s.seen ? nearest_sphere(object, s, spheres) : Contact{-1, std::numeric_limits<double>::quiet_NaN()};
-    const bool now = c.sphere >= 0 && c.distance <= margin;
-    if (now || s.touched)
-      events.push_back({now ? (s.touched ? "stay" : "enter") : "exit", object.name, c.sphere, c.distance});
-    s.touched = now;
+    touch_event(object, s, c.sphere >= 0 && c.distance <= margin, c.sphere, c.distance, events);
   }
   apply_reactions(dt, state);
   place_objects(markers, state);
+}
+
+void touch_event(const SceneObject& object, ObjectState& s, bool now, int by, double distance, Events& events) {
+  if (now || s.touched) events.push_back({now ? (s.touched ? "stay" : "enter") : "exit", object.name, by, distance});
+  s.touched = now;
+}
+
+double ReactionClock::dt(std::int64_t seq) {
+  const double frames = static_cast<double>(last_seq_ < 0 ? 1 : seq - last_seq_);
+  last_seq_ = seq;
+  return frames / frame_rate_;
 }
 
 NodeSpec CollisionDetector::spec() {
@@ -52,15 +60,13 @@ void CollisionDetector::open(const Params& params, OpenContext& ctx) {
   (void)ctx;
   state_ = initial_state(std::make_shared<const Scene>(load_scene(params.get(kScene), params.base_dir())));
   margin_ = params.get(kMargin);
-  frame_rate_ = params.get(kFrameRate);
+  clock_ = ReactionClock(params.get(kFrameRate));
 }
 
 void CollisionDetector::process(Context& ctx) {
   static const Markers kNone;
   const Markers* markers = ctx.get(kMarkers);
-  // Reactions advance by the frames that passed (a dropped frame still turns the model).
-  const double dt = static_cast<double>(last_seq_ < 0 ? 1 : ctx.seq() - last_seq_) / frame_rate_;
-  last_seq_ = ctx.seq();
+  const double dt = clock_.dt(ctx.seq());
   Events events;  // a few entries: the packet owns a fresh vector each frame
   collision_events(ctx.in(kSpheres), markers ? *markers : kNone, margin_, dt, state_, events);
   ctx.emit(kEvents, std::move(events));

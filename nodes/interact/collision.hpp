@@ -20,6 +20,7 @@
 //   {"id": "touch", "type": "interact.collision", "params": {"scene": "scenes/hand_ar.json"}}
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,6 +45,23 @@ Contact nearest_sphere(const SceneObject& object, const ObjectState& state, cons
 void collision_events(const Spheres3d& spheres, const Markers& markers, double margin, double dt,
                       SceneState& state, Events& events);
 
+// One object's touch this frame against the last (s.touched): appends "enter", "stay" or
+// "exit" (by: the touching sphere or blob, distance: its gap) and keeps `now`. Shared by
+// interact.collision and interact.menu_hit, so both log the same events.
+void touch_event(const SceneObject& object, ObjectState& s, bool now, int by, double distance, Events& events);
+
+// Seconds since the last firing, counted in frames at `frame_rate` (a dropped frame still
+// turns the model), so every run reacts the same.
+class ReactionClock {
+ public:
+  explicit ReactionClock(double frame_rate = 30) : frame_rate_(frame_rate) {}
+  double dt(std::int64_t seq);
+
+ private:
+  double frame_rate_;
+  std::int64_t last_seq_ = -1;
+};
+
 class CollisionDetector : public NodeBase<CollisionDetector> {
  public:
   static constexpr In<Spheres3d> kSpheres{0, "spheres"};
@@ -59,8 +77,8 @@ class CollisionDetector : public NodeBase<CollisionDetector> {
 
  private:
   SceneState state_;
-  double margin_ = 0, frame_rate_ = 30;
-  std::int64_t last_seq_ = -1;
+  double margin_ = 0;
+  ReactionClock clock_;
 };
 
 }  // namespace mxr
