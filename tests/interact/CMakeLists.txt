@@ -1,1 +1,1 @@
-mxr_add_test(test_interact test_collision.cpp LIBS mxr_interact)
+mxr_add_test(test_interact test_collision.cpp test_menu_hit.cpp LIBS mxr_interact)
