@@ -484,7 +484,7 @@ TEST_CASE("serve: POST /api/validate gives the loader's problems as {pointer, no
 // What a graph file used as a node shows in the editor, as `graphrun describe graph:FILE`
 // gives it; a file that makes no node is an error on the node, not a node without ports.
 TEST_CASE("serve: graph files as nodes: the folder's parts in /api/nodes, the ones a graph uses in /api/validate" * doctest::timeout(120)) {
-  Served s("graphs/floating_ui.json");
+  Served s("graphs/hand_ar.json");
   fs::path folder = s.dir() / "graphs";
   // Declares an output of a node it does not have.
   write(folder / "parts" / "broken.json",
@@ -494,7 +494,7 @@ TEST_CASE("serve: graph files as nodes: the folder's parts in /api/nodes, the on
   json api = body(c.Get("/api/nodes"));
   std::map<std::string, json> parts;
   for (const json& p : api["parts"]) parts[p["type"]] = p;
-  // The shipped parts and the broken one; not the graphs that declare nothing (floating_ui
+  // The shipped parts and the broken one; not the graphs that declare nothing (hand_ar
   // itself), nor the scene files, nor a hidden file.
   CHECK(parts.size() == 5);
   for (const char* t : {"graph:parts/hand.json", "graph:parts/v4l2_pair.json", "graph:parts/v4l2_stereo.json",
