@@ -161,15 +161,25 @@ struct VectorOps {
   static V add(V a, V b) { return a + b; }
   static V sub(V a, V b) { return a - b; }
   static V min(V a, V b) { return a < b ? a : b; }
-  // [before[N - 1], here[0 .. N - 2]] and [here[1 .. N - 1], after[0]].
-  static V shift_down(V before, V here) {
-    return __builtin_shuffle(before, here, kRotation<0> + std::uint16_t(N - 1));
+  // Lanes kFirst .. kFirst + N - 1 of the 2N lanes [a, b]. clang (the fuzz build) has no
+  // __builtin_shuffle; its __builtin_shufflevector takes the lanes as constants.
+  template <int kFirst>
+  static V window(V a, V b) {
+#if defined(__clang__)
+    return [&]<std::size_t... I>(std::index_sequence<I...>) {
+      return __builtin_shufflevector(a, b, (kFirst + int(I))...);
+    }(std::make_index_sequence<N>{});
+#else
+    return __builtin_shuffle(a, b, kRotation<0> + std::uint16_t(kFirst));
+#endif
   }
-  static V shift_up(V here, V after) { return __builtin_shuffle(here, after, kRotation<0> + 1); }
+  // [before[N - 1], here[0 .. N - 2]] and [here[1 .. N - 1], after[0]].
+  static V shift_down(V before, V here) { return window<N - 1>(before, here); }
+  static V shift_up(V here, V after) { return window<1>(here, after); }
   // By halves: log2(N) rotations.
   template <int kShift = N / 2>
   static std::uint16_t hmin(V a) {
-    a = min(a, __builtin_shuffle(a, kRotation<kShift>));
+    a = min(a, window<kShift>(a, a));
     if constexpr (kShift == 1) return a[0];
     else return hmin<kShift / 2>(a);
   }
