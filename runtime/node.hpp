@@ -193,8 +193,13 @@ class OpenContext {
   virtual spdlog::logger& log() const = 0;
   // Sources: fire at most `fps` times a second (0 = as fast as the graph runs).
   virtual void set_fps(double fps) = 0;
-  // Sources: how many packets the stream holds, when known (for the progress bar).
+  // Sources: how many packets the stream holds, when known (for the progress bar; without
+  // it, end_after's count).
   virtual void set_length(std::int64_t frames) = 0;
+  // Sources: the stream ends after `packets` packets (-1: when the node ends it). The
+  // runtime closes the source then without calling it again: a call that would only find
+  // the end could be held back for ever by a full `block` queue already holding the stream.
+  virtual void end_after(std::int64_t packets) = 0;
   // The port type that flows into input `index` as the graph resolved it ("" when the
   // input is unconnected), and the registry entry of a port type (nullptr if unknown):
   // for nodes with `any` inputs (sink.jsonl, sink.image).

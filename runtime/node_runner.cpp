@@ -16,6 +16,7 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
   spdlog::logger& log() const override { return *r_.log_; }
   void set_fps(double fps) override { r_.fps_ = fps; }
   void set_length(std::int64_t frames) override { r_.length_ = frames; }
+  void end_after(std::int64_t packets) override { r_.end_after_ = packets; }
   std::string input_type(int index) const override {
     const auto& ins = r_.type_->spec.inputs;
     return index >= 0 && index < static_cast<int>(ins.size()) && r_.connected_[index] ? ins[index].type : "";
@@ -91,6 +92,10 @@ void NodeRunner::run(int source_firings) {
   const auto& ins = type_->spec.inputs;
   if (ins.empty()) {
     for (int i = 0; i < source_firings && !ended_; ++i) {
+      if (end_after_ >= 0 && next_source_seq_ >= end_after_) {
+        ended_ = true;
+        break;
+      }
       ctx.seq_ = next_source_seq_;
       ctx.capture_ = next_source_seq_;
       std::size_t before = 0;

@@ -52,7 +52,7 @@ class NodeRunner {
   }
 
   double fps() const { return fps_; }
-  std::int64_t length() const { return length_; }
+  std::int64_t length() const { return length_ >= 0 ? length_ : end_after_; }  // as the progress bar takes it
 
  private:
   class Ctx;
@@ -67,7 +67,7 @@ class NodeRunner {
   int fired_ = 0;
   bool ended_ = false, closed_ = false;
   double fps_ = 0;
-  std::int64_t length_ = -1;
+  std::int64_t length_ = -1, end_after_ = -1;
 };
 
 }  // namespace mxr

@@ -124,7 +124,7 @@ struct Scheduler::Impl {
     bool running = false, queued = false, closing = false, finished = false;
     // Sources.
     double fps = 0;
-    std::int64_t length = -1;
+    std::int64_t length = -1, end_after = -1;
     Nanos next_fire = 0;
     std::int64_t next_seq = 0;
     bool source_ended = false;
@@ -260,6 +260,7 @@ class Scheduler::Impl::NodeOpenContext final : public OpenContext, public FeedOp
   spdlog::logger& log() const override { return *s_.log; }
   void set_fps(double fps) override { s_.fps = fps; }
   void set_length(std::int64_t frames) override { s_.length = frames; }
+  void end_after(std::int64_t packets) override { s_.end_after = packets; }
   std::string input_type(int index) const override {
     if (index < 0 || index >= static_cast<int>(s_.in_queue.size()) || s_.in_queue[index] < 0) return "";
     return graph_.edges[s_.in_queue[index]].type;
@@ -350,8 +351,10 @@ void Scheduler::Impl::open_all() {
   runtime_log().debug("opened {} nodes in {:.1f} ms", nodes.size(), static_cast<double>(now_ns() - start) / 1e6);
   // The stream is as long as its longest source, when every source knows its length.
   std::int64_t total = 0;
-  for (const NodeState& s : nodes)
-    if (s.source) total = (s.length < 0 || total < 0) ? -1 : std::max(total, s.length);
+  for (const NodeState& s : nodes) {
+    std::int64_t length = s.length >= 0 ? s.length : s.end_after;
+    if (s.source) total = (length < 0 || total < 0) ? -1 : std::max(total, length);
+  }
   if (options.max_frames >= 0) total = total < 0 ? options.max_frames : std::min(total, options.max_frames);
   owner.progress_total_ = total;
 }
@@ -434,7 +437,8 @@ void Scheduler::Impl::evaluate(int n) {
     return make_ready(n);
   }
   if (s.source) {
-    bool capped = options.max_frames >= 0 && s.next_seq >= options.max_frames;
+    bool capped = (options.max_frames >= 0 && s.next_seq >= options.max_frames) ||
+                  (s.end_after >= 0 && s.next_seq >= s.end_after);
     bool fed_out = s.inbox && s.inbox->ended && s.inbox->items.empty();
     if (s.source_ended || stop_requested || capped || fed_out) {
       s.closing = true;

@@ -49,18 +49,14 @@ class Counter : public NodeBase<Counter> {
     return s;
   }
   void open(const Params& p, OpenContext& ctx) override {
-    count_ = p.get(Pace::kCount);
     start_ = p.get(kStart);
     ctx.set_fps(p.get(Pace::kFps));
-    ctx.set_length(count_);
+    ctx.end_after(p.get(Pace::kCount));
   }
-  void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
-    ctx.emit(kValue, start_ + ctx.seq());
-  }
+  void process(Context& ctx) override { ctx.emit(kValue, start_ + ctx.seq()); }
 
  private:
-  std::int64_t count_ = 0, start_ = 0;
+  std::int64_t start_ = 0;
 };
 
 // source.test_pattern: synthetic BGR video (bars, checkerboard, moving ball, noise).
@@ -88,15 +84,13 @@ class TestPatternSource : public NodeBase<TestPatternSource> {
     pattern_ = p.get(kPattern);
     size_ = {p.get(kWidth), p.get(kHeight)};
     square_ = p.get(kSquare);
-    count_ = p.get(Pace::kCount);
     ctx.set_fps(p.get(Pace::kFps));
-    ctx.set_length(count_);
+    ctx.end_after(p.get(Pace::kCount));
     // Bars and checkerboard do not move: draw once, emit the same immutable frame.
     if (pattern_ == TestPattern::Bars || pattern_ == TestPattern::Checkerboard)
       draw_test_pattern(pattern_, size_, 0, square_, still_);
   }
   void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     if (!still_.empty()) return ctx.emit(kImage, still_);
     cv::Mat frame = pool_.acquire(size_, CV_8UC3);
     draw_test_pattern(pattern_, size_, ctx.seq(), square_, frame);
@@ -107,7 +101,6 @@ class TestPatternSource : public NodeBase<TestPatternSource> {
   TestPattern pattern_ = TestPattern::Ball;
   cv::Size size_;
   int square_ = 40;
-  std::int64_t count_ = 0;
   cv::Mat still_;
   MatPool pool_;
 };
@@ -146,12 +139,9 @@ class FileSequence {
     return count_ < 0 ? static_cast<std::int64_t>(files_.size())
                       : std::min<std::int64_t>(count_, static_cast<std::int64_t>(files_.size()));
   }
-  // The file for packet `seq`, or "" when the stream is over.
-  const std::string* at(std::int64_t seq) const {
-    if (count_ >= 0 && seq >= count_) return nullptr;
-    auto n = static_cast<std::int64_t>(files_.size());
-    if (!loop_ && seq >= n) return nullptr;
-    return &files_[static_cast<std::size_t>(seq % n)];
+  // The file for packet `seq` < length(); a loop starts again after the last file.
+  const std::string& at(std::int64_t seq) const {
+    return files_[static_cast<std::size_t>(seq % static_cast<std::int64_t>(files_.size()))];
   }
   std::size_t size() const { return files_.size(); }
 
@@ -181,13 +171,9 @@ class Images : public NodeBase<Images> {
     format_ = p.get(Seq::kFormat);
     scale_ = p.get(Seq::kScale);
     ctx.set_fps(p.get(Seq::Pace::kFps));
-    ctx.set_length(files_.length());
+    ctx.end_after(files_.length());
   }
-  void process(Context& ctx) override {
-    const std::string* path = files_.at(ctx.seq());
-    if (!path) return ctx.end_of_stream();
-    ctx.emit(kImage, read_image(*path, format_, scale_));
-  }
+  void process(Context& ctx) override { ctx.emit(kImage, read_image(files_.at(ctx.seq()), format_, scale_)); }
 
  private:
   FileSequence files_;
@@ -222,15 +208,14 @@ class StereoImages : public NodeBase<StereoImages> {
     format_ = p.get(Seq::kFormat);
     scale_ = p.get(Seq::kScale);
     ctx.set_fps(p.get(Seq::Pace::kFps));
-    ctx.set_length(left_.length());
+    ctx.end_after(left_.length());
   }
   void process(Context& ctx) override {
-    const std::string* l = left_.at(ctx.seq());
-    const std::string* r = right_.at(ctx.seq());
-    if (!l || !r) return ctx.end_of_stream();
-    cv::Mat left = read_image(*l, format_, scale_), right = read_image(*r, format_, scale_);
+    const std::string& l = left_.at(ctx.seq());
+    const std::string& r = right_.at(ctx.seq());
+    cv::Mat left = read_image(l, format_, scale_), right = read_image(r, format_, scale_);
     if (left.size() != right.size())
-      throw Error("'" + *l + "' is " + std::to_string(left.cols) + "x" + std::to_string(left.rows) + " but '" + *r +
+      throw Error("'" + l + "' is " + std::to_string(left.cols) + "x" + std::to_string(left.rows) + " but '" + r +
                   "' is " + std::to_string(right.cols) + "x" + std::to_string(right.rows));
     ctx.emit(kLeft, std::move(left));
     ctx.emit(kRight, std::move(right));
@@ -261,14 +246,14 @@ class Video : public NodeBase<Video> {
     if (!std::filesystem::exists(path_)) throw Error("video file '" + path_ + "' does not exist");
     if (!cap_.open(path_) || !cap_.isOpened()) throw Error("cannot open video '" + path_ + "'");
     loop_ = p.get(kLoop);
-    count_ = p.get(Pace::kCount);
+    const std::int64_t count = p.get(Pace::kCount);
     auto frames = static_cast<std::int64_t>(cap_.get(cv::CAP_PROP_FRAME_COUNT));
     ctx.set_fps(p.get(Pace::kFps));
-    if (!loop_ && frames > 0) ctx.set_length(count_ < 0 ? frames : std::min(count_, frames));
-    else if (count_ >= 0) ctx.set_length(count_);
+    // The container's frame count is an estimate: the progress bar's, not the end.
+    if (!loop_ && frames > 0) ctx.set_length(count < 0 ? frames : std::min(count, frames));
+    ctx.end_after(count);
   }
   void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     // read() decodes into a buffer of the right size in place; packets still held
     // downstream keep theirs.
     cv::Mat frame = pool_.acquire(size_, CV_8UC3);
@@ -288,7 +273,6 @@ class Video : public NodeBase<Video> {
   std::string path_;
   cv::VideoCapture cap_;
   bool loop_ = false;
-  std::int64_t count_ = -1;
   cv::Size size_{1, 1};  // the last frame's
   MatPool pool_;
 };
@@ -311,7 +295,7 @@ class Camera : public NodeBase<Camera> {
         .param(kCount, -1, "frames to take; -1 = until stopped").range(-1, std::nullopt);
     return s;
   }
-  void open(const Params& p, OpenContext&) override {
+  void open(const Params& p, OpenContext& ctx) override {
     device_ = p.get(kDevice);
     bool index = !device_.empty() && std::all_of(device_.begin(), device_.end(), ::isdigit);
     bool opened = index ? cap_.open(std::stoi(device_), cv::CAP_V4L2) : cap_.open(device_, cv::CAP_V4L2);
@@ -319,10 +303,9 @@ class Camera : public NodeBase<Camera> {
     if (p.get(kWidth) > 0) cap_.set(cv::CAP_PROP_FRAME_WIDTH, p.get(kWidth));
     if (p.get(kHeight) > 0) cap_.set(cv::CAP_PROP_FRAME_HEIGHT, p.get(kHeight));
     if (p.get(kCameraFps) > 0) cap_.set(cv::CAP_PROP_FPS, p.get(kCameraFps));
-    count_ = p.get(kCount);
+    ctx.end_after(p.get(kCount));
   }
   void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     cv::Mat frame = pool_.acquire(size_, CV_8UC3);
     // The camera paces the graph: read() waits for the next frame. A camera that never
     // delivered is an error; one that stops (unplugged) ends the stream, saying so.
@@ -338,7 +321,6 @@ class Camera : public NodeBase<Camera> {
  private:
   std::string device_;
   cv::VideoCapture cap_;
-  std::int64_t count_ = -1;
   cv::Size size_{1, 1};  // the last frame's
   MatPool pool_;
 };
@@ -399,12 +381,10 @@ class SyntheticStereo : public NodeBase<SyntheticStereo> {
     scene.seed = static_cast<unsigned>(p.get(kSeed));
     renderer_.emplace(scene);
     rig_ = synthetic_rig(scene);
-    count_ = p.get(Pace::kCount);
     ctx.set_fps(p.get(Pace::kFps));
-    ctx.set_length(count_);
+    ctx.end_after(p.get(Pace::kCount));
   }
   void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     const cv::Size size = renderer_->scene().size;
     cv::Mat left = left_.acquire(size, CV_8UC3), right = right_.acquire(size, CV_8UC3);
     cv::Mat disparity = disparity_.acquire(size, CV_32F);
@@ -419,7 +399,6 @@ class SyntheticStereo : public NodeBase<SyntheticStereo> {
  private:
   std::optional<SyntheticStereoRenderer> renderer_;
   Rig rig_;
-  std::int64_t count_ = 0;
   MatPool left_, right_, disparity_;
 };
 
@@ -478,12 +457,10 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
     o.frames_per_cycle = p.get(kFramesPerCycle);
     o.seed = static_cast<unsigned>(p.get(kSeed));
     renderer_ = std::make_unique<SyntheticArRenderer>(o);
-    count_ = p.get(Pace::kCount);
     ctx.set_fps(p.get(Pace::kFps));
-    ctx.set_length(count_);
+    ctx.end_after(p.get(Pace::kCount));
   }
   void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     const cv::Size size = renderer_->options().size;
     SyntheticArFrame frame;
     frame.left = left_.acquire(size, CV_8UC3);
@@ -502,7 +479,6 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
 
  private:
   std::unique_ptr<SyntheticArRenderer> renderer_;
-  std::int64_t count_ = 0;
   MatPool left_, right_, disparity_, mask_;
 };
 

@@ -337,21 +337,19 @@ class V4l2Source : public NodeBase<V4l2Source> {
   void open(const Params& p, OpenContext& ctx) override {
     format_ = p.get(kFormat);
     timeout_ms_ = p.get(kTimeout);
-    count_ = p.get(kCount);
     std::vector<ControlRequest> requests = parse_controls(p.get(kControls));
     device_ = std::make_unique<Device>(p.get(kDevice));
     device_->configure({format_, {p.get(kWidth), p.get(kHeight)}, p.get(kFps)});
     std::vector<ControlSetting> settings = resolve_controls(requests, device_->controls());
     device_->set_controls(settings);
     device_->start(p.get(kBuffers));
-    ctx.set_length(count_);
+    ctx.end_after(p.get(kCount));
     ctx.log().info("{} ({}, {}): {}x{} {} at {} fps, {} control(s) set", device_->path(), device_->card(),
                    device_->driver(), device_->size().width, device_->size().height,
                    fourcc_text(fourcc_of(format_)), device_->fps(), settings.size());
   }
 
   void process(Context& ctx) override {
-    if (count_ >= 0 && ctx.seq() >= count_) return ctx.end_of_stream();
     for (;;) {
       Device::Frame f;
       std::string why;
@@ -380,7 +378,6 @@ class V4l2Source : public NodeBase<V4l2Source> {
   std::unique_ptr<Device> device_;
   CaptureFormat format_ = CaptureFormat::Yuyv;
   int timeout_ms_ = 2000;
-  std::int64_t count_ = -1;
   MatPool pool_;
   WarnOnce bad_frames_{"a frame skipped"};
 };

@@ -165,6 +165,21 @@ TEST_CASE("pipeline: a full block tap holds back its producer losslessly" * doct
   CHECK(tap->dropped() == 0);
 }
 
+TEST_CASE("pipeline: a block tap that holds the whole stream lets the run end before it is read" * doctest::timeout(30)) {
+  // The source's stream ends at its count without one more call, which the full tap would
+  // hold back for ever.
+  Pipeline p = pipeline(counter_to_record(5));
+  auto tap = p.tap("src.value", {.capacity = 5, .policy = QueuePolicy::Block});
+  p.start();
+  const bool ended = p.wait_for(10s);
+  if (!ended) p.stop();
+  CHECK(ended);
+  CHECK(p.state() == Pipeline::State::Succeeded);
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 5));
+  CHECK(read_all(*tap) == iota(0, 5));
+  CHECK(p.stats().nodes.at(0).fired == 5);
+}
+
 TEST_CASE("pipeline: stop() ends a run held back by a block tap nobody reads" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(-1));
   auto tap = p.tap("src.value", {.capacity = 2, .policy = QueuePolicy::Block});
