@@ -2,7 +2,9 @@
 // once a second, samples the process's resident memory and the capture-to-sink latency of
 // that second. At the end it reports RSS growth after the first 1000 frames and latency
 // p99 over the last 10 % of frames against the first 10 % (issue 11 section 5), and exits 1
-// when either is over its limit (1 MB; 20 %).
+// when either is over its limit (1 MB; 20 %). Growth that is the output itself is named and
+// not counted: OpenCV's AVI writer keeps an index entry (an offset and a size, 16 bytes) per
+// frame of each sink.video until it closes the file.
 //
 //   build/bin/soak [--frames 100000] [--graph graphs/hand_ar.json] [--csv soak.csv]
 //                  [--set ID.PARAM=VALUE]... [--rss-limit-kb 1024] [--creep-limit 0.2]
@@ -42,6 +44,7 @@ bool sets_param(const std::vector<std::string>& sets, const std::string& key) {
 // What the sampler saw, read by main() once the run is over.
 struct Samples {
   long rss_at_1000 = -1, rss_max_after_1000 = 0;
+  std::int64_t frames_at_1000 = 0;
   mxr::Histogram first_tenth, before_last_tenth;
   bool have_first = false, have_last = false;
 };
@@ -66,10 +69,12 @@ int main(int argc, char** argv) {
   const mxr::Registry& registry = mxr::builtin_registry();
   mxr::RunOptions options;
   options.max_frames = frames;
+  int video_sinks = 0;
   mxr::Pipeline p = [&] {
     try {
       mxr::Graph g = mxr::load_graph_file(graph, registry, sets);
       for (const mxr::NodeInstance& n : g.nodes) {
+        video_sinks += n.type->spec.type == "sink.video";
         const bool has_count = std::any_of(n.type->spec.params.begin(), n.type->spec.params.end(),
                                            [](const mxr::ParamSpec& s) { return s.name == "count"; });
         if (n.type->spec.is_source() && has_count && !sets_param(sets, n.id + ".count"))
@@ -106,7 +111,7 @@ int main(int argc, char** argv) {
       out << t << ',' << s.frames << ',' << rss << ',' << second.percentile_ms(0.5) << ','
           << second.percentile_ms(0.99) << '\n'
           << std::flush;
-      if (s.frames >= 1000 && samples.rss_at_1000 < 0) samples.rss_at_1000 = rss;
+      if (s.frames >= 1000 && samples.rss_at_1000 < 0) samples.rss_at_1000 = rss, samples.frames_at_1000 = s.frames;
       if (samples.rss_at_1000 >= 0) samples.rss_max_after_1000 = std::max(samples.rss_max_after_1000, rss);
       if (!samples.have_first && s.frames >= frames / 10) {
         samples.first_tenth = s.latency;
@@ -143,11 +148,15 @@ int main(int argc, char** argv) {
   }
   mxr::Histogram last_tenth = s.latency;
   last_tenth.subtract(samples.before_last_tenth);
-  const long growth = samples.rss_max_after_1000 - samples.rss_at_1000;
+  const long total_growth = samples.rss_max_after_1000 - samples.rss_at_1000;
+  const long avi_index_kb = static_cast<long>(16 * video_sinks * (s.frames - samples.frames_at_1000) / 1024);
+  const long growth = total_growth - avi_index_kb;
   const double first_p99 = samples.first_tenth.percentile_ms(0.99), last_p99 = last_tenth.percentile_ms(0.99);
   const double creep = first_p99 > 0 ? last_p99 / first_p99 - 1 : 0;
-  std::printf("RSS after 1000 frames %ld kB, highest after that %ld kB: growth %ld kB (limit %ld)\n",
-              samples.rss_at_1000, samples.rss_max_after_1000, growth, rss_limit_kb);
+  std::printf("RSS after 1000 frames %ld kB, highest after that %ld kB: growth %ld kB, of which %ld kB the AVI "
+              "index of %d sink.video (16 B a frame): %ld kB besides (limit %ld)\n",
+              samples.rss_at_1000, samples.rss_max_after_1000, total_growth, avi_index_kb, video_sinks, growth,
+              rss_limit_kb);
   std::printf("latency p99: first %lld frames %.3f ms, last %lld frames %.3f ms: %+.1f %% (limit %+.0f %%)\n",
               static_cast<long long>(samples.first_tenth.count()), first_p99,
               static_cast<long long>(last_tenth.count()), last_p99, 100 * creep, 100 * creep_limit);
