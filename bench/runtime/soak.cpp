@@ -1,10 +1,10 @@
 // Soak: runs a graph (by default the main job, graphs/hand_ar.json) for many frames and,
 // once a second, samples the process's resident memory and the capture-to-sink latency of
-// that second. At the end it reports RSS growth after the first 1000 frames and latency
-// p99 over the last 10 % of frames against the first 10 % (issue 11 section 5), and exits 1
-// when either is over its limit (1 MB; 20 %). Growth that is the output itself is named and
-// not counted: OpenCV's AVI writer keeps an index entry (an offset and a size, 16 bytes) per
-// frame of each sink.video until it closes the file.
+// that second. At the end it reports the growth of anonymous RSS after the first 1000 frames
+// and latency p99 over the last 10 % of frames against the first 10 % (issue 11 section 5),
+// and exits 1 when either is over its limit (1 MB; 20 %). Growth that is the output itself
+// is named and not counted: the AVI muxer (FFmpeg, through OpenCV) keeps an index entry per
+// frame of each sink.video until it closes the file, 16 bytes a frame as measured.
 //
 //   build/bin/soak [--frames 100000] [--graph graphs/hand_ar.json] [--csv soak.csv]
 //                  [--set ID.PARAM=VALUE]... [--rss-limit-kb 1024] [--creep-limit 0.2]
@@ -29,12 +29,21 @@
 
 namespace {
 
-long rss_kb() {
+// Resident memory, kB: all of it (VmRSS) and its anonymous part (RssAnon: the heap and
+// the stacks, where a leak grows). The rest is mostly mapped files, shared libraries'
+// code: the kernel's proactive reclaim (DAMON pageout on this VM) evicts their cold pages
+// and a later call faults them back, so VmRSS moves by what the process never allocated.
+struct Rss {
+  long all = -1, anon = -1;
+};
+Rss rss_kb() {
   std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
-  return -1;
+  Rss r;
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) r.all = std::stol(line.substr(6));
+    if (line.rfind("RssAnon:", 0) == 0) r.anon = std::stol(line.substr(8));
+  }
+  return r;
 }
 
 bool sets_param(const std::vector<std::string>& sets, const std::string& key) {
@@ -60,9 +69,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   app.add_option("--graph", graph, "graph file");
   app.add_option("--frames", frames, "frames to run")->check(CLI::Range(std::int64_t{1000}, std::int64_t{1} << 40));
-  app.add_option("--csv", csv, "per-second samples: seconds, frames, rss_kb, p50_ms, p99_ms");
+  app.add_option("--csv", csv, "per-second samples: seconds, frames, rss_kb, anon_kb, p50_ms, p99_ms");
   app.add_option("--set", sets, "override a param: ID.PARAM=VALUE");
-  app.add_option("--rss-limit-kb", rss_limit_kb, "most RSS growth after the first 1000 frames");
+  app.add_option("--rss-limit-kb", rss_limit_kb, "most growth of anonymous RSS after the first 1000 frames");
   app.add_option("--creep-limit", creep_limit, "most relative rise of p99 latency, last 10 % vs first 10 %");
   CLI11_PARSE(app, argc, argv);
 
@@ -91,7 +100,7 @@ int main(int argc, char** argv) {
     std::cerr << csv << ": cannot write\n";
     return 2;
   }
-  out << "seconds,frames,rss_kb,p50_ms,p99_ms\n";
+  out << "seconds,frames,rss_kb,anon_kb,p50_ms,p99_ms\n";
 
   Samples samples;
   std::mutex m;
@@ -103,16 +112,16 @@ int main(int argc, char** argv) {
     std::unique_lock lock(m);
     while (!cv.wait_for(lock, std::chrono::seconds(1), [&] { return done; })) {
       const mxr::RunStats s = p.stats();
-      const long rss = rss_kb();
+      const Rss rss = rss_kb();
       mxr::Histogram second = s.latency;
       second.subtract(previous);
       previous = s.latency;
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      out << t << ',' << s.frames << ',' << rss << ',' << second.percentile_ms(0.5) << ','
+      out << t << ',' << s.frames << ',' << rss.all << ',' << rss.anon << ',' << second.percentile_ms(0.5) << ','
           << second.percentile_ms(0.99) << '\n'
           << std::flush;
-      if (s.frames >= 1000 && samples.rss_at_1000 < 0) samples.rss_at_1000 = rss, samples.frames_at_1000 = s.frames;
-      if (samples.rss_at_1000 >= 0) samples.rss_max_after_1000 = std::max(samples.rss_max_after_1000, rss);
+      if (s.frames >= 1000 && samples.rss_at_1000 < 0) samples.rss_at_1000 = rss.anon, samples.frames_at_1000 = s.frames;
+      if (samples.rss_at_1000 >= 0) samples.rss_max_after_1000 = std::max(samples.rss_max_after_1000, rss.anon);
       if (!samples.have_first && s.frames >= frames / 10) {
         samples.first_tenth = s.latency;
         samples.have_first = true;
@@ -153,7 +162,7 @@ int main(int argc, char** argv) {
   const long growth = total_growth - avi_index_kb;
   const double first_p99 = samples.first_tenth.percentile_ms(0.99), last_p99 = last_tenth.percentile_ms(0.99);
   const double creep = first_p99 > 0 ? last_p99 / first_p99 - 1 : 0;
-  std::printf("RSS after 1000 frames %ld kB, highest after that %ld kB: growth %ld kB, of which %ld kB the AVI "
+  std::printf("anonymous RSS after 1000 frames %ld kB, highest after that %ld kB: growth %ld kB, of which %ld kB the AVI "
               "index of %d sink.video (16 B a frame): %ld kB besides (limit %ld)\n",
               samples.rss_at_1000, samples.rss_max_after_1000, total_growth, avi_index_kb, video_sinks, growth,
               rss_limit_kb);
