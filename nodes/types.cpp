@@ -167,12 +167,14 @@ struct Fields {
 
   Fields(const json& object, std::string at, std::initializer_list<const char*> known) : j(object), where(std::move(at)) {
     if (!j.is_object()) wrong(where, "an object", j);
-    for (const auto& [key, value] : j.items())
+    for (const auto& item : j.items()) {
+      const std::string& key = item.key();  // not a structured binding: clang 14 cannot capture one
       if (std::none_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) {
         std::string names;
         for (const char* k : known) names += (names.empty() ? "" : ", ") + std::string(k);
         throw Error(where + ": unknown field \"" + key + "\" (the fields are " + names + ")");
       }
+    }
   }
   bool has(const char* key) const { return j.contains(key); }
   const json& operator[](const char* key) const {

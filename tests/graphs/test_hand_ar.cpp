@@ -158,7 +158,9 @@ TEST_CASE("hand_ar on the synthetic scene: hand sphere, collisions and marker po
   {  // the marker's translation within 0.5 % of its distance, in every frame the tag is
      // not covered
     int unoccluded = 0;
-    for (const auto& [seq, tags] : true_marker) {
+    for (const auto& frame : true_marker) {
+      const auto seq = frame.first;  // a variable, not a structured binding: CAPTURE's lambda takes it
+      const json& tags = frame.second;
       if (tags.empty()) continue;
       ++unoccluded;
       CAPTURE(seq);

@@ -99,8 +99,9 @@ TEST_CASE("OpenCV's AprilTag dictionaries are the family's tags turned by 180 de
                                                {cv::aruco::DICT_APRILTAG_25h9, "tag25h9"},
                                                {cv::aruco::DICT_APRILTAG_36h10, "tag36h10"},
                                                {cv::aruco::DICT_APRILTAG_36h11, "tag36h11"}};
-  for (const auto& [dict, family] : pairs)
+  for (const auto& [dict, name] : pairs)
     for (int id : {0, 3, 17}) {
+      const char* family = name;  // not a structured binding: CAPTURE's lambda takes it
       CAPTURE(family);
       CAPTURE(id);
       cv::Ptr<cv::aruco::Dictionary> d = cv::aruco::getPredefinedDictionary(dict);
