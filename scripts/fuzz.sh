@@ -4,6 +4,9 @@
 # crash, leak, UB report, timeout, out-of-memory or broken property.
 #   scripts/fuzz.sh SECONDS [HARNESS...]     (harnesses: graph set params rig pfm png obj)
 #   scripts/fuzz.sh --runs N [HARNESS...]
+# MXR_FUZZ_BUILD names another clang tree configured with MXR_FUZZ=ON (run_tests.sh uses
+# its ASan + UBSan tree); MXR_FUZZ_SEED fixes libFuzzer's random seed, so that a run of N
+# executions from the same corpus repeats exactly (the CI budget: a find is reproducible).
 # Seeds are read in place: graphs/, schemas/, ../shared/data where present, and small
 # files fuzz_inputs writes with mxr's own writers; what a run adds to a corpus stays in
 # build-fuzz/corpus/NAME, outside the repo. An input that fails is left in
@@ -62,7 +65,7 @@ status=0
 for h in "${harnesses[@]}"; do
   corpus=$build/corpus/$h artifacts=$build/artifacts/$h/ log=$build/logs/$h.log
   mkdir -p "$corpus" "$artifacts" "$build/logs"
-  args=("${budget[@]}" -timeout=20 -rss_limit_mb=2560 -max_len=65536 -print_final_stats=1
+  args=("${budget[@]}" -seed="${MXR_FUZZ_SEED:-0}" -timeout=20 -rss_limit_mb=2560 -max_len=65536 -print_final_stats=1
         -artifact_prefix="$artifacts")
   case $h in graph | set | params) args+=(-dict="$inputs/graph.dict") ;; esac
   seed_dir=$(seeds "$h")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Every test: install, build (Release), run the whole suite, check that the set-up script
 # installs every package the build uses and that an installed mxr works from another
-# project; then the whole suite again under ASan + UBSan, and the scheduler tests under TSan.
+# project; then the whole suite again under ASan + UBSan (clang, whose tree also builds the
+# libFuzzer harnesses, each then run for a fixed budget), and the scheduler tests under TSan.
 #   scripts/run_tests.sh           all of it
 #   scripts/run_tests.sh --quick   the Release suite and those two checks
 set -euo pipefail
@@ -26,17 +27,19 @@ stage "Installed: find_package(mxr), pkg-config, examples/plugin through MXR_PLU
 scripts/check_install.sh build
 ((quick)) && { stage "done"; exit 0; }
 
-stage "ASan + UBSan: build"
-scripts/setup.sh build-asan -DMXR_SANITIZE=address,undefined "${sanitizer_flags[@]}"
+stage "ASan + UBSan: build (clang 14, with the libFuzzer harnesses)"
+scripts/setup.sh build-asan -DCMAKE_CXX_COMPILER=clang++-14 -DMXR_FUZZ=ON -DMXR_SANITIZE=address,undefined \
+  "${sanitizer_flags[@]}"
 stage "ASan + UBSan: the whole suite"
 # Leak checking is on (ASan's default) except where a binary opts out in code
 # (tests/render/mesa_leak.cpp: Mesa llvmpipe leaks per GL context).
 ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
 
-# scripts/fuzz.sh is not run here yet: 5 s per harness still finds new inputs that crash
-# (two on its first full run), and a landing cannot hang on a random find. Its finds are
-# replayed by the suite above (fuzz/regressions, ctest label fuzz).
+stage "Fuzz: every harness, a fixed number of executions from a fixed seed"
+# A fixed seed makes the budget repeatable, so a find fails every run and is reproduced by
+# the same command. Long random runs: scripts/fuzz.sh SECONDS (or --runs N).
+MXR_FUZZ_BUILD=build-asan MXR_FUZZ_SEED=1 scripts/fuzz.sh --runs 20000
 
 stage "TSan: build the scheduler tests"
 MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread "${sanitizer_flags[@]}"
