@@ -79,7 +79,7 @@ NodeSpec RenderScene::spec() {
 RenderScene::RenderScene() = default;
 RenderScene::~RenderScene() = default;
 
-void RenderScene::open(const Params& params, OpenContext& ctx) {
+RenderOptions RenderScene::options(const Params& params) {
   RenderOptions options;
   options.eye_size = {params.get(kWidth), params.get(kHeight)};
   options.mode = parse_stereo_mode(params.get(kStereo));
@@ -89,6 +89,11 @@ void RenderScene::open(const Params& params, OpenContext& ctx) {
   options.hand_colour = rgb(params.get(kHandColour));
   options.hand_alpha = static_cast<float>(params.get(kHandAlpha));
   options.blob_colour = rgb(params.get(kBlobColour));
+  return options;
+}
+
+void RenderScene::open(const Params& params, OpenContext& ctx) {
+  const RenderOptions options = RenderScene::options(params);
   camera_.open(Camera::read(params), ctx, kRig.index, true);
   read_back_ = params.get(kReadBack);
   const bool window = params.get(kWindow);

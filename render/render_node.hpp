@@ -41,12 +41,12 @@
 #include "nodes/scene.hpp"
 #include "nodes/types.hpp"
 #include "render/camera.hpp"
+#include "render/renderer.hpp"
 #include "runtime/node.hpp"
 
 namespace mxr::render {
 
 class GlContext;
-class Renderer;
 
 class RenderScene : public NodeBase<RenderScene> {
  public:
@@ -69,6 +69,8 @@ class RenderScene : public NodeBase<RenderScene> {
   static constexpr Out<cv::Mat> kImage{0, "image"};
 
   static NodeSpec spec();
+  // The renderer's options as a node's validated params give them.
+  static RenderOptions options(const Params& params);
   RenderScene();
   ~RenderScene() override;
 

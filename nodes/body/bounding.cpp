@@ -88,13 +88,20 @@ NodeSpec BoundingShape<Shape>::spec() {
 }
 
 template <BlobShape Shape>
+BlobOptions BoundingShape<Shape>::options(const Params& params) {
+  BlobOptions o;
+  o.shape = Shape;
+  o.method = params.get(kMethod);
+  o.max_count = params.get(kMaxCount);
+  o.min_area = params.get(kMinArea);
+  o.canny_low = params.get(kCannyLow);
+  o.canny_ratio = params.get(kCannyRatio);
+  return o;
+}
+
+template <BlobShape Shape>
 void BoundingShape<Shape>::open(const Params& params, OpenContext&) {
-  options_.shape = Shape;
-  options_.method = params.get(kMethod);
-  options_.max_count = params.get(kMaxCount);
-  options_.min_area = params.get(kMinArea);
-  options_.canny_low = params.get(kCannyLow);
-  options_.canny_ratio = params.get(kCannyRatio);
+  options_ = options(params);
 }
 
 template <BlobShape Shape>

@@ -59,6 +59,8 @@ class BoundingShape : public NodeBase<BoundingShape<Shape>> {
   static inline const Param<int> kMaxCount{"max_count"};
   static inline const Param<double> kMinArea{"min_area"}, kCannyLow{"canny_low"}, kCannyRatio{"canny_ratio"};
   static NodeSpec spec();
+  // The blobs' options as a node's validated params give them.
+  static BlobOptions options(const Params& params);
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;

@@ -112,12 +112,18 @@ NodeSpec BoundingSphere::spec() {
   return s;
 }
 
+SphereOptions BoundingSphere::options(const Params& params) {
+  SphereOptions o;
+  o.model = params.get(kDepthModel);
+  o.k1 = params.get(kK1);
+  o.k2 = params.get(kK2);
+  o.sample = params.get(kSample);
+  o.behind = params.get(kCentre) == Centre::Volume ? params.get(kDepthRatio) * behind_surface(o.sample) : 0;
+  return o;
+}
+
 void BoundingSphere::open(const Params& params, OpenContext& ctx) {
-  options_.model = params.get(kDepthModel);
-  options_.k1 = params.get(kK1);
-  options_.k2 = params.get(kK2);
-  options_.sample = params.get(kSample);
-  options_.behind = params.get(kCentre) == Centre::Volume ? params.get(kDepthRatio) * behind_surface(options_.sample) : 0;
+  options_ = options(params);
   camera_.open(Camera::read(params), ctx, kRig.index, true);
   baseline_ = params.get(kBaseline);
   if (camera_.from_rig() && baseline_ > 0)

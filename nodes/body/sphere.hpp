@@ -82,6 +82,8 @@ class BoundingSphere : public NodeBase<BoundingSphere> {
       kBaseline{"baseline"};
   static inline const Param<Centre> kCentre{"centre", {{"volume", Centre::Volume}, {"surface", Centre::Surface}}};
   static NodeSpec spec();
+  // The spheres' options as a node's validated params give them.
+  static SphereOptions options(const Params& params);
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;

@@ -77,10 +77,12 @@ NodeSpec ColourExtractor::spec() {
       .rule(kVMax, "v_min <= v_max", [](const Params& p) { return ordered(p, kVMin, kVMax); });
 }
 
-void ColourExtractor::open(const Params& params, OpenContext&) {
-  range_ = {params.get(kHMin), params.get(kHMax), params.get(kSMin),
-            params.get(kSMax), params.get(kVMin), params.get(kVMax)};
+HsvRange ColourExtractor::range(const Params& params) {
+  return {params.get(kHMin), params.get(kHMax), params.get(kSMin),
+          params.get(kSMax), params.get(kVMin), params.get(kVMax)};
 }
+
+void ColourExtractor::open(const Params& params, OpenContext&) { range_ = range(params); }
 
 void ColourExtractor::process(Context& ctx) {
   const cv::Mat& image = ctx.in(kImage);

@@ -35,6 +35,8 @@ class ColourExtractor : public NodeBase<ColourExtractor> {
   static inline const Param<int> kHMin{"h_min"}, kHMax{"h_max"}, kSMin{"s_min"}, kSMax{"s_max"},
       kVMin{"v_min"}, kVMax{"v_max"};
   static NodeSpec spec();
+  // The HSV range as a node's validated params give it.
+  static HsvRange range(const Params& params);
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;

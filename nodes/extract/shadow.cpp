@@ -95,12 +95,11 @@ NodeSpec ShadowSuppressor::spec() {
       .rule(kBeta, "alpha <= beta (else no pixel could be shadow)", [](const Params& p) { return ordered(p, kAlpha, kBeta); });
 }
 
-void ShadowSuppressor::open(const Params& params, OpenContext&) {
-  params_.alpha = params.get(kAlpha);
-  params_.beta = params.get(kBeta);
-  params_.tau_h = params.get(kTauH);
-  params_.tau_s = params.get(kTauS);
+ShadowParams ShadowSuppressor::options(const Params& params) {
+  return {params.get(kAlpha), params.get(kBeta), params.get(kTauH), params.get(kTauS)};
 }
+
+void ShadowSuppressor::open(const Params& params, OpenContext&) { params_ = options(params); }
 
 void ShadowSuppressor::process(Context& ctx) {
   const cv::Mat& image = ctx.in(kImage);

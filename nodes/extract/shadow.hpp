@@ -50,6 +50,8 @@ class ShadowSuppressor : public NodeBase<ShadowSuppressor> {
   static inline const Param<double> kAlpha{"alpha"}, kBeta{"beta"};
   static inline const Param<int> kTauH{"tau_h"}, kTauS{"tau_s"};
   static NodeSpec spec();
+  // The shadow test's params as a node's validated params give them.
+  static ShadowParams options(const Params& params);
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;

@@ -83,12 +83,17 @@ class VideoFile : public NodeBase<VideoFile> {
         .param(kFourcc, "", "codec; empty = by extension");
     return s;
   }
+  static VideoFileOptions options(const Params& p) {
+    VideoFileOptions o{p.get(kPath), p.get(kFourcc), p.get(kFps)};
+    if (o.fourcc.empty()) o.fourcc = fs::path(o.path).extension() == ".mp4" ? "mp4v" : "MJPG";
+    if (o.fourcc.size() != 4) throw Error("fourcc must have 4 characters (got \"" + o.fourcc + "\")");
+    return o;
+  }
   void open(const Params& p, OpenContext& ctx) override {
-    path_ = p.get(kPath);
-    fps_ = p.get(kFps);
-    fourcc_ = p.get(kFourcc);
-    if (fourcc_.empty()) fourcc_ = fs::path(path_).extension() == ".mp4" ? "mp4v" : "MJPG";
-    if (fourcc_.size() != 4) throw Error("fourcc must have 4 characters (got \"" + fourcc_ + "\")");
+    const VideoFileOptions o = options(p);
+    path_ = o.path;
+    fourcc_ = o.fourcc;
+    fps_ = o.fps;
     type_ = ctx.input_type(kIn.index);
     make_parent_dir(path_);
   }
@@ -161,6 +166,8 @@ class JsonLines : public NodeBase<JsonLines> {
 };
 
 }  // namespace
+
+VideoFileOptions video_file_options(const Params& params) { return VideoFile::options(params); }
 
 void register_io_sinks(Registry& registry) {
   registry.add<Null>();

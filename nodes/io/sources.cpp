@@ -443,7 +443,7 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
         .param(kSeed, 7, "texture and noise seed").range(0, 1 << 30);
     return s;
   }
-  void open(const Params& p, OpenContext& ctx) override {
+  static SyntheticArOptions options(const Params& p) {
     SyntheticArOptions o;
     o.size = {p.get(kWidth), p.get(kHeight)};
     o.focal = p.get(kFocal);
@@ -456,7 +456,10 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
     o.blur = p.get(kBlur);
     o.frames_per_cycle = p.get(kFramesPerCycle);
     o.seed = static_cast<unsigned>(p.get(kSeed));
-    renderer_ = std::make_unique<SyntheticArRenderer>(o);
+    return o;
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    renderer_ = std::make_unique<SyntheticArRenderer>(options(p));
     ctx.set_fps(p.get(Pace::kFps));
     ctx.end_after(p.get(Pace::kCount));
   }
@@ -483,6 +486,8 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
 };
 
 }  // namespace
+
+SyntheticArOptions synthetic_ar_options(const Params& params) { return SyntheticAr::options(params); }
 
 void register_io_sources(Registry& registry) {
   registry.add<Counter>();

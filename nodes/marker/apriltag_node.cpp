@@ -30,7 +30,7 @@ NodeSpec AprilTagNode::spec() {
   return Pose::declare(s);
 }
 
-void AprilTagNode::open(const Params& params, OpenContext& ctx) {
+AprilTagConfig AprilTagNode::config(const Params& params) {
   AprilTagConfig c;
   c.family = params.get(kFamily);
   c.decimate = params.get(kDecimate);
@@ -40,6 +40,11 @@ void AprilTagNode::open(const Params& params, OpenContext& ctx) {
   c.sharpening = params.get(kSharpening);
   c.min_margin = params.get(kMinMargin);
   c.max_hamming = params.get(kMaxHamming);
+  return c;
+}
+
+void AprilTagNode::open(const Params& params, OpenContext& ctx) {
+  const AprilTagConfig c = config(params);
   pose_ = Pose::read(params);
   open_pose_camera(pose_, ctx, kRig.index, camera_);
   detector_ = std::make_unique<AprilTagDetector>(c);

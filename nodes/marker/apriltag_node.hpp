@@ -52,6 +52,8 @@ class AprilTagNode : public NodeBase<AprilTagNode> {
   static inline const Param<int> kThreads{"threads"}, kMaxHamming{"max_hamming"};
   static inline const Param<bool> kRefineEdges{"refine_edges"};
   static NodeSpec spec();
+  // The detector's settings as a node's validated params give them.
+  static AprilTagConfig config(const Params& params);
 
   void open(const Params& params, OpenContext& ctx) override;
   void process(Context& ctx) override;

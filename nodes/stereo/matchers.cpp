@@ -161,7 +161,7 @@ NodeSpec BlockMatchNode::spec() {
   return s;
 }
 
-void BlockMatchNode::open(const Params& p, OpenContext&) {
+BlockMatchParams BlockMatchNode::options(const Params& p) {
   using P = BlockMatchOwn;
   using W = P::Window;
   BlockMatchParams b;
@@ -178,8 +178,10 @@ void BlockMatchNode::open(const Params& p, OpenContext&) {
   b.lr_check = p.get(W::Post::kLrCheck);
   b.subpixel = p.get(P::kSubpixel);
   b.threads = p.get(P::kThreads);
-  matcher_ = std::make_unique<BlockMatcher>(b);
+  return b;
 }
+
+void BlockMatchNode::open(const Params& p, OpenContext&) { matcher_ = std::make_unique<BlockMatcher>(options(p)); }
 
 struct SgmOwn {
   using N = SgmNode;

@@ -48,6 +48,8 @@ class GreyMatcherNode : public Node {
 class BlockMatchNode : public GreyMatcherNode<BlockMatcher> {
  public:
   static NodeSpec spec();
+  // The matcher's params as a node's validated params give them.
+  static BlockMatchParams options(const Params& params);
   void open(const Params& params, OpenContext& ctx) override;
 };
 
