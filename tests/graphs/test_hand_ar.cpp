@@ -2,6 +2,8 @@
 // source.synthetic_ar's truth: its vision nodes run unchanged (the render and the video
 // are left out), and sinks added on the source's truth outputs sit beside the graph's own
 // logs. The fourth check renders hand_ar's scene at the true and at the found marker pose.
+// Last, bench_hand_ar's reference, the same work as a sequential loop, is checked to
+// compute what the graph computes.
 #include <doctest/doctest.h>
 
 #include <filesystem>
@@ -15,6 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bench/io/hand_ar_loop.hpp"
 #include "nodes/io/synthetic_ar.hpp"
 #include "nodes/register_all.hpp"
 #include "nodes/scene.hpp"
@@ -39,8 +42,8 @@ std::map<std::int64_t, json> read_log(const fs::path& path) {
 
 cv::Point3d point(const json& v) { return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()}; }
 
-// Runs hand_ar's vision part, writing its logs and the truth into `dir`.
-void run_hand_ar(const fs::path& dir) {
+// hand_ar's vision part, writing its logs and the truth into `dir`.
+mxr::Graph hand_ar_vision(const fs::path& dir) {
   std::ifstream in("graphs/hand_ar.json");
   json g = json::parse(in);
   const std::set<std::string> dropped = {"render", "video"};
@@ -65,8 +68,11 @@ void run_hand_ar(const fs::path& dir) {
   g["nodes"] = nodes;
   g["edges"] = edges;
   g["partitions"].erase("main");
-  const mxr::Graph graph = mxr::load_graph_text(g.dump(), "graphs/hand_ar.json", mxr::builtin_registry());
-  mxr::Scheduler s(graph);
+  return mxr::load_graph_text(g.dump(), "graphs/hand_ar.json", mxr::builtin_registry());
+}
+
+void run_hand_ar(const fs::path& dir) {
+  mxr::Scheduler s(hand_ar_vision(dir));
   s.open();
   s.run();
 }
@@ -243,4 +249,36 @@ TEST_CASE("hand_ar's model is drawn where the true marker pose puts it: silhouet
   MESSAGE(within << " of " << compared << " frames within 1 px (" << with_truth << " with the tag uncovered)");
   CHECK(with_truth >= 40);
   CHECK(compared == with_truth);
+}
+
+TEST_CASE("bench_hand_ar's sequential loop computes what hand_ar computes: the same spheres and events" *
+          doctest::timeout(300)) {
+  const fs::path dir = fs::temp_directory_path() / ("mxr_test_hand_ar_loop_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  run_hand_ar(dir / "graph");
+  mxr::bench::HandArLoop loop(hand_ar_vision(dir / "loop"), false);
+  CHECK(loop.run() == 300);
+  for (const char* log : {"spheres.jsonl", "events.jsonl"}) {
+    CAPTURE(log);
+    CHECK(mxr::bench::compare_logs((dir / "loop" / log).string(), (dir / "graph" / log).string()) == "");
+  }
+  // Not equal by being empty: the hand is found, and touches both arrows.
+  int with_sphere = 0;
+  std::set<std::string> entered;
+  for (const auto& [seq, spheres] : read_log(dir / "loop" / "spheres.jsonl")) with_sphere += !spheres.empty();
+  for (const auto& [seq, events] : read_log(dir / "loop" / "events.jsonl"))
+    for (const json& e : events)
+      if (e["kind"] == "enter") entered.insert(e["object"].get<std::string>());
+  CHECK(with_sphere > 150);
+  CHECK(entered == std::set<std::string>{"left_arrow", "right_arrow"});
+
+  // And the comparison sees a difference.
+  {
+    std::ofstream(dir / "a.jsonl") << R"({"seq":0,"value":[]})" "\n" R"({"seq":1,"value":[{"radius":0.05}]})" "\n";
+    std::ofstream(dir / "b.jsonl") << R"({"seq":0,"value":[]})" "\n" R"({"seq":1,"value":[{"radius":0.06}]})" "\n";
+  }
+  const std::string diff = mxr::bench::compare_logs((dir / "a.jsonl").string(), (dir / "b.jsonl").string());
+  CHECK(diff.find("line 2: ") == 0);
+  CHECK(diff.find("0.06") != std::string::npos);
+  fs::remove_all(dir);
 }
