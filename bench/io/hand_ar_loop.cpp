@@ -50,6 +50,7 @@ class Log {
     file_ << json{{"seq", seq}, {"type", type_}, {"value", value}}.dump() << '\n';
     if (!file_) throw Error("cannot write '" + path_ + "'");
   }
+  void flush() { file_.flush(); }
 
  private:
   std::string path_, type_;
@@ -264,6 +265,8 @@ std::int64_t HandArLoop::run() {
     s.spheres_log->write(n, to_json(spheres));
   }
   s.writer.release();
+  s.events_log->flush();
+  s.spheres_log->flush();
   return s.count;
 }
 

@@ -72,7 +72,8 @@ mxr::Graph hand_ar_vision(const fs::path& dir) {
 }
 
 void run_hand_ar(const fs::path& dir) {
-  mxr::Scheduler s(hand_ar_vision(dir));
+  const mxr::Graph graph = hand_ar_vision(dir);  // the scheduler keeps a reference
+  mxr::Scheduler s(graph);
   s.open();
   s.run();
 }
@@ -256,9 +257,10 @@ TEST_CASE("bench_hand_ar's sequential loop computes what hand_ar computes: the s
   const fs::path dir = fs::temp_directory_path() / ("mxr_test_hand_ar_loop_" + std::to_string(getpid()));
   fs::remove_all(dir);
   run_hand_ar(dir / "graph");
-  mxr::bench::HandArLoop loop(hand_ar_vision(dir / "loop"), false);
+  const mxr::Graph graph = hand_ar_vision(dir / "loop");
+  mxr::bench::HandArLoop loop(graph, false);
   CHECK(loop.run() == 300);
-  for (const char* log : {"spheres.jsonl", "events.jsonl"}) {
+  for (const std::string log : {"spheres.jsonl", "events.jsonl"}) {
     CAPTURE(log);
     CHECK(mxr::bench::compare_logs((dir / "loop" / log).string(), (dir / "graph" / log).string()) == "");
   }
