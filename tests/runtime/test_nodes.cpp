@@ -376,7 +376,8 @@ class ProbeNode : public NodeBase<ProbeNode>, Probe {
         if (port.index != kL.index && packet->seq() != ctx.seq())
           violation("input " + std::string(port.name) + " has seq " + std::to_string(packet->seq()) +
                     " in a firing of seq " + std::to_string(ctx.seq()));
-        sum += packet->get<Int>();
+        // Joins behind delay cycles add up sums of sums: wrap (unsigned), never overflow.
+        sum = static_cast<Int>(static_cast<std::uint64_t>(sum) + static_cast<std::uint64_t>(packet->get<Int>()));
       }
     if (cost_ > 0) spin(cost_);
     bool fail = throw_p_ > 0 && std::uniform_real_distribution<double>(0, 1)(random_) < throw_p_;
