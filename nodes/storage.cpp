@@ -1,46 +1,17 @@
 #include "nodes/storage.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <opencv2/core/persistence.hpp>
 
 #include "runtime/error.hpp"
 
 namespace mxr {
-namespace {
-
-// OpenCV's readers are given ASCII text only: its YAML parser loops for ever on some
-// non-ASCII input (a byte 0x84 before "---" on a line indented less than the keys above:
-// fuzz/regressions/rig/yaml_parser_loops_on_byte_0x84.yml), and calibration files are ASCII.
-void require_ascii(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  int line = 1, col = 1;
-  for (std::istreambuf_iterator<char> it(in), end; it != end; ++it) {
-    const auto c = static_cast<unsigned char>(*it);
-    if (c == '\n') {
-      ++line, col = 1;
-      continue;
-    }
-    if ((c < 0x20 && c != '\t' && c != '\r') || c > 0x7e) {
-      char byte[8];
-      std::snprintf(byte, sizeof byte, "0x%02x", c);
-      throw Error(what + " '" + path + "' line " + std::to_string(line) + " col " + std::to_string(col) + ": byte " +
-                  byte + ", where OpenCV's YAML/XML/JSON reader takes ASCII text only");
-    }
-    ++col;
-  }
-}
-
-}  // namespace
 
 cv::FileStorage open_storage(const std::string& path, const std::string& what) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(what + " '" + path + "' cannot be opened: it does not exist");
-  require_ascii(path, what);
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);
