@@ -4,9 +4,9 @@
 # crash, leak, UB report, timeout, out-of-memory or broken property.
 #   scripts/fuzz.sh SECONDS [HARNESS...]     (harnesses: graph set params rig pfm png obj)
 #   scripts/fuzz.sh --runs N [HARNESS...]
-# MXR_FUZZ_BUILD names another clang tree configured with MXR_FUZZ=ON (run_tests.sh uses
-# its ASan + UBSan tree); MXR_FUZZ_SEED fixes libFuzzer's random seed, so that a run of N
-# executions from the same corpus repeats exactly (the CI budget: a find is reproducible).
+# MXR_FUZZ_BUILD names another clang tree configured with MXR_FUZZ=ON (run_tests.sh builds
+# one: build-asan); MXR_FUZZ_SEED fixes libFuzzer's random seed, so that a run of N
+# executions from the same corpus repeats exactly (a find is reproduced by the same command).
 # Seeds are read in place: graphs/, schemas/, ../shared/data where present, and small
 # files fuzz_inputs writes with mxr's own writers; what a run adds to a corpus stays in
 # build-fuzz/corpus/NAME, outside the repo. An input that fails is left in
