@@ -3,15 +3,46 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/core/persistence.hpp>
 
 #include "runtime/error.hpp"
 
 namespace mxr {
+namespace {
+
+// OpenCV 4.6's YAML parser never returns on a line indented less than the keys of the
+// document's root and holding "---" after other text ('%YAML:1.0', '   s:0', ' x---':
+// fuzz/regressions/rig/yaml_dedent_below_root_loops.yml). Such a line is not YAML (a block
+// mapping's keys share one indentation; "---" and "..." mark documents at column 0), so it
+// is refused before the parser sees it. Files OpenCV writes keep their keys at column 0.
+void refuse_dedent_below_root(const std::string& path, const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("%YAML", 0) != 0) return;  // not YAML to OpenCV
+  int root = -1;  // the current document's first key's indentation
+  for (int n = 2; std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::size_t first = line.find_first_not_of(' ');
+    if (first == std::string::npos || line[first] == '#') continue;
+    if (line == "---" || line == "...") {
+      root = -1;
+      continue;
+    }
+    const int indent = static_cast<int>(first);
+    if (root < 0) root = indent;
+    if (indent < root)
+      throw Error(what + " '" + path + "' line " + std::to_string(n) + ": indented by " + std::to_string(indent) +
+                  ", less than the document's first key (" + std::to_string(root) + "): not YAML");
+  }
+}
+
+}  // namespace
 
 cv::FileStorage open_storage(const std::string& path, const std::string& what) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(what + " '" + path + "' cannot be opened: it does not exist");
+  refuse_dedent_below_root(path, what);
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);
