@@ -41,7 +41,10 @@ rm -rf "$inputs"
 
 # Seeds of one harness: folders and files, linked (not copied) into one folder, because
 # libFuzzer reads every file of the folders it is given.
+# A fixed-seed run takes its seeds from the repository only, so that it is the same run on
+# every machine, with ../shared/data or without.
 data=../shared/data
+[ -n "${MXR_FUZZ_SEED:-}" ] && data=/nonexistent
 seeds() {
   local h=$1 dir=$build/seeds/$1
   rm -rf "$dir" && mkdir -p "$dir"

@@ -2,7 +2,7 @@
 # Every test: install, build (Release), run the whole suite, check that the set-up script
 # installs every package the build uses and that an installed mxr works from another
 # project; then the whole suite again under ASan + UBSan (clang, whose tree also builds the
-# libFuzzer harnesses), and the scheduler tests under TSan.
+# libFuzzer harnesses, each then run for a fixed budget), and the scheduler tests under TSan.
 #   scripts/run_tests.sh           all of it
 #   scripts/run_tests.sh --quick   the Release suite and those two checks
 set -euo pipefail
@@ -36,11 +36,11 @@ stage "ASan + UBSan: the whole suite"
 ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
 
-# scripts/fuzz.sh is not run here yet: with MXR_FUZZ_SEED=1 and 20000 runs each, six
-# harnesses pass, but the rig harness finds a loop in OpenCV 4.6's YAML parser
-# (cv::FileStorage::open never returns on '%YAML:1.0', '   s:0', ' ]---') that mxr does not
-# guard yet. The harnesses are built above, so a change that breaks the clang fuzz build
-# fails here; their regression corpora are replayed by both suites (ctest label fuzz).
+stage "Fuzz: every harness, a fixed number of executions from a fixed seed"
+# A fixed seed (and seeds from the repository only) makes the budget the same run on every
+# machine, so a find fails every run alike and the same command reproduces it. Long random
+# runs: scripts/fuzz.sh SECONDS (or --runs N).
+MXR_FUZZ_BUILD=build-asan MXR_FUZZ_SEED=1 scripts/fuzz.sh --runs 10000
 
 stage "TSan: build the scheduler tests"
 MXR_TARGETS=test_runtime scripts/setup.sh build-tsan -DMXR_SANITIZE=thread "${sanitizer_flags[@]}"
