@@ -13,7 +13,8 @@ namespace {
 
 // OpenCV 4.6's YAML parser never returns on a line indented less than the keys of the
 // document's root and holding "---" after other text ('%YAML:1.0', '   s:0', ' x---':
-// fuzz/regressions/rig/yaml_dedent_below_root_loops.yml). Such a line is not YAML (a block
+// fuzz/regressions/rig/yaml_dedent_below_root_loops.yml; with more directives before the
+// keys: yaml_directives_then_dedent_loops.yml). Such a line is not YAML (a block
 // mapping's keys share one indentation; "---" and "..." mark documents at column 0), so it
 // is refused before the parser sees it. Files OpenCV writes keep their keys at column 0.
 void refuse_dedent_below_root(const std::string& path, const std::string& what) {
@@ -29,6 +30,7 @@ void refuse_dedent_below_root(const std::string& path, const std::string& what) 
       root = -1;
       continue;
     }
+    if (root < 0 && line[0] == '%') continue;  // a directive, before the document's keys
     const int indent = static_cast<int>(first);
     if (root < 0) root = indent;
     if (indent < root)

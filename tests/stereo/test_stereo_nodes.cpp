@@ -203,6 +203,13 @@ TEST_CASE("hostile rig files are errors naming the file and the key, before Open
         "rig file '" + temp_path("big.yml") + "' has image size 1000000x48, expected whole pixels in [1, 16384]");
   CHECK(error_for("text.yml", "%YAML:1.0\n---\nimage_width: wide\nimage_height: 48\n") ==
         "rig file '" + temp_path("text.yml") + "' has no image_width / image_height numbers");
+  // On these OpenCV's YAML parser never returns (fuzz/regressions/rig/yaml_*_loops.yml).
+  CHECK(error_for("dedent.yml", "%YAML:1.0\n   s:0\n x---\n") ==
+        "rig file '" + temp_path("dedent.yml") +
+            "' line 3: indented by 1, less than the document's first key (3): not YAML");
+  CHECK(error_for("directives.yml", "%YAML:1.0\n%TAG ! x\n   s:0\n x---\n") ==
+        "rig file '" + temp_path("directives.yml") +
+            "' line 4: indented by 1, less than the document's first key (3): not YAML");
 }
 
 TEST_CASE("stereo.depth: Z = f B / d through Q, NaN where no disparity") {
