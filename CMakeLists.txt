@@ -63,6 +63,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(mxr_runtime SHARED
   runtime/graph.cpp
   runtime/graph_format.cpp
+  runtime/heap.cpp
   runtime/json_pos.cpp
   runtime/log.cpp
   runtime/node.cpp

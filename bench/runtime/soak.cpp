@@ -4,7 +4,9 @@
 // and latency p99 over the last 10 % of frames against the first 10 % (issue 11 section 5),
 // and exits 1 when either is over its limit (1 MB; 20 %). Growth that is the output itself
 // is named and not counted: the AVI muxer (FFmpeg, through OpenCV) keeps an index entry per
-// frame of each sink.video until it closes the file, 16 bytes a frame as measured.
+// frame of each sink.video until it closes the file, 16 bytes a frame as measured. The
+// samples also hold what malloc has handed out (heap_kb) and keeps free (heap_free_kb), which
+// tell a leak or a pool that grew (heap_kb rises) from a heap that fragments (only RssAnon).
 //
 //   build/bin/soak [--frames 100000] [--graph graphs/hand_ar.json] [--csv soak.csv]
 //                  [--set ID.PARAM=VALUE]... [--rss-limit-kb 1024] [--creep-limit 0.2]
@@ -20,11 +22,13 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <malloc.h>
 #include <mutex>
 #include <string>
 #include <thread>
 
 #include "nodes/register_all.hpp"
+#include "runtime/heap.hpp"
 #include "runtime/pipeline.hpp"
 
 namespace {
@@ -46,6 +50,16 @@ Rss rss_kb() {
   return r;
 }
 
+// The C heap, kB: what is allocated (small blocks plus mmapped ones) and what malloc keeps
+// free. When RssAnon grows and `allocated` does not, the allocator is retaining, not mxr.
+struct Heap {
+  long allocated = 0, kept_free = 0;
+};
+Heap heap_kb() {
+  const struct mallinfo2 mi = mallinfo2();
+  return {static_cast<long>((mi.uordblks + mi.hblkhd) / 1024), static_cast<long>(mi.fordblks / 1024)};
+}
+
 bool sets_param(const std::vector<std::string>& sets, const std::string& key) {
   return std::any_of(sets.begin(), sets.end(), [&](const std::string& s) { return s.rfind(key + "=", 0) == 0; });
 }
@@ -53,6 +67,7 @@ bool sets_param(const std::vector<std::string>& sets, const std::string& key) {
 // What the sampler saw, read by main() once the run is over.
 struct Samples {
   long rss_at_1000 = -1, rss_max_after_1000 = 0;
+  long heap_at_1000 = 0, heap_max_after_1000 = 0;
   std::int64_t frames_at_1000 = 0;
   mxr::Histogram first_tenth, before_last_tenth;
   bool have_first = false, have_last = false;
@@ -69,11 +84,12 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   app.add_option("--graph", graph, "graph file");
   app.add_option("--frames", frames, "frames to run")->check(CLI::Range(std::int64_t{1000}, std::int64_t{1} << 40));
-  app.add_option("--csv", csv, "per-second samples: seconds, frames, rss_kb, anon_kb, p50_ms, p99_ms");
+  app.add_option("--csv", csv, "per-second samples: seconds, frames, rss_kb, anon_kb, heap_kb, heap_free_kb, p50_ms, p99_ms");
   app.add_option("--set", sets, "override a param: ID.PARAM=VALUE");
   app.add_option("--rss-limit-kb", rss_limit_kb, "most growth of anonymous RSS after the first 1000 frames");
   app.add_option("--creep-limit", creep_limit, "most relative rise of p99 latency, last 10 % vs first 10 %");
   CLI11_PARSE(app, argc, argv);
+  mxr::tune_heap_for_long_runs();  // as graphrun does
 
   const mxr::Registry& registry = mxr::builtin_registry();
   mxr::RunOptions options;
@@ -100,7 +116,7 @@ int main(int argc, char** argv) {
     std::cerr << csv << ": cannot write\n";
     return 2;
   }
-  out << "seconds,frames,rss_kb,anon_kb,p50_ms,p99_ms\n";
+  out << "seconds,frames,rss_kb,anon_kb,heap_kb,heap_free_kb,p50_ms,p99_ms\n";
 
   Samples samples;
   std::mutex m;
@@ -113,15 +129,23 @@ int main(int argc, char** argv) {
     while (!cv.wait_for(lock, std::chrono::seconds(1), [&] { return done; })) {
       const mxr::RunStats s = p.stats();
       const Rss rss = rss_kb();
+      const Heap heap = heap_kb();
       mxr::Histogram second = s.latency;
       second.subtract(previous);
       previous = s.latency;
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      out << t << ',' << s.frames << ',' << rss.all << ',' << rss.anon << ',' << second.percentile_ms(0.5) << ','
+      out << t << ',' << s.frames << ',' << rss.all << ',' << rss.anon << ',' << heap.allocated << ',' << heap.kept_free
+          << ',' << second.percentile_ms(0.5) << ','
           << second.percentile_ms(0.99) << '\n'
           << std::flush;
-      if (s.frames >= 1000 && samples.rss_at_1000 < 0) samples.rss_at_1000 = rss.anon, samples.frames_at_1000 = s.frames;
-      if (samples.rss_at_1000 >= 0) samples.rss_max_after_1000 = std::max(samples.rss_max_after_1000, rss.anon);
+      if (s.frames >= 1000 && samples.rss_at_1000 < 0) {
+        samples.rss_at_1000 = rss.anon, samples.heap_at_1000 = heap.allocated;
+        samples.frames_at_1000 = s.frames;
+      }
+      if (samples.rss_at_1000 >= 0) {
+        samples.rss_max_after_1000 = std::max(samples.rss_max_after_1000, rss.anon);
+        samples.heap_max_after_1000 = std::max(samples.heap_max_after_1000, heap.allocated);
+      }
       if (!samples.have_first && s.frames >= frames / 10) {
         samples.first_tenth = s.latency;
         samples.have_first = true;
@@ -166,6 +190,8 @@ int main(int argc, char** argv) {
               "index of %d sink.video (16 B a frame): %ld kB besides (limit %ld)\n",
               samples.rss_at_1000, samples.rss_max_after_1000, total_growth, avi_index_kb, video_sinks, growth,
               rss_limit_kb);
+  std::printf("malloc's allocated blocks after 1000 frames %ld kB, highest after that %ld kB: %+ld kB\n",
+              samples.heap_at_1000, samples.heap_max_after_1000, samples.heap_max_after_1000 - samples.heap_at_1000);
   std::printf("latency p99: first %lld frames %.3f ms, last %lld frames %.3f ms: %+.1f %% (limit %+.0f %%)\n",
               static_cast<long long>(samples.first_tenth.count()), first_p99,
               static_cast<long long>(last_tenth.count()), last_p99, 100 * creep, 100 * creep_limit);

@@ -25,6 +25,7 @@
 #include "nodes/register_all.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
+#include "runtime/heap.hpp"
 #include "runtime/json_pos.hpp"
 #include "runtime/log.hpp"
 #include "runtime/plugin.hpp"
@@ -357,6 +358,7 @@ int dot(const mxr::Registry& registry, const std::string& file) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mxr::tune_heap_for_long_runs();
   install_interrupt_handler();
 
   CLI::App app{"graphrun: run and inspect mxr dataflow graphs"};
