@@ -11,31 +11,52 @@
 namespace mxr {
 namespace {
 
-// OpenCV 4.6's YAML parser never returns on a line indented less than the keys of the
-// document's root and holding "---" after other text ('%YAML:1.0', '   s:0', ' x---':
-// fuzz/regressions/rig/yaml_dedent_below_root_loops.yml; with more directives before the
-// keys: yaml_directives_then_dedent_loops.yml). Such a line is not YAML (a block
-// mapping's keys share one indentation; "---" and "..." mark documents at column 0), so it
-// is refused before the parser sees it. Files OpenCV writes keep their keys at column 0.
-void refuse_dedent_below_root(const std::string& path, const std::string& what) {
+// OpenCV 4.6's YAML parser never returns on some malformed files. After a document it skips
+// three characters, taken to be "..." or "---", and then loops for ever on a '-' that does
+// not begin "---" (YAMLParser::parse). A document ends at "..." or at a line indented less
+// than its root collection, so such a file is refused before the parser sees it when:
+// a line is indented less than its document's first key and is not "..."; after "..." comes
+// anything but "---", a directive or the end; "---" or "..." run on into other text. Files
+// OpenCV writes do none of that. Found by fuzzing: fuzz/regressions/rig/yaml_*_loops.yml.
+void refuse_yaml_opencv_loops_on(const std::string& path, const std::string& what) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   if (!std::getline(in, line) || line.rfind("%YAML", 0) != 0) return;  // not YAML to OpenCV
-  int root = -1;  // the current document's first key's indentation
+  const auto refuse = [&](int n, const std::string& why) {
+    throw Error(what + " '" + path + "' line " + std::to_string(n) + ": " + why + ": not YAML");
+  };
+  // Whether `text` at `at` is "---" or "..." followed by nothing but spaces or a comment.
+  const auto marker = [](const std::string& text, std::size_t at, const char* m) {
+    if (text.compare(at, 3, m) != 0) return false;
+    const std::size_t next = text.find_first_not_of(' ', at + 3);
+    return next == std::string::npos || text[next] == '#';
+  };
+  int root = -1;       // the current document's first key's indentation; -1 before it
+  bool ended = false;  // after "...": only "---", a directive or the end may follow
   for (int n = 2; std::getline(in, line); ++n) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::size_t first = line.find_first_not_of(' ');
     if (first == std::string::npos || line[first] == '#') continue;
-    if (line == "---" || line == "...") {
+    const int indent = static_cast<int>(first);
+    if (line.compare(0, 3, "---") == 0) {
+      const std::size_t content = line.find_first_not_of(' ', 3);
+      if (content == 3) refuse(n, "\"---\" runs on into \"" + line.substr(0, 16) + "\"");
+      ended = false;
+      root = content == std::string::npos || line[content] == '#' ? -1 : static_cast<int>(content);
+      continue;
+    }
+    if (line.compare(first, 3, "...") == 0 && (root < 0 || indent <= root)) {
+      if (!marker(line, first, "...")) refuse(n, "\"...\" runs on into other text");
+      ended = true;
       root = -1;
       continue;
     }
-    if (root < 0 && line[0] == '%') continue;  // a directive, before the document's keys
-    const int indent = static_cast<int>(first);
+    if (line[0] == '%' && root < 0) continue;  // a directive, before a document's keys
+    if (ended) refuse(n, "after \"...\" a document must start with \"---\"");
     if (root < 0) root = indent;
     if (indent < root)
-      throw Error(what + " '" + path + "' line " + std::to_string(n) + ": indented by " + std::to_string(indent) +
-                  ", less than the document's first key (" + std::to_string(root) + "): not YAML");
+      refuse(n, "indented by " + std::to_string(indent) + ", less than the document's first key (" +
+                    std::to_string(root) + ")");
   }
 }
 
@@ -44,7 +65,7 @@ void refuse_dedent_below_root(const std::string& path, const std::string& what) 
 cv::FileStorage open_storage(const std::string& path, const std::string& what) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(what + " '" + path + "' cannot be opened: it does not exist");
-  refuse_dedent_below_root(path, what);
+  refuse_yaml_opencv_loops_on(path, what);
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);

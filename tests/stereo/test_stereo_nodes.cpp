@@ -210,6 +210,16 @@ TEST_CASE("hostile rig files are errors naming the file and the key, before Open
   CHECK(error_for("directives.yml", "%YAML:1.0\n%TAG ! x\n   s:0\n x---\n") ==
         "rig file '" + temp_path("directives.yml") +
             "' line 4: indented by 1, less than the document's first key (3): not YAML");
+  CHECK(error_for("dashes.yml", "%YAML:1.0\n----width4\ni: -48\n") ==
+        "rig file '" + temp_path("dashes.yml") + "' line 2: \"---\" runs on into \"----width4\": not YAML");
+  CHECK(error_for("ended.yml", "%YAML:1.0\n   a: 1\n   ...\n   - x\n") ==
+        "rig file '" + temp_path("ended.yml") +
+            "' line 4: after \"...\" a document must start with \"---\": not YAML");
+  CHECK(error_for("end_runs_on.yml", "%YAML:1.0\na: 1\n...-\n") ==
+        "rig file '" + temp_path("end_runs_on.yml") + "' line 3: \"...\" runs on into other text: not YAML");
+  // What OpenCV writes between documents passes the guard.
+  CHECK(error_for("two.yml", size + "...\n---\nimage_width: 64\n") ==
+        "rig file '" + temp_path("two.yml") + "' has no matrix K1");
 }
 
 TEST_CASE("stereo.depth: Z = f B / d through Q, NaN where no disparity") {
