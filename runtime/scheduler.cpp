@@ -29,6 +29,12 @@ constexpr Nanos kNever = std::numeric_limits<Nanos>::max();
 // lock taken, or no work, spins a little before it blocks (bounded: a few microseconds).
 constexpr int kSpins = 2000;
 
+// A firing this short costs less than handing it to another core: the lock and the
+// scheduler's cache lines move over, and its inputs are cold there. A thread leaves such a
+// node to the thread of its partition that is in a firing as short, which takes it within
+// microseconds.
+constexpr Nanos kCheapFiring = 20'000;
+
 inline void cpu_relax() {
 #if defined(__x86_64__) || defined(__i386__)
   __builtin_ia32_pause();
@@ -64,7 +70,11 @@ void lock_spinning(std::unique_lock<std::mutex>& lock) {
 // evaluate(n) runs whenever what n depends on may have changed: a packet arrived on one of
 // its inputs, one of its out queues freed room or closed, a tap freed room, the stop, a
 // push, its timer. Whoever makes a node ready wakes a thread of its partition, unless the
-// caller is that partition's thread publishing and takes the node itself next.
+// caller is that partition's thread publishing and takes the node itself next, or the node
+// is cheap (its mean firing under kCheapFiring) and a thread of the partition is in a cheap
+// firing (Partition::cheap_running): that thread takes it next. A thread takes the oldest
+// ready node, or, while another thread is in a cheap firing, the oldest that is not cheap;
+// a thread that starts a firing that is not cheap wakes another for what is left.
 //
 // Queues (one per edge):
 //   - pushed = delivered + dropped + queued, always; delivered counts what the consumer
@@ -122,6 +132,8 @@ struct Scheduler::Impl {
     bool has_taps = false;
 
     bool running = false, queued = false, closing = false, finished = false;
+    Nanos cost = -1;            // mean firing time, a running average; -1 before the first
+    bool firing_cheap = false;  // the firing in hand counts in its partition's cheap_running
     // Sources.
     double fps = 0;
     std::int64_t length = -1, end_after = -1;
@@ -146,6 +158,7 @@ struct Scheduler::Impl {
     std::atomic<int> ready_count{0};  // ready.size(), for threads spinning without the lock
     std::condition_variable wake;
     int idle = 0;         // threads waiting on `wake`
+    int cheap_running = 0;  // threads in a cheap firing: each takes the next ready node
     Nanos armed = kNever;  // no sleeping thread wakes by itself before this (kNever: maybe none does)
     std::vector<int> sources;
   };
@@ -205,6 +218,8 @@ struct Scheduler::Impl {
   bool align_inputs(NodeState& s);  // true when a Seq-synchronized set is at the fronts
   bool inputs_ended(const NodeState& s) const;
   void make_ready(int n);
+  bool cheap(const NodeState& s) const { return s.cost >= 0 && s.cost < kCheapFiring && !s.closing; }
+  int pick_ready(const Partition& p) const;
   Nanos next_timer(const Partition& p);
   void take_inputs(NodeState& s);
   void fire(int n);
@@ -425,7 +440,19 @@ void Scheduler::Impl::make_ready(int n) {
   // caller (a thread taking inputs for the node it is about to run, another partition, a
   // push) must wake one.
   bool self = publishing && current_partition == s.partition && p.ready.size() == 1;
-  if (p.idle > 0 && !self) p.wake.notify_one();
+  bool left_to_cheap_firing = cheap(s) && p.cheap_running > 0;
+  if (p.idle > 0 && !self && !left_to_cheap_firing) p.wake.notify_one();
+}
+
+// Which ready node (an index into p.ready) the calling thread takes, or -1: see the
+// promises above. Two threads that both run cheap firings hand the scheduler's state to
+// each other at every step, so the one that finds the other in such a firing goes idle.
+int Scheduler::Impl::pick_ready(const Partition& p) const {
+  if (p.ready.empty()) return -1;
+  if (p.cheap_running == 0) return 0;
+  for (std::size_t i = 0; i < p.ready.size(); ++i)
+    if (!cheap(nodes[p.ready[i]])) return static_cast<int>(i);
+  return -1;
 }
 
 void Scheduler::Impl::evaluate(int n) {
@@ -542,6 +569,8 @@ void Scheduler::Impl::fire(int n) {
   std::unique_lock<std::mutex> lock(mutex, std::defer_lock);
   lock_spinning(lock);
   publish(n, duration, ok);
+  // Only now: what publish() made ready stays with this thread, which takes it next.
+  if (s.firing_cheap) --partitions[s.partition]->cheap_running;
 }
 
 void Scheduler::Impl::push(Queue& q, const Packet& p) {
@@ -609,6 +638,7 @@ void Scheduler::Impl::publish(int n, Nanos duration, bool ok) {
   if (fired) {
     ++s.stats.fired;
     s.stats.process.add(duration);
+    s.cost = s.cost < 0 ? duration : s.cost + (duration - s.cost) / 8;
     if (s.sink && !s.source && s.seq >= 0) record_latency(s.seq, now_ns() - s.capture);
   }
   if (s.source && !s.closing) {
@@ -749,12 +779,13 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
   current_thread = thread_index;
   Partition& p = *partitions[partition];
   std::unique_lock<std::mutex> lock(mutex);
-  bool spinning_done = false;
+  int spins_left = kSpins;
   while (!done) {
-    if (!p.ready.empty()) {
-      spinning_done = false;
-      int n = p.ready.front();
-      p.ready.pop_front();
+    if (int pick = pick_ready(p); pick >= 0) {
+      spins_left = kSpins;
+      int n = p.ready[pick];
+      if (pick == 0) p.ready.pop_front();
+      else p.ready.erase(p.ready.begin() + pick);
       p.ready_count.store(static_cast<int>(p.ready.size()), std::memory_order_relaxed);
       NodeState& s = nodes[n];
       s.queued = false;
@@ -770,6 +801,9 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
       }
       s.running = true;
       ++running_count;
+      s.firing_cheap = cheap(s);
+      if (s.firing_cheap) ++p.cheap_running;
+      else if (p.idle > 0 && !p.ready.empty()) p.wake.notify_one();
       s.end_requested = false;
       if (s.inbox && !s.closing) {
         s.pushed = s.inbox->items.pop();
@@ -788,18 +822,19 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
       lock_spinning(lock);
       continue;
     }
-    // Nothing ready: spin briefly for work before the checks below and sleep.
-    if (!spinning_done) {
+    // Nothing this thread may take: spin briefly for a change on the ready list (work, or a
+    // cheap firing that ended) before the checks below and sleep.
+    if (spins_left > 0) {
+      const int seen = static_cast<int>(p.ready.size());
       lock.unlock();
-      for (int i = 0; i < kSpins && p.ready_count.load(std::memory_order_acquire) == 0; ++i) cpu_relax();
+      while (--spins_left > 0 && p.ready_count.load(std::memory_order_acquire) == seen) cpu_relax();
       lock_spinning(lock);
-      spinning_done = true;
       continue;
     }
-    spinning_done = false;
+    spins_left = kSpins;
     // Sources waiting for their time.
     for (int n : p.sources) evaluate(n);
-    if (!p.ready.empty()) continue;
+    if (pick_ready(p) >= 0) continue;
     bool all_idle = running_count == 0;
     for (auto& other : partitions) all_idle = all_idle && other->ready.empty();
     Nanos timer = kNever;

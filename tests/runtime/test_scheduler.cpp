@@ -9,6 +9,7 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numeric>
 #include <thread>
 
@@ -477,6 +478,61 @@ TEST_CASE("--trace streams to its file while the graph runs and the file is a wh
   CHECK(firings >= fired);  // plus a source's last call, which only ends its stream
   CHECK(firings <= fired + 1);
   std::filesystem::remove(file);
+}
+
+// Firings (not closes) per pool thread, the trace's tid, of the nodes whose id starts with `prefix`.
+std::map<int, std::int64_t> firings_per_thread(const json& doc, const std::string& prefix) {
+  auto file = std::filesystem::temp_directory_path() / ("mxr-threads-" + std::to_string(::getpid()) + ".json");
+  RunOptions options;
+  options.trace = file.string();
+  run_doc(doc, options);
+  std::ifstream in(file);
+  const json trace = json::parse(in);
+  std::filesystem::remove(file);
+  std::map<int, std::int64_t> per_thread;
+  for (const auto& e : trace["traceEvents"]) {
+    const std::string name = e.value("name", "");
+    if (e["ph"] == "X" && name.rfind(prefix, 0) == 0 && !name.ends_with("(close)")) ++per_thread[e["tid"].get<int>()];
+  }
+  return per_thread;
+}
+
+TEST_CASE("a pool runs a chain of cheap firings on one thread and shares firings that are not cheap" *
+          doctest::timeout(60)) {
+  // Handing a firing of a microsecond to the other thread costs more than the firing: a
+  // 2-thread pool took 1.0 us a firing on this chain where 1 thread took 0.15 us.
+  const auto cheap = firings_per_thread(chain_doc(10, 3000, 2), "p");
+  std::int64_t total = 0, most = 0;
+  for (const auto& [tid, n] : cheap) total += n, most = std::max(most, n);
+  CHECK(total == 30000);
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+  // A sanitizer makes these firings 10-50 times longer, up to kCheapFiring: no split to check.
+  MESSAGE("sanitized build: the thread split of cheap firings is not checked");
+#else
+  MESSAGE("cheap firings on the busiest thread: " << most << " of " << total);
+  CHECK(most >= total * 9 / 10);
+#endif
+
+  // Two chains of 1 ms firings keep both threads busy.
+  json nodes = json::array(), edges = json::array();
+  for (const std::string c : {"a", "b"}) {
+    nodes.push_back({{"id", "src_" + c}, {"type", "source.counter"}, {"params", {{"count", 20}}}});
+    std::string prev = "src_" + c + ".value";
+    for (int i = 0; i < 2; ++i) {
+      const std::string id = "work_" + c + std::to_string(i);
+      nodes.push_back({{"id", id}, {"type", "util.fault"}, {"params", {{"busy_us", 1000}}}});
+      edges.push_back({{"from", prev}, {"to", id + ".in"}});
+      prev = id + ".out";
+    }
+    nodes.push_back({{"id", "rec_" + c}, {"type", "test.record"}});
+    edges.push_back({{"from", prev}, {"to", "rec_" + c + ".in"}});
+  }
+  const auto heavy = firings_per_thread(graph_doc(nodes, edges, 2), "work_");
+  REQUIRE(heavy.size() == 2);
+  for (const auto& [tid, n] : heavy) {
+    CAPTURE(tid);
+    CHECK(n >= 20);  // of 80
+  }
 }
 
 TEST_CASE("a trace file that cannot be written is an error at open" * doctest::timeout(30)) {
