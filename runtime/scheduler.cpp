@@ -638,7 +638,9 @@ void Scheduler::Impl::publish(int n, Nanos duration, bool ok) {
   if (fired) {
     ++s.stats.fired;
     s.stats.process.add(duration);
-    s.cost = s.cost < 0 ? duration : s.cost + (duration - s.cost) / 8;
+    // A firing the OS preempted says little about the next: the mean rises by at most 3/8 a
+    // firing, so a node turns costly after a few slow firings in a row, not after one.
+    s.cost = s.cost < 0 ? duration : s.cost + (std::min(duration, 4 * s.cost + 1000) - s.cost) / 8;
     if (s.sink && !s.source && s.seq >= 0) record_latency(s.seq, now_ns() - s.capture);
   }
   if (s.source && !s.closing) {
