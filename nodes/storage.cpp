@@ -4,6 +4,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <opencv2/core/persistence.hpp>
 
 #include "runtime/error.hpp"
@@ -18,8 +20,8 @@ namespace {
 // a line is indented less than its document's first key and is not "..."; after "..." comes
 // anything but "---", a directive or the end; "---" or "..." run on into other text. Files
 // OpenCV writes do none of that. Found by fuzzing: fuzz/regressions/rig/yaml_*_loops.yml.
-void refuse_yaml_opencv_loops_on(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
+void refuse_yaml_opencv_loops_on(const std::string& text, const std::string& path, const std::string& what) {
+  std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line) || line.rfind("%YAML", 0) != 0) return;  // not YAML to OpenCV
   const auto refuse = [&](int n, const std::string& why) {
@@ -65,7 +67,13 @@ void refuse_yaml_opencv_loops_on(const std::string& path, const std::string& wha
 cv::FileStorage open_storage(const std::string& path, const std::string& what) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(what + " '" + path + "' cannot be opened: it does not exist");
-  refuse_yaml_opencv_loops_on(path, what);
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // OpenCV's parsers read line by line as C strings, and its XML parser dereferences null
+  // past a NUL byte ('<?xml n=' NUL: fuzz/regressions/rig/xml_nul_byte_segv.xml).
+  if (const std::size_t nul = text.find('\0'); nul != std::string::npos)
+    throw Error(what + " '" + path + "' holds a NUL byte at offset " + std::to_string(nul) + ": not a text file");
+  refuse_yaml_opencv_loops_on(text, path, what);
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::READ);

@@ -217,6 +217,8 @@ TEST_CASE("hostile rig files are errors naming the file and the key, before Open
             "' line 4: after \"...\" a document must start with \"---\": not YAML");
   CHECK(error_for("end_runs_on.yml", "%YAML:1.0\na: 1\n...-\n") ==
         "rig file '" + temp_path("end_runs_on.yml") + "' line 3: \"...\" runs on into other text: not YAML");
+  CHECK(error_for("nul.xml", std::string("<?xml n=\0\"q\"", 13)) ==
+        "rig file '" + temp_path("nul.xml") + "' holds a NUL byte at offset 8: not a text file");
   // What OpenCV writes between documents passes the guard.
   CHECK(error_for("two.yml", size + "...\n---\nimage_width: 64\n") ==
         "rig file '" + temp_path("two.yml") + "' has no matrix K1");
