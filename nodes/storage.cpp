@@ -69,10 +69,15 @@ cv::FileStorage open_storage(const std::string& path, const std::string& what) {
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(what + " '" + path + "' cannot be opened: it does not exist");
   std::ifstream in(path, std::ios::binary);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  // OpenCV's parsers read line by line as C strings, and its XML parser dereferences null
-  // past a NUL byte ('<?xml n=' NUL: fuzz/regressions/rig/xml_nul_byte_segv.xml).
+  // OpenCV's parsers read lines as C strings: a NUL byte ends a line early for them (and
+  // '<?xml n=' NUL ... crashed its XML parser: fuzz/regressions/rig/xml_nul_byte_segv.xml).
   if (const std::size_t nul = text.find('\0'); nul != std::string::npos)
     throw Error(what + " '" + path + "' holds a NUL byte at offset " + std::to_string(nul) + ": not a text file");
+  // Its XML parser dereferences null where a tag's attribute has '=' and then only space to
+  // the end of the file ('<?xml n=': fuzz/regressions/rig/xml_attribute_cut_at_end_segv.xml).
+  if (const std::size_t start = text.find_first_not_of(" \t\r\n"); start != std::string::npos &&
+      text.compare(start, 5, "<?xml") == 0 && text[text.find_last_not_of(" \t\r\n")] == '=')
+    throw Error(what + " '" + path + "' ends inside a tag, at an attribute's '=' with no value: not XML");
   refuse_yaml_opencv_loops_on(text, path, what);
   cv::FileStorage fs;
   try {

@@ -219,6 +219,8 @@ TEST_CASE("hostile rig files are errors naming the file and the key, before Open
         "rig file '" + temp_path("end_runs_on.yml") + "' line 3: \"...\" runs on into other text: not YAML");
   CHECK(error_for("nul.xml", std::string("<?xml n=\0\"q\"", 13)) ==
         "rig file '" + temp_path("nul.xml") + "' holds a NUL byte at offset 8: not a text file");
+  CHECK(error_for("cut.xml", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<K1 a = \n") ==
+        "rig file '" + temp_path("cut.xml") + "' ends inside a tag, at an attribute's '=' with no value: not XML");
   // What OpenCV writes between documents passes the guard.
   CHECK(error_for("two.yml", size + "...\n---\nimage_width: 64\n") ==
         "rig file '" + temp_path("two.yml") + "' has no matrix K1");
