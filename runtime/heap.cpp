@@ -1,5 +1,6 @@
 #include "runtime/heap.hpp"
 
+#include <cstddef>  // defines __GLIBC__ where the C library is glibc's
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif

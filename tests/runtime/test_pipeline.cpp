@@ -3,9 +3,15 @@
 // without commas: see test_scheduler.cpp.)
 #include <doctest/doctest.h>
 
+#include <cstdlib>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <opencv2/core.hpp>
 #include <thread>
 
+#include "runtime/heap.hpp"
 #include "runtime/pipeline.hpp"
 #include "tests/runtime/graph_helpers.hpp"
 
@@ -444,3 +450,25 @@ TEST_CASE("stats: a histogram less its earlier snapshot holds only the window be
   CHECK(h.percentile_ms(0.01) == doctest::Approx(50).epsilon(0.02));
   CHECK(h.mean_ms() == doctest::Approx(50));
 }
+
+// A sanitizer brings its own malloc (gcc says so by __SANITIZE_*__, clang by __has_feature).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define MXR_OWN_MALLOC 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define MXR_OWN_MALLOC 1
+#endif
+#endif
+#if defined(__GLIBC__) && !defined(MXR_OWN_MALLOC)
+TEST_CASE("tune_heap_for_long_runs: glibc maps a block of 1 MiB and more even after a bigger one was freed") {
+  // A freed mapped block raises glibc's threshold to its size: 24 MiB here, so 16 MiB would
+  // come from the heap, where a long run's blocks of that size fragmented it (runtime/heap.hpp).
+  void* volatile raise = std::malloc(24 << 20);
+  std::free(raise);
+  mxr::tune_heap_for_long_runs();
+  const std::size_t mapped = mallinfo2().hblkhd;
+  void* volatile block = std::malloc(16 << 20);
+  CHECK(mallinfo2().hblkhd >= mapped + (16 << 20));
+  std::free(block);
+}
+#endif
