@@ -186,44 +186,48 @@ TEST_CASE("rig files: YAML and XML round trip, and missing, corrupt and incomple
 }
 
 TEST_CASE("hostile rig files are errors naming the file and the key, before OpenCV allocates") {
+  // The error for a file holding `text`, after the "rig file 'PATH'" that every one starts with.
   auto error_for = [](const std::string& name, const std::string& text) {
     const std::string path = temp_path(name);
     std::ofstream(path) << text;
-    return error_of([&] { mxr::stereo::read_rig(path); });
+    const std::string error = error_of([&] { mxr::stereo::read_rig(path); });
+    const std::string file = "rig file '" + path + "'";
+    return error.rfind(file, 0) == 0 ? error.substr(file.size()) : "does not name the file: " + error;
   };
   const std::string size = "%YAML:1.0\n---\nimage_width: 64\nimage_height: 48\n";
   // `fs["K1"] >> mat` allocated the 100000 x 100000 doubles the file claimed.
   CHECK(error_for("huge.yml", size + "K1: !!opencv-matrix\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1. ]\n") ==
-        "rig file '" + temp_path("huge.yml") + "': K1 is 100000x100000, more than 16 a side or empty");
+        ": K1 is 100000x100000, more than 16 a side or empty");
   CHECK(error_for("short.yml", size + "K1: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 2. ]\n") ==
-        "rig file '" + temp_path("short.yml") + "': K1 holds 2 values for 3x3");
+        ": K1 holds 2 values for 3x3");
   CHECK(error_for("nan.yml", size + "K1: !!opencv-matrix\n   rows: 1\n   cols: 1\n   dt: d\n   data: [ .nan ]\n") ==
-        "rig file '" + temp_path("nan.yml") + "': K1 element 0 is not a finite number");
+        ": K1 element 0 is not a finite number");
   CHECK(error_for("big.yml", "%YAML:1.0\n---\nimage_width: 1000000\nimage_height: 48\n") ==
-        "rig file '" + temp_path("big.yml") + "' has image size 1000000x48, expected whole pixels in [1, 16384]");
+        " has image size 1000000x48, expected whole pixels in [1, 16384]");
   CHECK(error_for("text.yml", "%YAML:1.0\n---\nimage_width: wide\nimage_height: 48\n") ==
-        "rig file '" + temp_path("text.yml") + "' has no image_width / image_height numbers");
-  // On these OpenCV's YAML parser never returns (fuzz/regressions/rig/yaml_*_loops.yml).
-  CHECK(error_for("dedent.yml", "%YAML:1.0\n   s:0\n x---\n") ==
-        "rig file '" + temp_path("dedent.yml") +
-            "' line 3: indented by 1, less than the document's first key (3): not YAML");
-  CHECK(error_for("directives.yml", "%YAML:1.0\n%TAG ! x\n   s:0\n x---\n") ==
-        "rig file '" + temp_path("directives.yml") +
-            "' line 4: indented by 1, less than the document's first key (3): not YAML");
-  CHECK(error_for("dashes.yml", "%YAML:1.0\n----width4\ni: -48\n") ==
-        "rig file '" + temp_path("dashes.yml") + "' line 2: \"---\" runs on into \"----width4\": not YAML");
-  CHECK(error_for("ended.yml", "%YAML:1.0\n   a: 1\n   ...\n   - x\n") ==
-        "rig file '" + temp_path("ended.yml") +
-            "' line 4: after \"...\" a document must start with \"---\": not YAML");
-  CHECK(error_for("end_runs_on.yml", "%YAML:1.0\na: 1\n...-\n") ==
-        "rig file '" + temp_path("end_runs_on.yml") + "' line 3: \"...\" runs on into other text: not YAML");
-  CHECK(error_for("nul.xml", std::string("<?xml n=\0\"q\"", 13)) ==
-        "rig file '" + temp_path("nul.xml") + "' holds a NUL byte at offset 8: not a text file");
-  CHECK(error_for("cut.xml", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<K1 a = \n") ==
-        "rig file '" + temp_path("cut.xml") + "' ends inside a tag, at an attribute's '=' with no value: not XML");
+        " has no image_width / image_height numbers");
+  // OpenCV's parsers never return on these, or crash: refused first (fuzz/regressions/rig/).
+  const struct {
+    std::string name, text, error;
+  } hostile[] = {
+      {"dedent.yml", "%YAML:1.0\n   s:0\n x---\n",
+       " line 3: indented by 1, less than the document's first key (3): not YAML"},
+      {"directives.yml", "%YAML:1.0\n%TAG ! x\n   s:0\n x---\n",
+       " line 4: indented by 1, less than the document's first key (3): not YAML"},
+      {"dashes.yml", "%YAML:1.0\n----width4\ni: -48\n", " line 2: \"---\" runs on into \"----width4\": not YAML"},
+      {"ended.yml", "%YAML:1.0\n   a: 1\n   ...\n   - x\n",
+       " line 4: after \"...\" a document must start with \"---\": not YAML"},
+      {"end_runs_on.yml", "%YAML:1.0\na: 1\n...-\n", " line 3: \"...\" runs on into other text: not YAML"},
+      {"nul.xml", std::string("<?xml n=\0\"q\"", 13), " holds a NUL byte at offset 8: not a text file"},
+      {"cut.xml", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<K1 a = \n",
+       " ends inside a tag, at an attribute's '=' with no value: not XML"},
+  };
+  for (const auto& h : hostile) {
+    CAPTURE(h.name);
+    CHECK(error_for(h.name, h.text) == h.error);
+  }
   // What OpenCV writes between documents passes the guard.
-  CHECK(error_for("two.yml", size + "...\n---\nimage_width: 64\n") ==
-        "rig file '" + temp_path("two.yml") + "' has no matrix K1");
+  CHECK(error_for("two.yml", size + "...\n---\nimage_width: 64\n") == " has no matrix K1");
 }
 
 TEST_CASE("stereo.depth: Z = f B / d through Q, NaN where no disparity") {
