@@ -523,9 +523,9 @@ TEST_CASE("a pool runs every cheap firing of a chain once and shares firings tha
   }
   const auto heavy = firings_per_thread(graph_doc(nodes, edges, 2), "work_");
   REQUIRE(heavy.size() == 2);
-  for (const auto& [tid, n] : heavy) {
-    CAPTURE(tid);
-    CHECK(n >= 10);  // of 80: each thread that starts one wakes the other for what is left
+  for (const auto& thread : heavy) {  // not a structured binding: clang 14 cannot CAPTURE one
+    CAPTURE(thread.first);
+    CHECK(thread.second >= 10);  // of 80: each thread that starts one wakes the other for what is left
   }
 }
 
