@@ -18,8 +18,8 @@ namespace {
 // not begin "---" (YAMLParser::parse). A document ends at "..." or at a line indented less
 // than its root collection, so such a file is refused before the parser sees it when:
 // a line is indented less than its document's first key and is not "..."; after "..." comes
-// anything but "---", a directive or the end; "---" or "..." run on into other text. Files
-// OpenCV writes do none of that. Found by fuzzing: fuzz/regressions/rig/yaml_*_loops.yml.
+// anything but "---", a directive or the end; "---" comes before an open document ended
+// with "..."; "---" or "..." run on into other text. Files OpenCV writes do none of that. Found by fuzzing: fuzz/regressions/rig/yaml_*_loops.yml.
 void refuse_yaml_opencv_loops_on(const std::string& text, const std::string& path, const std::string& what) {
   std::istringstream in(text);
   std::string line;
@@ -43,6 +43,8 @@ void refuse_yaml_opencv_loops_on(const std::string& text, const std::string& pat
     if (line.compare(0, 3, "---") == 0) {
       const std::size_t content = line.find_first_not_of(' ', 3);
       if (content == 3) refuse(n, "\"---\" runs on into \"" + line.substr(0, 16) + "\"");
+      // OpenCV takes a "---" that ends an open document for its end and wants another "---".
+      if (root >= 0) refuse(n, "a document must end with \"...\" before \"---\" starts the next");
       ended = false;
       root = content == std::string::npos || line[content] == '#' ? -1 : static_cast<int>(content);
       continue;

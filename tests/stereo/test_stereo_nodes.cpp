@@ -218,6 +218,8 @@ TEST_CASE("hostile rig files are errors naming the file and the key, before Open
       {"ended.yml", "%YAML:1.0\n   a: 1\n   ...\n   - x\n",
        " line 4: after \"...\" a document must start with \"---\": not YAML"},
       {"end_runs_on.yml", "%YAML:1.0\na: 1\n...-\n", " line 3: \"...\" runs on into other text: not YAML"},
+      {"unended.yml", "%YAML:1.0\n--- - a\n--- -- b\n",
+       " line 3: a document must end with \"...\" before \"---\" starts the next: not YAML"},
       {"nul.xml", std::string("<?xml n=\0\"q\"", 13), " holds a NUL byte at offset 8: not a text file"},
       {"cut.xml", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<K1 a = \n",
        " ends inside a tag, at an attribute's '=' with no value: not XML"},

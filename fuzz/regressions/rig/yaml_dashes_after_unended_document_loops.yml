@@ -1,0 +1,17 @@
+%YAML:1.0
+--- -llllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllllll- 
+--- -- 5
+--- 0.0´
+--- 0
+--- YAML:1.0
+--- -1.0
+--- 0
+--- 2.0
+--- 0
+--- : 0Ã1.0
+--- 1.0
+--- 0:0 0Ã1.0
+--- 
+--- 0
+--- : 0.0
+--- - -
