@@ -27,12 +27,6 @@ void refuse_yaml_opencv_loops_on(const std::string& text, const std::string& pat
   const auto refuse = [&](int n, const std::string& why) {
     throw Error(what + " '" + path + "' line " + std::to_string(n) + ": " + why + ": not YAML");
   };
-  // Whether `text` at `at` is "---" or "..." followed by nothing but spaces or a comment.
-  const auto marker = [](const std::string& text, std::size_t at, const char* m) {
-    if (text.compare(at, 3, m) != 0) return false;
-    const std::size_t next = text.find_first_not_of(' ', at + 3);
-    return next == std::string::npos || text[next] == '#';
-  };
   int root = -1;       // the current document's first key's indentation; -1 before it
   bool ended = false;  // after "...": only "---", a directive or the end may follow
   for (int n = 2; std::getline(in, line); ++n) {
@@ -50,7 +44,8 @@ void refuse_yaml_opencv_loops_on(const std::string& text, const std::string& pat
       continue;
     }
     if (line.compare(first, 3, "...") == 0 && (root < 0 || indent <= root)) {
-      if (!marker(line, first, "...")) refuse(n, "\"...\" runs on into other text");
+      const std::size_t after = line.find_first_not_of(' ', first + 3);
+      if (after != std::string::npos && line[after] != '#') refuse(n, "\"...\" runs on into other text");
       ended = true;
       root = -1;
       continue;
@@ -73,6 +68,8 @@ cv::FileStorage open_storage(const std::string& path, const std::string& what) {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   // OpenCV's parsers read lines as C strings: a NUL byte ends a line early for them (and
   // '<?xml n=' NUL ... crashed its XML parser: fuzz/regressions/rig/xml_nul_byte_segv.xml).
+  if (text.rfind("\x1f\x8b", 0) == 0)  // OpenCV would inflate it and parse it unguarded
+    throw Error(what + " '" + path + "' is gzip-compressed: mxr reads these files as text, gunzip it first");
   if (const std::size_t nul = text.find('\0'); nul != std::string::npos)
     throw Error(what + " '" + path + "' holds a NUL byte at offset " + std::to_string(nul) + ": not a text file");
   // Its XML parser dereferences null where a tag's attribute has '=' and then only space to

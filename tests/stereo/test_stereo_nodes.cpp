@@ -221,6 +221,7 @@ TEST_CASE("hostile rig files are errors naming the file and the key, before Open
       {"unended.yml", "%YAML:1.0\n--- - a\n--- -- b\n",
        " line 3: a document must end with \"...\" before \"---\" starts the next: not YAML"},
       {"nul.xml", std::string("<?xml n=\0\"q\"", 13), " holds a NUL byte at offset 8: not a text file"},
+      {"rig.yml.gz", std::string("\x1f\x8b\x08\0", 4), " is gzip-compressed: mxr reads these files as text, gunzip it first"},
       {"cut.xml", "<?xml version=\"1.0\"?>\n<opencv_storage>\n<K1 a = \n",
        " ends inside a tag, at an attribute's '=' with no value: not XML"},
   };
