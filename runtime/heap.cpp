@@ -14,4 +14,34 @@ void tune_heap_for_long_runs() {
 #endif
 }
 
+HeapTrimmer::HeapTrimmer(std::chrono::milliseconds period) {
+#if defined(__GLIBC__)
+  thread_ = std::thread([this, period] {
+    std::unique_lock lock(m_);
+    while (!wake_.wait_for(lock, period, [this] { return stop_; })) {
+      lock.unlock();
+      malloc_trim(0);
+      lock.lock();
+      ++trims_;
+    }
+  });
+#else
+  (void)period;
+#endif
+}
+
+HeapTrimmer::~HeapTrimmer() {
+  {
+    std::lock_guard lock(m_);
+    stop_ = true;
+  }
+  wake_.notify_one();
+  if (thread_.joinable()) thread_.join();
+}
+
+int HeapTrimmer::trims() const {
+  std::lock_guard lock(m_);
+  return trims_;
+}
+
 }  // namespace mxr

@@ -158,6 +158,7 @@ int main(int argc, char** argv) {
   });
   int rc = 0;
   try {
+    const mxr::HeapTrimmer trimmer;  // as graphrun does
     p.run();
   } catch (const std::exception& e) {
     std::cerr << graph << ": " << e.what() << '\n';

@@ -3,13 +3,19 @@
 // without commas: see test_scheduler.cpp.)
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #if defined(__GLIBC__)
 #include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
 #endif
 
 #include <opencv2/core.hpp>
 #include <thread>
+#include <vector>
 
 #include "runtime/heap.hpp"
 #include "runtime/pipeline.hpp"
@@ -461,14 +467,55 @@ TEST_CASE("stats: a histogram less its earlier snapshot holds only the window be
 #endif
 #if defined(__GLIBC__) && !defined(MXR_OWN_MALLOC)
 TEST_CASE("tune_heap_for_long_runs: glibc maps a block of 1 MiB and more even after a bigger one was freed") {
-  // A freed mapped block raises glibc's threshold to its size: 24 MiB here, so 16 MiB would
-  // come from the heap, where a long run's blocks of that size fragmented it (runtime/heap.hpp).
-  void* volatile raise = std::malloc(24 << 20);
+  // A freed mapped block raises glibc's threshold to its size, so a smaller block that no
+  // free run of the heap can hold would grow the heap, where a long run's blocks of that
+  // size fragmented it (runtime/heap.hpp). The block is bigger than all the heap has free,
+  // whatever the tests before left there.
+  const std::size_t size = std::max<std::size_t>(16 << 20, mallinfo2().fordblks + (1 << 20));
+  void* volatile raise = std::malloc(size + (8 << 20));
   std::free(raise);
   mxr::tune_heap_for_long_runs();
   const std::size_t mapped = mallinfo2().hblkhd;
-  void* volatile block = std::malloc(16 << 20);
-  CHECK(mallinfo2().hblkhd >= mapped + (16 << 20));
+  void* volatile block = std::malloc(size);
+  CHECK(mallinfo2().hblkhd >= mapped + size);
   std::free(block);
+}
+
+namespace {
+
+// Pages in memory of the block at `address` (its interior: malloc keeps its own links at a
+// free block's ends); `pages` receives how many it has.
+int resident_pages(std::uintptr_t address, std::size_t size, int& pages) {
+  const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
+  const std::uintptr_t begin = (address + page) & ~(page - 1), end = (address + size - page) & ~(page - 1);
+  pages = static_cast<int>((end - begin) / page);
+  std::vector<unsigned char> in(pages);
+  REQUIRE(mincore(reinterpret_cast<void*>(begin), end - begin, in.data()) == 0);
+  return static_cast<int>(std::count_if(in.begin(), in.end(), [](unsigned char c) { return c & 1; }));
+}
+
+}  // namespace
+
+TEST_CASE("HeapTrimmer: a freed block between live ones leaves memory at the next trim" * doctest::timeout(30)) {
+  mxr::tune_heap_for_long_runs();  // 512 KiB blocks come from the heap, as a frame's temporaries do
+  constexpr std::size_t kSize = 512 << 10;
+  char* hole = static_cast<char*>(std::malloc(kSize));
+  char* live = static_cast<char*>(std::malloc(kSize));  // keeps the hole off the heap's top
+  REQUIRE((hole && live));
+  std::memset(hole, 1, kSize);
+  const auto address = reinterpret_cast<std::uintptr_t>(hole);
+  int pages = 0;
+  REQUIRE(resident_pages(address, kSize, pages) == pages);  // (which also keeps the memset)
+  CHECK(pages > 100);
+  std::free(hole);  // kept: it lies below a live block, and under the trim threshold
+  CHECK(resident_pages(address, kSize, pages) == pages);
+  {
+    const mxr::HeapTrimmer trimmer(10ms);
+    while (trimmer.trims() == 0) std::this_thread::sleep_for(5ms);
+  }
+  // A page or two may be back in use: the hole is the heap's only free run, so the small
+  // blocks allocated since (the trimmer's thread state, this test's own) are cut from it.
+  CHECK(resident_pages(address, kSize, pages) <= 2);
+  std::free(live);
 }
 #endif

@@ -147,6 +147,7 @@ int run(const mxr::Registry& registry, const RunArgs& a) {
   int code = kOk;
   {
     Monitor monitor(scheduler, !a.quiet && isatty(STDERR_FILENO));
+    const mxr::HeapTrimmer trimmer;
     try {
       scheduler.run();
     } catch (const std::exception& e) {
