@@ -1,8 +1,13 @@
 // Output buffers for nodes that emit a cv::Mat per firing. An emitted value is shared
 // downstream and immutable, so a buffer is handed out again only once no packet holds it
 // (its refcount is back to the pool's own reference). In steady state nothing allocates.
+// A hiccup downstream (queues filling while a consumer stalls) makes the pool grow; what
+// the last kWindow acquisitions never needed at once is given back, so a long run's pools
+// return to their working set (issue 11's soak counted such growth as held memory).
 #pragma once
 
+#include <algorithm>
+#include <cstddef>
 #include <deque>
 #include <opencv2/core.hpp>
 
@@ -10,21 +15,45 @@ namespace mxr {
 
 class MatPool {
  public:
+  static constexpr int kWindow = 256;
+
   // A buffer of `size` and `type` that nobody else references. Its contents are stale.
   cv::Mat acquire(cv::Size size, int type) {
+    if (acquired_ == kWindow) shrink();
+    ++acquired_;
+    cv::Mat* free = nullptr;
+    std::size_t held = 1;  // the one handed out now
     for (cv::Mat& m : mats_) {
-      // CV_XADD(.., 0) is an atomic read: other threads release their references.
-      if (m.u != nullptr && CV_XADD(&m.u->refcount, 0) == 1) {
-        m.create(size, type);
-        return m;
-      }
+      if (!unused(m))
+        ++held;
+      else if (!free)
+        free = &m;
     }
-    mats_.emplace_back(size, type);
-    return mats_.back();
+    most_held_ = std::max(most_held_, held);
+    if (!free) free = &mats_.emplace_back();  // a deque keeps references to the others valid
+    free->create(size, type);
+    return *free;
   }
 
+  std::size_t size() const { return mats_.size(); }
+
  private:
+  // CV_XADD(.., 0) is an atomic read: other threads release their references.
+  static bool unused(cv::Mat& m) { return m.u == nullptr || CV_XADD(&m.u->refcount, 0) == 1; }
+
+  // Keeps as many buffers as were held at once at most over the window (the one handed out
+  // each time included), dropping unused ones beyond that. Buffers are only ever taken by
+  // acquire(), so no more than that are held now.
+  void shrink() {
+    for (auto it = mats_.begin(); it != mats_.end() && mats_.size() > most_held_;)
+      it = unused(*it) ? mats_.erase(it) : std::next(it);
+    acquired_ = 0;
+    most_held_ = 0;
+  }
+
   std::deque<cv::Mat> mats_;
+  std::size_t most_held_ = 0;
+  int acquired_ = 0;
 };
 
 }  // namespace mxr

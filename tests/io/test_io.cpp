@@ -3,14 +3,18 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <deque>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <vector>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <unistd.h>
 
 #include "nodes/io/image_files.hpp"
 #include "nodes/io/synthetic_stereo.hpp"
+#include "nodes/mat_pool.hpp"
 #include "nodes/register_all.hpp"
 #include "nodes/types.hpp"
 #include "runtime/graph.hpp"
@@ -107,6 +111,39 @@ TEST_CASE("sink.image then source.images: 8-bit PNGs round-trip exactly") {
   NodeRunner printf_form(io_registry(), "source.images", {{"pattern", (dir / "f_%03d.png").string()}});
   printf_form.run(5);
   CHECK(printf_form.outputs("image").size() == 3);
+}
+
+TEST_CASE("MatPool: steady state allocates nothing; after a burst it returns to what is held at once") {
+  MatPool pool;
+  const cv::Size vga(640, 480);
+  std::deque<cv::Mat> downstream;  // a queue that holds the last two frames
+  std::set<const uchar*> buffers;
+  for (int i = 0; i < 1000; ++i) {
+    downstream.push_back(pool.acquire(vga, CV_8UC3));
+    buffers.insert(downstream.back().data);
+    if (downstream.size() > 2) downstream.pop_front();
+  }
+  CHECK(pool.size() == 3);
+  CHECK(buffers.size() == 3);
+  // A stalled consumer: 12 frames held at once.
+  std::vector<cv::Mat> stalled;
+  for (int i = 0; i < 12; ++i) stalled.push_back(pool.acquire(vga, CV_8UC3));
+  CHECK(pool.size() == 14);  // one was free
+  std::set<const uchar*> held;
+  for (const cv::Mat& m : stalled) held.insert(m.data);
+  CHECK(held.size() == 12);
+  // Still held: never handed out again.
+  for (int i = 0; i < 300; ++i) {
+    downstream.push_back(pool.acquire(vga, CV_8UC3));
+    CHECK(held.count(downstream.back().data) == 0);
+    if (downstream.size() > 2) downstream.pop_front();
+  }
+  stalled.clear();
+  for (int i = 0; i < 2 * MatPool::kWindow; ++i) {
+    downstream.push_back(pool.acquire(vga, CV_8UC3));
+    if (downstream.size() > 2) downstream.pop_front();
+  }
+  CHECK(pool.size() == 3);
 }
 
 TEST_CASE("float disparity: 16-bit PNG with scale, and PFM, keep values and invalid pixels") {
