@@ -124,15 +124,24 @@ struct SequenceParams {
   }
 };
 
-// The file list and position shared by the image-sequence sources.
+// The file list and position shared by the image-sequence sources. A sequence that
+// repeats (loop, with a count beyond its files or none) keeps its decoded frames while they
+// fit in kCacheBytes, so a looped photo is decoded once instead of every frame (4.3 ms for
+// the VGA JPEG of graphs/ar_demo.json); the frames are immutable packets, shared as they are.
 class FileSequence {
  public:
+  static constexpr std::size_t kCacheBytes = std::size_t{256} << 20;
+
   template <class N>
   void open(const std::string& pattern, const Params& p, SequenceParams<N>) {
     using S = SequenceParams<N>;
     files_ = list_files(pattern, p.get(S::kStart));
     loop_ = p.get(S::kLoop);
     count_ = p.get(S::Pace::kCount);
+    format_ = p.get(S::kFormat);
+    scale_ = p.get(S::kScale);
+    const bool repeats = loop_ && (count_ < 0 || count_ > static_cast<std::int64_t>(files_.size()));
+    decoded_.assign(repeats ? files_.size() : 0, cv::Mat());
   }
   std::int64_t length() const {
     if (loop_) return count_;
@@ -140,15 +149,33 @@ class FileSequence {
                       : std::min<std::int64_t>(count_, static_cast<std::int64_t>(files_.size()));
   }
   // The file for packet `seq` < length(); a loop starts again after the last file.
-  const std::string& at(std::int64_t seq) const {
-    return files_[static_cast<std::size_t>(seq % static_cast<std::int64_t>(files_.size()))];
+  const std::string& at(std::int64_t seq) const { return files_[index(seq)]; }
+  // Its image, decoded as the params ask (read_image), or as decoded last time round.
+  cv::Mat image(std::int64_t seq) {
+    const std::size_t i = index(seq);
+    if (i < decoded_.size() && !decoded_[i].empty()) return decoded_[i];
+    cv::Mat m = read_image(files_[i], format_, scale_);
+    const std::size_t bytes = m.total() * m.elemSize();
+    if (i < decoded_.size() && cached_bytes_ + bytes <= kCacheBytes) {
+      decoded_[i] = m;
+      cached_bytes_ += bytes;
+    }
+    return m;
   }
   std::size_t size() const { return files_.size(); }
 
  private:
+  std::size_t index(std::int64_t seq) const {
+    return static_cast<std::size_t>(seq % static_cast<std::int64_t>(files_.size()));
+  }
+
   std::vector<std::string> files_;
   bool loop_ = false;
   std::int64_t count_ = -1;
+  PixelFormat format_ = PixelFormat::Bgr8;
+  double scale_ = 1;
+  std::vector<cv::Mat> decoded_;  // by file, for a sequence that repeats
+  std::size_t cached_bytes_ = 0;
 };
 
 std::string check_file_pattern(const json& v) { return frame_pattern_problem(v.get<std::string>(), true); }
@@ -168,17 +195,13 @@ class Images : public NodeBase<Images> {
   }
   void open(const Params& p, OpenContext& ctx) override {
     files_.open(p.get(kPattern), p, Seq{});
-    format_ = p.get(Seq::kFormat);
-    scale_ = p.get(Seq::kScale);
     ctx.set_fps(p.get(Seq::Pace::kFps));
     ctx.end_after(files_.length());
   }
-  void process(Context& ctx) override { ctx.emit(kImage, read_image(files_.at(ctx.seq()), format_, scale_)); }
+  void process(Context& ctx) override { ctx.emit(kImage, files_.image(ctx.seq())); }
 
  private:
   FileSequence files_;
-  PixelFormat format_ = PixelFormat::Bgr8;
-  double scale_ = 1;
 };
 
 // source.stereo_images: left and right sequences paired by index; one seq per pair.
@@ -205,15 +228,13 @@ class StereoImages : public NodeBase<StereoImages> {
     if (left_.size() != right_.size())
       throw Error("left matches " + std::to_string(left_.size()) + " files, right " +
                   std::to_string(right_.size()) + ": pairs need equal counts");
-    format_ = p.get(Seq::kFormat);
-    scale_ = p.get(Seq::kScale);
     ctx.set_fps(p.get(Seq::Pace::kFps));
     ctx.end_after(left_.length());
   }
   void process(Context& ctx) override {
     const std::string& l = left_.at(ctx.seq());
     const std::string& r = right_.at(ctx.seq());
-    cv::Mat left = read_image(l, format_, scale_), right = read_image(r, format_, scale_);
+    cv::Mat left = left_.image(ctx.seq()), right = right_.image(ctx.seq());
     if (left.size() != right.size())
       throw Error("'" + l + "' is " + std::to_string(left.cols) + "x" + std::to_string(left.rows) + " but '" + r +
                   "' is " + std::to_string(right.cols) + "x" + std::to_string(right.rows));
@@ -223,8 +244,6 @@ class StereoImages : public NodeBase<StereoImages> {
 
  private:
   FileSequence left_, right_;
-  PixelFormat format_ = PixelFormat::Bgr8;
-  double scale_ = 1;
 };
 
 // source.video: frames of a video file (OpenCV videoio / FFmpeg).

@@ -146,6 +146,26 @@ TEST_CASE("MatPool: steady state allocates nothing; after a burst it returns to 
   CHECK(pool.size() == 3);
 }
 
+TEST_CASE("source.images: a looped sequence is decoded once and its frames shared") {
+  fs::path dir = scratch("loop");
+  NodeRunner src(io_registry(), "source.test_pattern", {{"pattern", "noise"}, {"width", 32}, {"height", 24}});
+  src.run(2);
+  NodeRunner sink(io_registry(), "sink.image", {{"path", (dir / "f_%03d.png").string()}});
+  for (const Packet& p : src.outputs("image")) sink.push("image", p);
+  sink.run();
+  NodeRunner looped(io_registry(), "source.images",
+                    {{"pattern", (dir / "f_*.png").string()}, {"loop", true}, {"count", 6}});
+  looped.run(10);
+  REQUIRE(looped.outputs("image").size() == 6);
+  for (int i = 0; i < 6; ++i) {
+    CAPTURE(i);
+    const cv::Mat frame = looped.output<cv::Mat>("image", i);
+    CHECK(cv::norm(frame, src.output<cv::Mat>("image", i % 2), cv::NORM_INF) == 0);
+    if (i >= 2) CHECK(frame.data == looped.output<cv::Mat>("image", i - 2).data);
+  }
+  CHECK(looped.output<cv::Mat>("image", 0).data != looped.output<cv::Mat>("image", 1).data);
+}
+
 TEST_CASE("float disparity: 16-bit PNG with scale, and PFM, keep values and invalid pixels") {
   fs::path dir = scratch("disp");
   cv::Mat d(4, 5, CV_32F, cv::Scalar(12.25f));
