@@ -189,6 +189,7 @@ struct Scheduler::Impl {
   bool done = false;
   std::string failure;
   Nanos started = 0, ended = 0;
+  double cpu_started = 0, cpu_ended = 0;  // process_cpu_s() at started and ended
   Histogram latency;
   std::array<LatencySlot, kLatencySlots> pending_latency{};
   std::int64_t frames = 0;
@@ -695,6 +696,7 @@ void Scheduler::Impl::finish(int n) {
   if (finished_count == static_cast<int>(nodes.size())) {
     done = true;
     ended = now_ns();
+    cpu_ended = process_cpu_s();
     flush_latency();
     for (auto& p : partitions) p->wake.notify_all();
     done_cv.notify_all();
@@ -768,6 +770,7 @@ void Scheduler::Impl::fail(std::string message) {
   if (failure.empty()) failure = std::move(message);
   done = true;
   ended = now_ns();
+  cpu_ended = process_cpu_s();
   flush_latency();
   end_taps();
   for (NodeState& s : nodes)
@@ -867,6 +870,7 @@ void Scheduler::Impl::run() {
   {
     std::lock_guard<std::mutex> lock(mutex);
     started = now_ns();
+    cpu_started = cpu_ended = process_cpu_s();
     if (trace) trace->set_origin(started);
     if (nodes.empty()) {
       done = true;
@@ -992,6 +996,8 @@ RunStats Scheduler::stats() const {
   r.frames = impl_->frames;
   Nanos end = impl_->ended ? impl_->ended : now_ns();
   r.wall_s = impl_->started ? static_cast<double>(end - impl_->started) / 1e9 : 0;
+  if (impl_->started) r.cpu_s = (impl_->ended ? impl_->cpu_ended : process_cpu_s()) - impl_->cpu_started;
+  r.peak_rss_kb = process_peak_rss_kb();
   for (const auto& s : impl_->nodes) r.nodes.push_back(s.stats);
   for (const auto& q : impl_->queues) {
     r.edges.push_back(q.stats);

@@ -4,6 +4,8 @@
 #include <bit>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <sys/resource.h>
 
 namespace mxr {
 
@@ -52,8 +54,19 @@ void Histogram::subtract(const Histogram& earlier) {
   sum_ -= std::min(sum_, earlier.sum_);
 }
 
+double process_cpu_s() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+std::int64_t process_peak_rss_kb() {
+  rusage u{};
+  return getrusage(RUSAGE_SELF, &u) == 0 ? u.ru_maxrss : 0;  // Linux gives kB
+}
+
 json RunStats::to_json() const {
-  json j = {{"frames", frames}, {"wall_s", wall_s}, {"nodes", json::object()}};
+  json j = {{"frames", frames},
+            {"wall_s", wall_s},
+            {"cpu_s", cpu_s},
+            {"peak_rss_kb", peak_rss_kb},
+            {"nodes", json::object()}};
   for (const NodeStats& n : nodes)
     j["nodes"][n.id] = {{"type", n.type},
                         {"fired", n.fired},
@@ -102,6 +115,9 @@ std::string RunStats::table() const {
   std::snprintf(line, sizeof line, "\n%lld frames in %.3f s (%.1f fps); latency p50 %.3f ms, p99 %.3f ms\n",
                 static_cast<long long>(frames), wall_s, wall_s > 0 ? frames / wall_s : 0.0,
                 latency.percentile_ms(0.5), latency.percentile_ms(0.99));
+  out += line;
+  std::snprintf(line, sizeof line, "process CPU %.3f s (%.0f %% of one core); peak RSS %.1f MB\n", cpu_s,
+                wall_s > 0 ? 100 * cpu_s / wall_s : 0.0, static_cast<double>(peak_rss_kb) / 1024);
   out += line;
   return out;
 }

@@ -54,6 +54,8 @@ struct EdgeStats {
 struct RunStats {
   std::int64_t frames = 0;  // packets emitted by sources
   double wall_s = 0;
+  double cpu_s = 0;              // CPU time of the whole process over the run, all its threads
+  std::int64_t peak_rss_kb = 0;  // the process's resident peak so far (all of it, not only the run)
   std::vector<NodeStats> nodes;
   std::vector<EdgeStats> edges;
   Histogram latency;
@@ -61,6 +63,10 @@ struct RunStats {
   json to_json() const;
   std::string table() const;
 };
+
+// CPU time of this process so far, s (every thread); its peak resident size, kB.
+double process_cpu_s();
+std::int64_t process_peak_rss_kb();
 
 // One firing, for --trace (Chrome trace-event JSON, opens in Perfetto).
 struct TraceEvent {

@@ -136,6 +136,10 @@ TEST_CASE("run: --set, --frames, --stats-json and --trace" * doctest::timeout(60
   CHECK(s["nodes"]["video"]["fired"] == 7);
   for (const char* key : {"dropped", "mean_ms", "p50_ms", "p99_ms"}) CHECK(s["nodes"]["video"].contains(key));
   CHECK(s["latency_ms"]["p50"].get<double>() > 0);
+  // The process's CPU over the run (at least the encoder's), and its resident peak.
+  CHECK(s["cpu_s"].get<double>() > 0);
+  CHECK(s["cpu_s"].get<double>() < 60);
+  CHECK(s["peak_rss_kb"].get<std::int64_t>() > 1024);
   json t = json::parse(slurp(trace));
   // 7 firings of each node, and each node's close() at end of stream.
   REQUIRE(t["traceEvents"].size() == 16);
