@@ -87,7 +87,10 @@ void lock_spinning(std::unique_lock<std::mutex>& lock) {
 //   - A node whose every out edge is closed (and that has no tap) is closed too: a source
 //     ends its stream, so a longer source stops when the join it feeds has ended.
 // Seqs increase along every edge. A paced source's partition sleeps no longer than its
-// next fire time while the source can fire, and is woken when room frees for it.
+// next fire time while the source can fire, and is woken when room frees for it. A thread
+// asleep until a time is woken early only when a source is due before every sleeper's
+// time (Partition::armed), so threads that share a paced partition sleep between frames
+// instead of waking each other.
 struct Scheduler::Impl {
   struct Queue {
     int edge = 0;
@@ -159,7 +162,10 @@ struct Scheduler::Impl {
     std::condition_variable wake;
     int idle = 0;         // threads waiting on `wake`
     int cheap_running = 0;  // threads in a cheap firing: each takes the next ready node
-    Nanos armed = kNever;  // no sleeping thread wakes by itself before this (kNever: maybe none does)
+    // By thread of the partition: the time it sleeps until (kNever: awake, or asleep until
+    // woken).
+    std::vector<Nanos> armed;
+    Nanos first_armed() const { return *std::min_element(armed.begin(), armed.end()); }
     std::vector<int> sources;
   };
 
@@ -190,6 +196,7 @@ struct Scheduler::Impl {
   std::string failure;
   Nanos started = 0, ended = 0;
   double cpu_started = 0, cpu_ended = 0;  // process_cpu_s() at started and ended
+  std::int64_t wakeups = 0;               // returns from a worker's wait on its partition
   Histogram latency;
   std::array<LatencySlot, kLatencySlots> pending_latency{};
   std::int64_t frames = 0;
@@ -211,7 +218,8 @@ struct Scheduler::Impl {
   void build();
   void open_all();
   void run();
-  void worker(int partition, int thread_index);
+  // thread_index numbers the run's threads (the main one 0); slot, the partition's.
+  void worker(int partition, int thread_index, int slot);
 
   // Readiness; all under the mutex.
   void evaluate(int n);
@@ -304,6 +312,7 @@ void Scheduler::Impl::build() {
     p->spec = ps;
     if (!p->spec.main_thread && p->spec.threads <= 0)
       p->spec.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    p->armed.assign(p->spec.main_thread ? 1 : p->spec.threads, kNever);
     partitions.push_back(std::move(p));
   }
   nodes.resize(graph.nodes.size());
@@ -478,7 +487,7 @@ void Scheduler::Impl::evaluate(int n) {
       // The partition's timer fires it; a thread asleep without that timer (the source
       // had no room when it went to sleep) is woken to set it.
       Partition& p = *partitions[s.partition];
-      if (p.idle > 0 && s.next_fire < p.armed) p.wake.notify_one();
+      if (p.idle > 0 && s.next_fire < p.first_armed()) p.wake.notify_one();
       return;
     }
     return make_ready(n);
@@ -779,7 +788,7 @@ void Scheduler::Impl::fail(std::string message) {
   done_cv.notify_all();
 }
 
-void Scheduler::Impl::worker(int partition, int thread_index) {
+void Scheduler::Impl::worker(int partition, int thread_index, int slot) {
   current_partition = partition;
   current_thread = thread_index;
   Partition& p = *partitions[partition];
@@ -858,11 +867,12 @@ void Scheduler::Impl::worker(int partition, int thread_index) {
     if (Nanos mine = next_timer(p); mine == kNever) {
       p.wake.wait(lock);
     } else {
-      p.armed = std::min(p.armed, mine);
+      p.armed[slot] = mine;
       p.wake.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(mine)));
-      p.armed = kNever;  // another sleeper's timer may be lost: it is woken again, harmlessly
+      p.armed[slot] = kNever;
     }
     --p.idle;
+    ++wakeups;
   }
 }
 
@@ -886,10 +896,10 @@ void Scheduler::Impl::run() {
       continue;
     }
     for (int t = 0; t < partitions[i]->spec.threads; ++t)
-      threads.emplace_back([this, i, id = thread_index++] { worker(static_cast<int>(i), id); });
+      threads.emplace_back([this, i, t, id = thread_index++] { worker(static_cast<int>(i), id, t); });
   }
   if (main_partition >= 0) {
-    worker(main_partition, 0);
+    worker(main_partition, 0, 0);
   } else {
     std::unique_lock<std::mutex> lock(mutex);
     done_cv.wait(lock, [&] { return done; });
@@ -998,6 +1008,7 @@ RunStats Scheduler::stats() const {
   r.wall_s = impl_->started ? static_cast<double>(end - impl_->started) / 1e9 : 0;
   if (impl_->started) r.cpu_s = (impl_->ended ? impl_->cpu_ended : process_cpu_s()) - impl_->cpu_started;
   r.peak_rss_kb = process_peak_rss_kb();
+  r.wakeups = impl_->wakeups;
   for (const auto& s : impl_->nodes) r.nodes.push_back(s.stats);
   for (const auto& q : impl_->queues) {
     r.edges.push_back(q.stats);

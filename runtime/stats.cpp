@@ -66,6 +66,7 @@ json RunStats::to_json() const {
             {"wall_s", wall_s},
             {"cpu_s", cpu_s},
             {"peak_rss_kb", peak_rss_kb},
+            {"wakeups", wakeups},
             {"nodes", json::object()}};
   for (const NodeStats& n : nodes)
     j["nodes"][n.id] = {{"type", n.type},
@@ -116,8 +117,9 @@ std::string RunStats::table() const {
                 static_cast<long long>(frames), wall_s, wall_s > 0 ? frames / wall_s : 0.0,
                 latency.percentile_ms(0.5), latency.percentile_ms(0.99));
   out += line;
-  std::snprintf(line, sizeof line, "process CPU %.3f s (%.0f %% of one core); peak RSS %.1f MB\n", cpu_s,
-                wall_s > 0 ? 100 * cpu_s / wall_s : 0.0, static_cast<double>(peak_rss_kb) / 1024);
+  std::snprintf(line, sizeof line, "process CPU %.3f s (%.0f %% of one core); peak RSS %.1f MB; %lld scheduler wake-ups\n",
+                cpu_s, wall_s > 0 ? 100 * cpu_s / wall_s : 0.0, static_cast<double>(peak_rss_kb) / 1024,
+                static_cast<long long>(wakeups));
   out += line;
   return out;
 }

@@ -56,6 +56,7 @@ struct RunStats {
   double wall_s = 0;
   double cpu_s = 0;              // CPU time of the whole process over the run, all its threads
   std::int64_t peak_rss_kb = 0;  // the process's resident peak so far (all of it, not only the run)
+  std::int64_t wakeups = 0;      // times a scheduler thread woke from sleep (a timer or a wake)
   std::vector<NodeStats> nodes;
   std::vector<EdgeStats> edges;
   Histogram latency;

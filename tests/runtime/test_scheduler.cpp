@@ -356,6 +356,25 @@ TEST_CASE("a paced source in one partition feeding a slower consumer in another 
   CHECK(Recorder::get().at("rec").seqs == iota(0, 40));
 }
 
+TEST_CASE("threads sharing a paced partition sleep between frames instead of waking each other" * doctest::timeout(60)) {
+  // A 30 fps photo into ArUco in a 2-thread pool, rendered in another partition, took a
+  // whole core of CPU: each thread of the pool that woke cleared the other's timer, found
+  // the source not yet due and no timer armed, and woke the other: 570 wake-ups a frame
+  // there, 65 here. A frame needs a few (the timer, the hand-over).
+  json doc = graph_doc(json::array({{{"id", "cam"}, {"type", "source.counter"}, {"partition", "a"},
+                                     {"params", {{"count", 40}, {"fps", 200}}}},
+                                    {{"id", "rec"}, {"type", "test.record"}, {"partition", "b"}}}),
+                       json::array({{{"from", "cam.value"}, {"to", "rec.in"}}}), 1);
+  doc["partitions"] = {{"a", {{"threads", 2}}}, {"b", {{"threads", 1}}}};
+  Recorder::get().clear();
+  Pipeline p = Pipeline::from_text(doc.dump(), "test.json", test_registry());
+  p.run();
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 40));
+  const RunStats stats = p.stats();
+  CAPTURE(stats.wakeups);
+  CHECK(stats.wakeups <= 10 * 40);
+}
+
 TEST_CASE("under back-pressure the nodes of one partition run on both of its threads" * doctest::timeout(60)) {
   // src -> a -> b -> rec, capacity 1, a and b sleep 3 ms: b working on frame n while a
   // works on n + 1 needs the thread that takes b's input to wake the other for a.
