@@ -11,6 +11,7 @@
 #include <iomanip>
 #include <limits>
 #include <optional>
+#include <string_view>
 #include <opencv2/core/check.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,9 +24,23 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// True when OpenCV would hand the file to its DICOM reader (GDCM): "DICM" at byte 128 and
+// no PNG or JPEG signature before it. GDCM asserts on malformed data, aborting the process
+// (fuzz/regressions/png/dicom_magic_in_png.png), and no mxr input is a DICOM image.
+bool dicom_file(const std::string& path) {
+  char head[132] = {};
+  std::ifstream in(path, std::ios::binary);
+  if (!in.read(head, sizeof head)) return false;
+  const bool png = std::string_view(head, 8) == "\x89PNG\r\n\x1a\n";
+  const bool jpeg = std::string_view(head, 3) == "\xff\xd8\xff";
+  return !png && !jpeg && std::string_view(head + 128, 4) == "DICM";
+}
+
 // cv::imread, with a file whose header lies (a size over OpenCV's limit) an Error naming it
 // instead of OpenCV's exception.
 cv::Mat imread_checked(const std::string& path, int flags) {
+  if (dicom_file(path))
+    throw Error("'" + path + "' is a DICOM file (\"DICM\" at byte 128), which mxr does not read");
   try {
     return cv::imread(path, flags);
   } catch (const cv::Exception& e) {

@@ -203,6 +203,13 @@ TEST_CASE("missing, empty and corrupt files are errors naming the node and the p
   };
   CHECK(run_error("empty.png") == "file '" + (dir / "empty.png").string() + "' is empty");
   CHECK(run_error("junk.png") == "'" + (dir / "junk.png").string() + "' is not an image OpenCV can read");
+  {
+    // OpenCV would hand this to GDCM, whose assertion aborted the process (found by fuzz_png).
+    std::ofstream dicom(dir / "dicom.png", std::ios::binary);
+    dicom << std::string(128, '\0') << "DICM" << std::string(16, 'x');
+  }
+  CHECK(run_error("dicom.png") ==
+        "'" + (dir / "dicom.png").string() + "' is a DICOM file (\"DICM\" at byte 128), which mxr does not read");
   CHECK(open_error(one_source_graph("source.video", {{"path", "no/such.avi"}})) ==
         "node 'src' (source.video): video file 'no/such.avi' does not exist");
   CHECK(open_error(one_source_graph("source.camera", {{"device", "/dev/no_such_camera"}})) ==
