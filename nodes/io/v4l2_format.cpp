@@ -48,6 +48,10 @@ std::string convert_frame(CaptureFormat format, const std::uint8_t* data, std::s
                           std::size_t stride, cv::Mat& out) {
   if (format == CaptureFormat::Mjpeg) {
     if (bytes == 0) return "an empty MJPEG frame";
+    // Only a JPEG goes to imdecode, which picks its decoder by the bytes: a corrupt frame
+    // could otherwise reach one that aborts (GDCM, on "DICM" at byte 128).
+    if (bytes < 3 || data[0] != 0xff || data[1] != 0xd8 || data[2] != 0xff)
+      return "an MJPEG frame of " + std::to_string(bytes) + " bytes that does not start as a JPEG (FF D8 FF)";
     // The Mat header does not own `data`; imdecode only reads it.
     cv::Mat encoded(1, static_cast<int>(bytes), CV_8UC1, const_cast<std::uint8_t*>(data));
     // Not imdecode(.., &out): OpenCV 4.6 returns `out` unchanged, not empty, when decoding fails.

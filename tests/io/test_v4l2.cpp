@@ -5,6 +5,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -121,6 +122,13 @@ TEST_CASE("v4l2: MJPEG decodes as cv::imdecode does; a wrong size or broken data
   CHECK(convert_frame(CaptureFormat::Mjpeg, jpeg.data(), jpeg.size(), {640, 480}, 0, out) ==
         "an MJPEG frame of 96x64, not the 640x480 asked for");
   std::vector<std::uint8_t> junk(500, 0x42);
+  CHECK(convert_frame(CaptureFormat::Mjpeg, junk.data(), junk.size(), {96, 64}, 0, out) ==
+        "an MJPEG frame of 500 bytes that does not start as a JPEG (FF D8 FF)");
+  // What OpenCV would give GDCM, which aborts on it, never reaches imdecode.
+  std::copy_n("DICM", 4, junk.begin() + 128);
+  CHECK(convert_frame(CaptureFormat::Mjpeg, junk.data(), junk.size(), {96, 64}, 0, out) ==
+        "an MJPEG frame of 500 bytes that does not start as a JPEG (FF D8 FF)");
+  std::copy_n(jpeg.begin(), 3, junk.begin());
   CHECK(convert_frame(CaptureFormat::Mjpeg, junk.data(), junk.size(), {96, 64}, 0, out) ==
         "an MJPEG frame of 500 bytes that does not decode");
   CHECK(convert_frame(CaptureFormat::Mjpeg, junk.data(), 0, {96, 64}, 0, out) == "an empty MJPEG frame");
