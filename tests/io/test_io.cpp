@@ -113,7 +113,7 @@ TEST_CASE("sink.image then source.images: 8-bit PNGs round-trip exactly") {
   CHECK(printf_form.outputs("image").size() == 3);
 }
 
-TEST_CASE("MatPool: steady state allocates nothing; after a burst it returns to what is held at once") {
+TEST_CASE("MatPool: steady state allocates nothing; after a burst it returns to what is held at once and a spare") {
   MatPool pool;
   const cv::Size vga(640, 480);
   std::deque<cv::Mat> downstream;  // a queue that holds the last two frames
@@ -143,7 +143,7 @@ TEST_CASE("MatPool: steady state allocates nothing; after a burst it returns to 
     downstream.push_back(pool.acquire(vga, CV_8UC3));
     if (downstream.size() > 2) downstream.pop_front();
   }
-  CHECK(pool.size() == 3);
+  CHECK(pool.size() == 4);  // the three in use and a spare
 }
 
 TEST_CASE("source.images: a looped sequence is decoded once and its frames shared") {
