@@ -1,6 +1,7 @@
 #include "runtime/node_runner.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <set>
 
 #include "runtime/graph.hpp"
@@ -128,15 +129,19 @@ void NodeRunner::run(int source_firings) {
   for (std::int64_t seq : seqs) {
     ctx.inputs_.assign(ins.size(), Packet());
     ctx.seq_ = seq;
-    ctx.capture_ = seq;
+    Nanos oldest = std::numeric_limits<Nanos>::max();
     for (std::size_t i = 0; i < ins.size(); ++i) {
       const Packet* best = nullptr;
       for (const Packet& p : pushed_[i]) {
         bool fits = ins[i].sync == Sync::Seq ? p.seq() == seq : p.seq() <= seq;
         if (fits && (!best || p.seq() >= best->seq())) best = &p;
       }
-      if (best) ctx.inputs_[i] = *best;
+      if (best) {
+        ctx.inputs_[i] = *best;
+        oldest = std::min(oldest, best->capture());
+      }
     }
+    ctx.capture_ = oldest;  // as in the scheduler: the oldest input's capture
     node_->process(ctx);
     ++fired_;
   }

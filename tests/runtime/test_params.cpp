@@ -60,6 +60,20 @@ class Typed : public NodeBase<Typed> {
   std::string file_, path_;
 };
 
+// Emits the capture time of each firing, as NodeRunner gives it.
+class CaptureOf : public NodeBase<CaptureOf> {
+ public:
+  static constexpr In<std::int64_t> kA{0, "a"}, kB{1, "b"};
+  static constexpr Out<std::int64_t> kCapture{0, "capture"};
+  static NodeSpec spec() {
+    return NodeSpec("test.capture_of", "emits its firing's capture time")
+        .input(kA, "int", "a")
+        .latest_input(kB, "int", "b")
+        .output(kCapture, "int", "the firing's capture time");
+  }
+  void process(Context& ctx) override { ctx.emit(kCapture, std::int64_t(ctx.capture())); }
+};
+
 // Declares a handle its spec forgets: open() would read a param no graph can give.
 class Forgetful : public NodeBase<Forgetful> {
  public:
@@ -94,6 +108,7 @@ const Registry& typed_registry() {
   static const Registry r = [] {
     Registry reg;
     reg.add<Typed>();
+    reg.add<CaptureOf>();
     return reg;
   }();
   return r;
@@ -145,6 +160,18 @@ TEST_CASE("typed handles read every kind of param, enums as C++ enums") {
   CHECK(p.get(Typed::kWeights) == std::vector<double>{0.5, 4});
   CHECK(p.get(Typed::kOn) == false);
   CHECK(spec.describe()["rules"][0]["param"] == "high");
+}
+
+TEST_CASE("NodeRunner: a firing's capture time is its oldest input's, as in the scheduler") {
+  NodeRunner r(typed_registry(), "test.capture_of", json::object());
+  r.push("a", Packet::make<std::int64_t>(0, 1, 5'000));
+  r.push("a", Packet::make<std::int64_t>(0, 2, 40'000));
+  r.push("b", Packet::make<std::int64_t>(0, 1, 3'000));  // latest: held for seq 2 as well
+  r.run();
+  REQUIRE(r.outputs("capture").size() == 2);
+  CHECK(r.output<std::int64_t>("capture", 0) == 3'000);
+  CHECK(r.output<std::int64_t>("capture", 1) == 3'000);
+  CHECK(r.outputs("capture")[1].capture() == 3'000);
 }
 
 TEST_CASE("the registry refuses a class whose handles and spec differ") {
