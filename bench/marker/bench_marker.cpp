@@ -131,9 +131,10 @@ void BM_PoseRefine(benchmark::State& state) {
 
 // Pose jitter, what an AR user sees as a model trembling on a still marker: one tag held
 // still for 300 frames, each with its own sensor noise (2 grey levels; blur 0.8 px), through
-// marker.apriltag's defaults (decimate 2, refine_edges), corner pose and refined. Counters:
-// the spread of the 300 poses about their mean, rotation in deg and translation in mm (RMS
-// of the 3-D deviation), and the refined / corner ratio. The time is the whole run.
+// marker.apriltag's defaults (decimate 2, refine_edges), corner pose, refined, and refined
+// then smoothed (smooth: true, its defaults, frames 1/30 s apart). Counters: the spread of
+// the 300 poses about their mean, rotation in deg and translation in mm (RMS of the 3-D
+// deviation), and the refined / corner ratio. The time is the whole run.
 // args: tilt (deg, about the camera's x axis), distance (cm; the 16 cm tag is 128 px at 1 m)
 void BM_PoseJitter(benchmark::State& state) {
   const double tilt = static_cast<double>(state.range(0)), distance = state.range(1) / 100.0;
@@ -166,9 +167,10 @@ void BM_PoseJitter(benchmark::State& state) {
       return std::sqrt(sum / static_cast<double>(v.size()));
     }
   };
-  Spread corner, refined;
+  Spread corner, refined, smoothed;
   for (auto _ : state) {
-    corner = refined = Spread{};
+    corner = refined = smoothed = Spread{};
+    PoseSmoother smoother{OneEuroConfig{}};
     for (int frame = 0; frame < kFrames; ++frame) {
       cv::Mat image = clean.clone();
       synth::degrade(image, 0, 2.0, static_cast<std::uint64_t>(frame + 1));
@@ -179,6 +181,8 @@ void BM_PoseJitter(benchmark::State& state) {
       corner.add(markers[0]);
       refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, [&](int) -> const MarkerTemplate& { return tag; }, pool);
       refined.add(markers[0]);
+      smoother.apply(markers[0], 0.16, frame * 33'333'333LL);  // at 30 fps
+      smoothed.add(markers[0]);
     }
   }
   const double rc = Spread::rms(corner.rotation), rr = Spread::rms(refined.rotation);
@@ -189,6 +193,8 @@ void BM_PoseJitter(benchmark::State& state) {
   state.counters["t_refined_mm"] = tr;
   state.counters["rot_ratio"] = rr / rc;
   state.counters["t_ratio"] = tr / tc;
+  state.counters["rot_smooth_deg"] = Spread::rms(smoothed.rotation);
+  state.counters["t_smooth_mm"] = Spread::rms(smoothed.translation);
 }
 
 // The library alone, same settings: what the wrapper and the pose cost on top.

@@ -10,6 +10,7 @@ add_library(mxr_marker STATIC
   pose_refine.cpp
   pose_params.cpp
   register.cpp
+  smooth.cpp
 )
 # Debian splits libapriltag's common/ helpers (image_u8_destroy, ...) into
 # libapriltag-utils, which apriltag.pc does not list.

@@ -47,6 +47,7 @@ void AprilTagNode::open(const Params& params, OpenContext& ctx) {
   const AprilTagConfig c = config(params);
   pose_ = Pose::read(params);
   open_pose_camera(pose_, ctx, kRig.index, camera_);
+  if (pose_.sizes && pose_.smooth) smoother_.emplace(*pose_.smooth);
   detector_ = std::make_unique<AprilTagDetector>(c);
   refine_pool_ = std::make_unique<BandPool>(c.threads);
 }
@@ -73,6 +74,7 @@ void AprilTagNode::process(Context& ctx) {
         *refine_pool_);
     for (const auto& [id, why] : kept) refine_fallback_(ctx.log(), "tag {}: {}", id, describe(why));
   }
+  if (smoother_) smooth_marker_poses(markers, *pose_.sizes, *camera, *smoother_, ctx.capture());
   ctx.emit(kMarkers, std::move(markers));
 }
 

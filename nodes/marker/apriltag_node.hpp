@@ -11,7 +11,8 @@
 //   params:  family, decimate, sigma, threads, refine_edges, sharpening, min_margin,
 //            max_hamming (libapriltag's detector settings), tag_size (see pose_params.hpp),
 //            camera or fx, fy, cx, cy, dist (without a rig), refine_pose (none | photometric, the default),
-//            refine_blur (px, the camera's blur that refine_pose models)
+//            refine_blur (px, the camera's blur that refine_pose models), smooth (a One Euro
+//            filter on each tag's pose over time, smooth.hpp) with smooth_min_cutoff, smooth_beta
 //
 //   {"id": "tags", "type": "marker.apriltag",
 //    "params": {"family": "tag36h11", "tag_size": 0.16, "camera": "calib/left.yml"}}
@@ -64,6 +65,7 @@ class AprilTagNode : public NodeBase<AprilTagNode> {
   PoseRequest pose_;
   CameraInput camera_;
   std::map<int, MarkerTemplate> templates_;
+  std::optional<PoseSmoother> smoother_;  // smooth: true
   WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // the detector's thread count
   cv::Mat gray_;

@@ -24,6 +24,7 @@ void ArucoNode::open(const Params& params, OpenContext& ctx) {
   c.corner_refinement = params.get(kCornerRefinement);
   pose_ = Pose::read(params);
   open_pose_camera(pose_, ctx, kRig.index, camera_);
+  if (pose_.sizes && pose_.smooth) smoother_.emplace(*pose_.smooth);
   detector_ = std::make_unique<ArucoDetector>(c);
   refine_pool_ = std::make_unique<BandPool>(cv::getNumThreads());
 }
@@ -50,6 +51,7 @@ void ArucoNode::process(Context& ctx) {
         *refine_pool_);
     for (const auto& [id, why] : kept) refine_fallback_(ctx.log(), "tag {}: {}", id, describe(why));
   }
+  if (smoother_) smooth_marker_poses(markers, *pose_.sizes, *camera, *smoother_, ctx.capture());
   ctx.emit(kMarkers, std::move(markers));
 }
 

@@ -10,7 +10,8 @@
 //   params:  dictionary (DICT_4X4_50 ... DICT_APRILTAG_36h11), corner_refinement
 //            (none = OpenCV's default, whole-pixel corners; subpix, contour, apriltag),
 //            tag_size, camera or fx, fy, cx, cy, dist (without a rig), refine_pose, refine_blur (as
-//            marker.apriltag's: photometric alignment of the marker's image, the default)
+//            marker.apriltag's: photometric alignment of the marker's image, the default),
+//            smooth, smooth_min_cutoff, smooth_beta (as marker.apriltag's: a One Euro filter)
 //
 // For pose set corner_refinement: subpix; whole-pixel corners cost ~0.5 px per corner.
 // ArUco needs a white quiet zone round the black square: on a mid-grey background with a
@@ -52,6 +53,7 @@ class ArucoNode : public NodeBase<ArucoNode> {
   PoseRequest pose_;
   CameraInput camera_;
   std::map<int, MarkerTemplate> templates_;
+  std::optional<PoseSmoother> smoother_;  // smooth: true
   WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // as many threads as ArUco's own search
   cv::Mat gray_;

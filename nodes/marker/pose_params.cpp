@@ -99,4 +99,14 @@ void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraModel
     if (double size = sizes.of(m.id); size > 0) set_marker_pose(m, size, camera);
 }
 
+void smooth_marker_poses(Markers& markers, const TagSizes& sizes, const CameraModel& camera, PoseSmoother& smoother,
+                         Nanos time) {
+  for (Marker& m : markers) {
+    const double size = sizes.of(m.id);
+    if (!m.has_pose || size <= 0) continue;
+    smoother.apply(m, size, time);
+    m.reprojection_error = corner_reprojection_error(m.corners, size, m.rotation, m.translation, camera);
+  }
+}
+
 }  // namespace mxr::marker

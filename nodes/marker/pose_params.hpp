@@ -17,6 +17,7 @@
 #include "nodes/band_pool.hpp"
 #include "nodes/camera_model.hpp"
 #include "nodes/marker/pose_refine.hpp"
+#include "nodes/marker/smooth.hpp"
 #include "nodes/types.hpp"
 #include "runtime/node.hpp"
 
@@ -40,12 +41,13 @@ std::string check_tag_size(const json& tag_size);
 enum class RefinePose { None, Photometric };
 
 // What a detector node's params ask for: tag sizes when a pose is wanted (sizes stays
-// empty when none is), the camera params, and the refinement (none when refine_pose is
-// none).
+// empty when none is), the camera params, the refinement (none when refine_pose is none)
+// and the temporal filter (none unless smooth is on).
 struct PoseRequest {
   std::optional<TagSizes> sizes;
   CameraParamValues camera;
   std::optional<PoseRefineConfig> refine;
+  std::optional<OneEuroConfig> smooth;
 };
 
 // tag_size, the camera params and refine_pose / refine_blur, for detector node class N.
@@ -56,6 +58,8 @@ struct PoseParams {
   static inline const ParamHandle<N, RefinePose> kRefinePose{
       "refine_pose", {{"none", RefinePose::None}, {"photometric", RefinePose::Photometric}}};
   static inline const ParamHandle<N, double> kRefineBlur{"refine_blur"};
+  static inline const ParamHandle<N, bool> kSmooth{"smooth"};
+  static inline const ParamHandle<N, double> kSmoothMinCutoff{"smooth_min_cutoff"}, kSmoothBeta{"smooth_beta"};
 
   static NodeSpec& declare(NodeSpec& spec) {
     spec.param(kTagSize, 0.0, "black square edge for pose: one size, or {\"<id>\": size, \"default\": size}; 0 = no pose")
@@ -68,13 +72,23 @@ struct PoseParams {
                "near head-on tags 0.3 deg instead of 3.4 deg worst rotation error at 40 px)")
         .param(kRefineBlur, 0.8, "the camera's Gaussian blur, for refine_pose: photometric")
         .range(0.2, 5)
-        .unit("px");
+        .unit("px")
+        .param(kSmooth, false,
+               "One Euro filter on each tag's pose over time (smooth.hpp): a still tag trembles less, "
+               "a moving one is not held back; timed by the frames' capture times")
+        .param(kSmoothMinCutoff, OneEuroConfig{}.min_cutoff, "smooth: the cutoff for a still tag (lower: steadier)")
+        .range(0.01, 100)
+        .unit("Hz")
+        .param(kSmoothBeta, OneEuroConfig{}.beta,
+               "smooth: how fast the cutoff rises with speed, per tag size or radian per second (higher: less lag)")
+        .range(0, 1000);
   }
   static PoseRequest read(const Params& p) {
     PoseRequest r;
     if (TagSizes asked(p.get(kTagSize)); asked.any()) r.sizes = asked;
     r.camera = Camera::read(p);
     if (p.get(kRefinePose) == RefinePose::Photometric) r.refine = PoseRefineConfig{.blur = p.get(kRefineBlur)};
+    if (p.get(kSmooth)) r.smooth = OneEuroConfig{.min_cutoff = p.get(kSmoothMinCutoff), .beta = p.get(kSmoothBeta)};
     return r;
   }
 };
@@ -95,5 +109,10 @@ std::vector<std::pair<int, RefineFallback>> refine_marker_poses(Markers& markers
                          const CameraModel& camera, const PoseRefineConfig& config,
                          const std::function<const MarkerTemplate&(int id)>& template_of,
                          BandPool& pool);
+
+// Smooths the poses of the markers that have one and a size, seen at `time`; their
+// reprojection errors are those of the smoothed poses.
+void smooth_marker_poses(Markers& markers, const TagSizes& sizes, const CameraModel& camera, PoseSmoother& smoother,
+                         Nanos time);
 
 }  // namespace mxr::marker
