@@ -5,15 +5,22 @@
 //   build-extract/bin/bench_extract --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+#include <filesystem>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "nodes/extract/colour.hpp"
 #include "nodes/extract/foreground.hpp"
 #include "nodes/mask/mask_ops.hpp"
 #include "nodes/morph/morph.hpp"
 #include "nodes/extract/shadow.hpp"
+#include "nodes/register_all.hpp"
+#include "runtime/graph.hpp"
+#include "runtime/scheduler.hpp"
 
 namespace {
 
@@ -101,6 +108,63 @@ void BM_HsvConversion_cvtColor(benchmark::State& state) {
   thesis(state, 5.640);
 }
 BENCHMARK(BM_HsvConversion_cvtColor) SIZES;
+
+// --- the colour node in a graph against the same function in a loop (issue 13 section 4):
+// a source of the VGA frame above -> extract.colour -> sink.null on a pool of 1 or 2
+// threads. The source is source.images on the frame as a PNG, looped (decoded once), or
+// source.video on an MJPG AVI of it (decoded for every frame, on a thread beside the node's
+// when there are two). Counters: the node's process-time p50 from the run's stats, and the
+// p50 of colour_extract called in a loop on the same decoded image, timed the same way
+// (steady_clock around the call, into the scheduler's histogram), in the same iteration.
+// args: threads, source (0 images, 1 video)
+void BM_Colour_graph_vs_loop(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0)), frames = 2000;
+  const bool video = state.range(1) == 1;
+  cv::setNumThreads(1);
+  Frames f({640, 480});
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  const std::string png = (dir / "mxr_bench_colour.png").string(), avi = (dir / "mxr_bench_colour.avi").string();
+  cv::imwrite(png, f.image);
+  mxr::json source = {{"id", "src"}, {"type", "source.images"}, {"partition", "pool"},
+                      {"params", {{"pattern", png}, {"loop", true}, {"count", frames}}}};
+  if (video) {
+    cv::VideoWriter writer(avi, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30, f.image.size());
+    for (int i = 0; i < 100; ++i) writer.write(f.image);
+    source = {{"id", "src"}, {"type", "source.video"}, {"partition", "pool"},
+              {"params", {{"path", avi}, {"loop", true}, {"count", frames}}}};
+  }
+  const mxr::json doc = {
+      {"format", "mxr.graph"}, {"version", 1}, {"partitions", {{"pool", {{"threads", threads}}}}},
+      {"nodes", {source,
+                 {{"id", "colour"}, {"type", "extract.colour"}, {"partition", "pool"},
+                  {"params", {{"h_min", 170}, {"h_max", 20}, {"s_min", 60}, {"v_min", 40}}}},
+                 {{"id", "out"}, {"type", "sink.null"}, {"partition", "pool"}}}},
+      {"edges", {{{"from", "src.image"}, {"to", "colour.image"}}, {{"from", "colour.mask"}, {"to", "out.in"}}}}};
+  const mxr::Graph graph = mxr::load_graph_text(doc.dump(), "bench_colour.json", mxr::builtin_registry());
+  const mxr::HsvRange range{170, 20, 60, 255, 40, 255};
+  const cv::Mat image = cv::imread(png);
+  mxr::Histogram in_graph, in_loop;
+  for (auto _ : state) {
+    mxr::Scheduler s(graph);
+    s.open();
+    s.run();
+    for (const mxr::NodeStats& n : s.stats().nodes)
+      if (n.id == "colour") in_graph.merge(n.process);
+    cv::Mat mask;
+    for (int i = 0; i < frames; ++i) {
+      const auto start = std::chrono::steady_clock::now();
+      mxr::colour_extract(image, range, mask);
+      in_loop.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
+      benchmark::DoNotOptimize(mask.data);
+    }
+  }
+  state.counters["graph_p50_ms"] = in_graph.percentile_ms(0.5);
+  state.counters["loop_p50_ms"] = in_loop.percentile_ms(0.5);
+  state.counters["graph_vs_loop"] = in_graph.percentile_ms(0.5) / in_loop.percentile_ms(0.5);
+  state.SetLabel(std::string(video ? "source.video (decoding)" : "source.images (decoded once)") + ", threads " +
+                 std::to_string(threads));
+}
+BENCHMARK(BM_Colour_graph_vs_loop)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // --- foreground extraction (thesis: FE1 GS 100.0, FE1 RGB 148.95, FE2 333.3)
 void BM_Foreground1_gray_mxr(benchmark::State& state) {
