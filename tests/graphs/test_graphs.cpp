@@ -67,7 +67,9 @@ TEST_CASE("graphs/: every file validates, carries $schema, and runs (3 frames, o
       continue;
     }
     std::int64_t cap = frames_for(f);
-    mxr::Scheduler s(g, {cap});
+    mxr::RunOptions options;
+    options.max_frames = cap;
+    mxr::Scheduler s(g, options);
     REQUIRE_NOTHROW(s.open());
     REQUIRE_NOTHROW(s.run());
     mxr::RunStats stats = s.stats();
