@@ -25,10 +25,10 @@ struct OneEuroConfig {
 // filter at the pose as measured (the tag may have moved anywhere meanwhile).
 class PoseSmoother {
  public:
-  static constexpr Nanos kLost = 500'000'000;
+  static constexpr Nanos kLost = 500'000'000;  // 0.5 s
   explicit PoseSmoother(OneEuroConfig config) : config_(config) {}
   // Smooths the pose of `m` (has_pose), seen at `time`, with black square edge `size` (m).
-  // Times must not go back; frames at the same time count as 0.1 ms apart.
+  // A time not after the id's last counts as 0.1 ms after it.
   void apply(Marker& m, double size, Nanos time);
 
  private:
