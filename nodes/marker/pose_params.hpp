@@ -50,7 +50,8 @@ struct PoseRequest {
   std::optional<OneEuroConfig> smooth;
 };
 
-// tag_size, the camera params and refine_pose / refine_blur, for detector node class N.
+// tag_size, the camera params, refine_pose / refine_blur and smooth / smooth_min_cutoff /
+// smooth_beta, for detector node class N.
 template <class N>
 struct PoseParams {
   using Camera = DistortedCameraParams<N>;

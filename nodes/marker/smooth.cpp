@@ -1,7 +1,6 @@
 #include "nodes/marker/smooth.hpp"
 
 #include <algorithm>
-#include <cmath>
 
 namespace mxr::marker {
 
@@ -14,7 +13,7 @@ double alpha(double hz, double dt) { return 1.0 / (1.0 + 1.0 / (2 * CV_PI * hz *
 }  // namespace
 
 void PoseSmoother::apply(Marker& m, double size, Nanos time) {
-  const cv::Quatd q = cv::Quatd::createFromRotMat(cv::Mat(m.rotation));
+  const cv::Quatd q = cv::Quatd::createFromRotMat(m.rotation);  // from the Matx: no allocation
   auto [it, first] = tracks_.try_emplace(m.id);
   Track& t = it->second;
   if (first || time - t.time > kLost) {
