@@ -1,9 +1,12 @@
 // The semi-global matcher's sweeps in AVX-512 (this file is compiled with AVX-512 BW and
-// BITALG and only called when the CPU has them): 32 disparities per register; the census
-// Hamming distance from BITALG's 16-bit popcount.
+// BITALG and only called when the CPU has them): 32 disparities per register in 16-bit
+// lanes, or 64 in 8-bit lanes where P2 allows; the census Hamming distance from BITALG's
+// 16-bit popcount.
 // GCC 12's AVX-512 headers start vectors from _mm512_undefined (deliberately
-// uninitialised), which -Wmaybe-uninitialized reports wherever they are inlined.
+// uninitialised), which -Wmaybe-uninitialized and -Wuninitialized report wherever they
+// are inlined.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include <immintrin.h>
 
 #include "nodes/stereo/sgm_kernel.hpp"
@@ -52,13 +55,250 @@ struct Avx512Ops {
   }
 };
 
+// The sweep in 8-bit lanes. With the predecessor's minimum m taken out first,
+//   L_r(p, d) = C(p, d) + min(min(L_r(p-r, d), L_r(p-r, d-+1) + P1) - m, P2'),
+// every term stays below kMaxCost + P2 <= 255: the minimum's subtraction never wraps
+// (every L_r(p-r, .) >= m), and P1's addition may saturate at 255 only where L_r(p-r, d)
+// <= 255 wins the min anyway. So it is the 16-bit sweep's arithmetic, value for value.
+// The same layout in bytes; the sentinel is 255.
+namespace bytes {
+
+using V = __m512i;
+constexpr int L = 64;
+constexpr std::uint8_t kSentinel = 0xff;
+constexpr int kAhead = 16;
+
+// [before[63], here[0 .. 62]] and [here[1 .. 63], after[0]]: alignr works per 128-bit
+// lane, so each takes the byte crossing into a lane from a register shifted by one lane.
+[[gnu::always_inline]] inline V shift_down(V before, V here) {
+  return _mm512_alignr_epi8(here, _mm512_alignr_epi64(here, before, 6), 15);
+}
+[[gnu::always_inline]] inline V shift_up(V here, V after) {
+  return _mm512_alignr_epi8(_mm512_alignr_epi64(after, here, 2), here, 1);
+}
+// The minimum of the 64 lanes in the low word.
+[[gnu::always_inline]] inline __m128i hmin(V a) {
+  const __m256i m = _mm256_min_epu8(_mm512_castsi512_si256(a), _mm512_extracti64x4_epi64(a, 1));
+  __m128i q = _mm_min_epu8(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+  q = _mm_min_epu8(q, _mm_srli_epi16(q, 8));
+  return _mm_minpos_epu16(q);
+}
+[[gnu::always_inline]] inline V set1(int a) { return _mm512_set1_epi8(static_cast<char>(a)); }
+
+// The costs of disparities d .. d + 63 of a pixel: two 16-bit halves, packed to bytes
+// (packus interleaves the halves by 128-bit lane; the permutation puts them back).
+[[gnu::always_inline]] inline V cost(const V (&l)[4], const std::uint16_t* const (&r)[4], std::size_t at, int d, bool clipped,
+       int lo, int hi) {
+  V c0 = Avx512Ops::cost(l[0], l[1], l[2], l[3], r[0] + at + d, r[1] + at + d, r[2] + at + d,
+                         r[3] + at + d);
+  V c1 = Avx512Ops::cost(l[0], l[1], l[2], l[3], r[0] + at + d + 32, r[1] + at + d + 32,
+                         r[2] + at + d + 32, r[3] + at + d + 32);
+  if (clipped) {
+    const V max_cost = Avx512Ops::set1(kMaxCost);
+    c0 = Avx512Ops::outside(c0, max_cost, d, lo, hi);
+    c1 = Avx512Ops::outside(c1, max_cost, d + 32, lo, hi);
+  }
+  return _mm512_permutexvar_epi64(_mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7),
+                                  _mm512_packus_epi16(c0, c1));
+}
+
+// One path's step: predecessor `here` with neighbours `near` (the min of d - 1 and d + 1).
+[[gnu::always_inline]] inline V step(V c, V here, V near, V m, V p1, V p2) {
+  return _mm512_add_epi8(
+      c, _mm512_min_epu8(_mm512_subs_epu8(_mm512_min_epu8(here, _mm512_adds_epu8(near, p1)), m), p2));
+}
+
+template <bool kDiagonals, bool kCombine>
+void sweep_row(const Frame& f, int s, int y, bool first_row, std::uint8_t* rows,
+               std::uint8_t* mins, std::uint8_t* along, std::uint16_t* total,
+               const std::uint8_t* zero, int& current, RowSink sink, void* context) {
+  const int w = f.width, n = f.n, chunks = n / L, stride = n + L;
+  const std::size_t row_size = std::size_t(w + 2) * stride;
+  const int cur = current, prev = cur ^ 1;
+  const auto path = [&](int which, int i, int x) {
+    return rows + (std::size_t(which) * 3 + i) * row_size + std::size_t(x + 1) * stride + L;
+  };
+  const auto min_of = [&](int which, int i, int x) -> std::uint8_t& {
+    return mins[(std::size_t(which) * 3 + i) * (w + 2) + (x + 1)];
+  };
+  const std::uint8_t* grey = f.grey->ptr<std::uint8_t>(y);
+  const std::uint8_t* grey_prev = first_row ? grey : f.grey->ptr<std::uint8_t>(y - s);
+  const std::size_t left_row = std::size_t(y) * w;
+  const std::size_t right_row = std::size_t(y) * f.right_stride + f.pad + w - 1 + f.min_disparity;
+  const V sentinel = set1(kSentinel), p1 = set1(f.p1), zeros = _mm512_setzero_si512();
+  // Words lo[0..7] hi[0..7] lo[8..15] ..., unpacked by 128-bit lane, back in lane order.
+  const V first_half = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
+  const V second_half = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+
+  const int x0 = s > 0 ? 0 : w - 1;
+  std::fill(along, along + n, std::uint8_t(0));  // the row's first pixel starts the path
+  V along_m = zeros;
+  for (int x = x0, a = 1; x >= 0 && x < w; x += s, a ^= 1) {
+    const V l[4] = {Avx512Ops::set1(f.left[0][left_row + x]), Avx512Ops::set1(f.left[1][left_row + x]),
+                    Avx512Ops::set1(f.left[2][left_row + x]), Avx512Ops::set1(f.left[3][left_row + x])};
+    const std::size_t r0 = right_row - x;
+    const int lo = std::max(0, x - f.min_disparity - w + 1), hi = std::min(n - 1, x - f.min_disparity);
+    const bool clipped = lo > 0 || hi < n - 1;
+
+    const std::uint8_t* along_prev = along + (a ^ 1) * n;
+    std::uint8_t* along_cur = along + a * n;
+    const V along_p2 = set1(f.p2_by_step[x == x0 ? 0 : std::abs(int(grey[x]) - int(grey[x - s]))]);
+
+    const std::uint8_t* pp[3] = {zero, zero, zero};
+    std::uint8_t* pc[3] = {nullptr, nullptr, nullptr};
+    V pm[3], p2[3];
+    for (int i = 0; i < 3; ++i) {
+      if (!kDiagonals && i != 1) continue;
+      const int xp = x + (i - 1) * s;
+      pp[i] = first_row ? zero : path(prev, i, xp);
+      pc[i] = path(cur, i, x);
+      pm[i] = first_row ? zeros : set1(min_of(prev, i, xp));
+      const int step = first_row || xp < 0 || xp >= w ? 0 : std::abs(int(grey[x]) - int(grey_prev[xp]));
+      p2[i] = set1(f.p2_by_step[step]);
+    }
+
+    V acc_along = sentinel, acc[3] = {sentinel, sentinel, sentinel};
+    V before = sentinel, here = _mm512_loadu_si512(along_prev);
+    std::uint16_t* const out = kCombine ? total + std::size_t(x) * n
+                                        : f.sums + (std::size_t(y) * w + x) * n;
+    for (int k = 0; k < chunks; ++k) {
+      const int d = k * L;
+      const V c = cost(l, f.right, r0, d, clipped, lo, hi);
+      const V after = k + 1 < chunks ? _mm512_loadu_si512(along_prev + d + L) : sentinel;
+      const V v = step(c, here, _mm512_min_epu8(shift_down(before, here), shift_up(here, after)),
+                       along_m, p1, along_p2);
+      _mm512_storeu_si512(along_cur + d, v);
+      acc_along = _mm512_min_epu8(acc_along, v);
+      V sum_lo = _mm512_unpacklo_epi8(v, zeros), sum_hi = _mm512_unpackhi_epi8(v, zeros);
+      before = here;
+      here = after;
+
+      for (int i = 0; i < 3; ++i) {
+        if (!kDiagonals && i != 1) continue;
+        const std::uint8_t* q = pp[i] + d;
+        const V u = step(c, _mm512_loadu_si512(q),
+                         _mm512_min_epu8(_mm512_loadu_si512(q - 1), _mm512_loadu_si512(q + 1)),
+                         pm[i], p1, p2[i]);
+        _mm512_storeu_si512(pc[i] + d, u);
+        acc[i] = _mm512_min_epu8(acc[i], u);
+        sum_lo = _mm512_add_epi16(sum_lo, _mm512_unpacklo_epi8(u, zeros));
+        sum_hi = _mm512_add_epi16(sum_hi, _mm512_unpackhi_epi8(u, zeros));
+      }
+      V s0 = _mm512_permutex2var_epi64(sum_lo, first_half, sum_hi);
+      V s1 = _mm512_permutex2var_epi64(sum_lo, second_half, sum_hi);
+      if constexpr (kCombine) {
+        const std::uint16_t* stored = f.sums + (std::size_t(y) * w + x) * n + d;
+        // The stored sums stream in from memory: ask for them kAhead pixels early.
+        _mm_prefetch(reinterpret_cast<const char*>(stored + s * kAhead * n), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(stored + s * kAhead * n + 32), _MM_HINT_T0);
+        s0 = _mm512_add_epi16(s0, _mm512_loadu_si512(stored));
+        s1 = _mm512_add_epi16(s1, _mm512_loadu_si512(stored + 32));
+      }
+      if constexpr (kCombine) {
+        _mm512_storeu_si512(out + d, s0);
+        _mm512_storeu_si512(out + d + 32, s1);
+      } else {
+        _mm512_stream_si512(reinterpret_cast<__m512i*>(out + d), s0);
+        _mm512_stream_si512(reinterpret_cast<__m512i*>(out + d + 32), s1);
+      }
+    }
+    along_m = _mm512_broadcastb_epi8(hmin(acc_along));
+    for (int i = 0; i < 3; ++i)
+      if (kDiagonals || i == 1) min_of(cur, i, x) = std::uint8_t(_mm_cvtsi128_si32(hmin(acc[i])));
+  }
+  current = prev;
+  if constexpr (kCombine) sink(context, y, total);
+}
+
+}  // namespace bytes
+
 }  // namespace
+
+void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink sink,
+                        void* context) {
+  using bytes::L;
+  const int w = f.width, n = f.n, stride = n + L;
+  const std::size_t row_size = std::size_t(w + 2) * stride;
+  // Byte lanes in the 16-bit buffers: rows (two of each of the three paths, then L
+  // sentinels), the along path's two pixels, a zero predecessor with L lanes after it.
+  const auto as_bytes = [](Buffer& b, std::size_t count) {
+    return reinterpret_cast<std::uint8_t*>(b.get((count + 1) / 2));
+  };
+  std::uint8_t* rows = as_bytes(pass.rows, 6 * row_size + L);
+  std::uint8_t* along = as_bytes(pass.along, 2 * std::size_t(n));
+  std::uint8_t* zero = as_bytes(pass.zero, stride + L);
+  std::uint16_t* total = pass.total.get(std::size_t(w) * n);
+  if (pass.laid_out_width != w || pass.laid_out_stride != stride || pass.laid_out_lane != 1) {
+    for (std::size_t row = 0; row < 6; ++row)
+      for (int x = -1; x <= w; ++x) {
+        std::uint8_t* px = rows + row * row_size + std::size_t(x + 1) * stride;
+        std::fill(px, px + L, bytes::kSentinel);
+        std::fill(px + L, px + stride, std::uint8_t(0));
+      }
+    std::fill(rows + 6 * row_size, rows + 6 * row_size + L, bytes::kSentinel);
+    pass.mins.assign(std::size_t(6) * (w + 2), 0);
+    std::fill(zero, zero + stride + L, std::uint8_t(0));
+    pass.laid_out_width = w;
+    pass.laid_out_stride = stride;
+    pass.laid_out_lane = 1;
+  }
+  // The minima as bytes in the 16-bit vector's storage: 6 (w + 2) bytes of its 12 (w + 2).
+  std::uint8_t* mins = reinterpret_cast<std::uint8_t*>(pass.mins.data());
+  for (int y = r.from; y != r.to; y += r.s) {
+    const bool first_row = !pass.started;
+    pass.started = true;
+    const auto row = diagonals ? (r.combine ? &bytes::sweep_row<true, true> : &bytes::sweep_row<true, false>)
+                               : (r.combine ? &bytes::sweep_row<false, true> : &bytes::sweep_row<false, false>);
+    row(f, r.s, y, first_row, rows, mins, along, total, zero + L, pass.current, sink, context);
+  }
+  _mm_sfence();
+}
 
 void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
                   void* context) {
   sweep<Avx512Ops>(f, diagonals, rows, pass, sink, context);
 }
 
-void winners_avx512(const WinnerRow& r) { winners<U16x32>(r); }
+// The winner search of sgm_kernel.hpp's winners() with AVX-512's compare masks: the first
+// lowest lane from a mask's trailing zeros, the right view's update as masked stores.
+void winners_avx512(const WinnerRow& r) {
+  using Ops = Avx512Ops;
+  const int n = r.n;
+  const __m512i two = Ops::set1(2);
+  for (int x = 0; x < r.width; ++x) {
+    const std::uint16_t* t = r.total + std::size_t(x) * n;
+    __m512i m = Ops::load(t);
+    for (int d = 32; d < n; d += 32) m = Ops::min(m, Ops::load(t + d));
+    const std::uint16_t bc = Ops::hmin(m);
+    const __m512i lowest = Ops::set1(bc);
+    int bd = 0;
+    for (int d = 0; d < n; d += 32)
+      if (const __mmask32 at = _mm512_cmpeq_epu16_mask(Ops::load(t + d), lowest)) {
+        bd = d + __builtin_ctz(at);
+        break;
+      }
+    std::uint16_t* rc = r.right_cost + (r.pad + r.width - 1 - x + r.min_disparity);
+    std::uint16_t* rd = r.right_disp + (r.pad + r.width - 1 - x + r.min_disparity);
+    for (int d = 0; d < n; d += 32) {
+      const __m512i v = Ops::load(t + d);
+      const __mmask32 lower = _mm512_cmplt_epu16_mask(v, Ops::load(rc + d));
+      _mm512_mask_storeu_epi16(rc + d, lower, v);
+      _mm512_mask_storeu_epi16(rd + d, lower, Ops::index(d));
+    }
+    r.best[x] = std::int16_t(bd);
+    if (r.uniqueness_ratio == 0) continue;
+    const __m512i limit = Ops::set1(std::uint16_t(
+        std::min<std::uint32_t>(bc + std::uint32_t(bc) * r.uniqueness_ratio / 100, 0xffff)));
+    // d - (bd - 1) > 2 in 16 bits: d is neither bd nor next to it.
+    const __m512i before = Ops::set1(std::uint16_t(bd - 1));
+    for (int d = 0; d < n; d += 32)
+      if (_mm512_mask_cmple_epu16_mask(
+              _mm512_cmpgt_epu16_mask(Ops::sub(Ops::index(d), before), two), Ops::load(t + d),
+              limit)) {
+        r.best[x] = -1;
+        break;
+      }
+  }
+}
 
 }  // namespace mxr::stereo::sgm

@@ -86,7 +86,8 @@ struct Pass {
   Buffer zero;                      // a zero pixel: the predecessor on a sweep's first row
   int current = 0;                  // which of the two rows is the current one
   bool started = false;             // a row of this frame has been swept; reset per frame
-  int laid_out_width = -1, laid_out_stride = -1;  // the layout its sentinels were written for
+  // The layout its sentinels were written for: width, lanes per pixel, bytes per lane.
+  int laid_out_width = -1, laid_out_stride = -1, laid_out_lane = -1;
 };
 
 // Receives each row's full sums (total: [x][d]) in the second half.
@@ -107,6 +108,11 @@ void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, Ro
 // n a multiple of 32; the CPU has AVX-512 BW and BITALG.
 void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
                   void* context);
+// The same in 8-bit lanes, 64 disparities a register: path costs stay below kMaxCost + P2,
+// so this needs P2 <= kMaxBytesP2, and n a multiple of 64.
+inline constexpr int kMaxBytesP2 = 255 - kMaxCost;
+void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& pass,
+                        RowSink sink, void* context);
 
 // One row of the winner search. For each left pixel x: best[x] = the disparity of the
 // lowest sum (the first on ties), or -1 where a disparity not next to it sums within
@@ -352,7 +358,7 @@ template <class Ops>
 void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink sink, void* context) {
   constexpr int L = Ops::kLanes;
   const int w = f.width, n = f.n, stride = n + L;
-  if (pass.laid_out_width != w || pass.laid_out_stride != stride) {
+  if (pass.laid_out_width != w || pass.laid_out_stride != stride || pass.laid_out_lane != 2) {
     // Sentinel lanes, zero border pixels, a zero predecessor: the sweeps never write them.
     const std::size_t row_size = std::size_t(w + 2) * stride;
     std::uint16_t* rows = pass.rows.get(2 * 3 * row_size + L);
@@ -368,6 +374,7 @@ void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink si
     std::fill(zero, zero + stride + 1, std::uint16_t(0));
     pass.laid_out_width = w;
     pass.laid_out_stride = stride;
+    pass.laid_out_lane = 2;
   }
   for (int y = r.from; y != r.to; y += r.s) {
     const bool first_row = !pass.started;

@@ -174,14 +174,19 @@ TEST_CASE("sgm: equals the plain one-path-at-a-time reference, every instruction
     const cv::Mat *left, *right;
     int num_disparities, min_disparity, paths, p2_gradient, uniqueness_ratio, lr_check;
     Subpixel subpixel;
+    int p2 = 100;
   };
+  // AVX-512 sweeps n a multiple of 64 in 8-bit lanes when P2 <= 192, else in 16-bit lanes.
   const Case cases[] = {
       {&noisy, &right, 32, 0, 8, 8, 5, 1, Subpixel::Parabola},
       {&noisy, &right, 16, 4, 4, 0, 0, 0, Subpixel::Equiangular},
       {&noisy, &right, 48, -7, 8, 3, 10, -1, Subpixel::None},
       {&noisy, &right, 64, -3, 8, 8, 5, 2, Subpixel::Parabola},
+      {&noisy, &right, 128, -60, 8, 8, 5, 1, Subpixel::Parabola, 192},
+      {&noisy, &right, 64, 0, 8, 0, 5, 1, Subpixel::Parabola, 193},
       {&planes.left, &planes.right, 32, 0, 8, 8, 5, 1, Subpixel::Parabola},
       {&planes.left, &planes.right, 64, -20, 4, 8, 15, 1, Subpixel::Equiangular},
+      {&planes.left, &planes.right, 128, -40, 4, 0, 15, 1, Subpixel::Parabola, 150},
   };
   for (const Case& c : cases) {
     SgmParams p;
@@ -192,6 +197,7 @@ TEST_CASE("sgm: equals the plain one-path-at-a-time reference, every instruction
     p.uniqueness_ratio = c.uniqueness_ratio;
     p.lr_check = c.lr_check;
     p.subpixel = c.subpixel;
+    p.p2 = c.p2;
     p.speckle_window = 0;
     p.fill = HoleFill::None;
     p.median = false;
@@ -202,6 +208,7 @@ TEST_CASE("sgm: equals the plain one-path-at-a-time reference, every instruction
         CAPTURE(c.num_disparities);
         CAPTURE(c.min_disparity);
         CAPTURE(c.paths);
+        CAPTURE(c.p2);
         CAPTURE(mxr::stereo::to_string(simd));
         CAPTURE(threads);
         p.threads = threads;
