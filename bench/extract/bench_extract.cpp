@@ -5,8 +5,10 @@
 //   build-extract/bin/bench_extract --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <thread>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -115,7 +117,9 @@ BENCHMARK(BM_HsvConversion_cvtColor) SIZES;
 // source.video on an MJPG AVI of it (decoded for every frame, on a thread beside the node's
 // when there are two). Counters: the node's process-time p50 from the run's stats, and the
 // p50 of colour_extract called in a loop on the same decoded image, timed the same way
-// (steady_clock around the call, into the scheduler's histogram), in the same iteration.
+// (steady_clock around the call, into the scheduler's histogram), in the same iteration;
+// for the video, also that loop on frames decoded one by one (decoding_loop_p50_ms), and on
+// 2 threads the loop beside a thread that decodes (beside_decoder_p50_ms).
 // args: threads, source (0 images, 1 video)
 void BM_Colour_graph_vs_loop(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0)), frames = 2000;
@@ -161,6 +165,47 @@ void BM_Colour_graph_vs_loop(benchmark::State& state) {
   state.counters["graph_p50_ms"] = in_graph.percentile_ms(0.5);
   state.counters["loop_p50_ms"] = in_loop.percentile_ms(0.5);
   state.counters["graph_vs_loop"] = in_graph.percentile_ms(0.5) / in_loop.percentile_ms(0.5);
+  if (video) {
+    // The control for a decoding source: the loop again, but each call on a frame just
+    // decoded from the same file on this thread, as the node gets it on one thread.
+    mxr::Histogram decoding;
+    cv::VideoCapture capture(avi);
+    cv::Mat frame, mask;
+    for (int i = 0; i < frames; ++i) {
+      if (!capture.read(frame)) {
+        capture.set(cv::CAP_PROP_POS_FRAMES, 0);
+        capture.read(frame);
+      }
+      const auto start = std::chrono::steady_clock::now();
+      mxr::colour_extract(frame, range, mask);
+      decoding.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
+      benchmark::DoNotOptimize(mask.data);
+    }
+    state.counters["decoding_loop_p50_ms"] = decoding.percentile_ms(0.5);
+    state.counters["graph_vs_decoding_loop"] = in_graph.percentile_ms(0.5) / decoding.percentile_ms(0.5);
+    if (threads == 2) {
+      // The control for the pool's two threads: the loop on the decoded-once image while
+      // another thread decodes the file into frames of its own (nothing shared but the
+      // machine's caches and memory).
+      mxr::Histogram beside;
+      std::atomic<bool> stop{false};
+      std::thread decoder([&] {
+        cv::VideoCapture c(avi);
+        cv::Mat m;
+        while (!stop.load())
+          if (!c.read(m)) c.set(cv::CAP_PROP_POS_FRAMES, 0);
+      });
+      for (int i = 0; i < frames; ++i) {
+        const auto start = std::chrono::steady_clock::now();
+        mxr::colour_extract(image, range, mask);
+        beside.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
+        benchmark::DoNotOptimize(mask.data);
+      }
+      stop = true;
+      decoder.join();
+      state.counters["beside_decoder_p50_ms"] = beside.percentile_ms(0.5);
+    }
+  }
   state.SetLabel(std::string(video ? "source.video (decoding)" : "source.images (decoded once)") + ", threads " +
                  std::to_string(threads));
 }
