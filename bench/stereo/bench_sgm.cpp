@@ -5,9 +5,14 @@
 // Part of bench_stereo:
 //   build/bin/bench_stereo --benchmark_filter='sgm|SGBM' --benchmark_repetitions=5
 //   --benchmark_report_aggregates_only=true
+// BM_mxr_sgm_vs_SGBM_3WAY times both frame by frame in one loop, for the ratio on a noisy
+// host: build/bin/bench_stereo --benchmark_filter=vs_SGBM
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <map>
+#include <vector>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
@@ -74,6 +79,47 @@ void BM_cv_StereoSGBM(benchmark::State& state) {
         w, h, n, threads);
 }
 
+// Both in one loop, alternating frame by frame, so that a noisy host slows both alike:
+// the medians of each and of the per-frame ratio (issue 13's goal: <= 0.6).
+// args: threads, width, height, disparities
+void BM_mxr_sgm_vs_SGBM_3WAY(benchmark::State& state) {
+  const int threads = int(state.range(0)), w = int(state.range(1)), h = int(state.range(2)),
+            n = int(state.range(3));
+  cv::setNumThreads(threads);
+  mxr::stereo::SgmParams p;
+  p.num_disparities = n;
+  p.threads = threads;
+  mxr::stereo::SemiGlobalMatcher matcher(p);
+  auto sgbm = cv::StereoSGBM::create(0, n, 5, 8 * 25, 32 * 25, 1, 31, 10, 100, 2,
+                                     cv::StereoSGBM::MODE_SGBM_3WAY);
+  const auto& s = pair(w, h);
+  cv::Mat ours, theirs;
+  matcher.compute(s.left, s.right, ours);
+  sgbm->compute(s.left, s.right, theirs);
+  std::vector<double> mxr_ms, cv_ms, ratio;
+  const auto ms = [](auto from, auto to) { return std::chrono::duration<double, std::milli>(to - from).count(); };
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    matcher.compute(s.left, s.right, ours);
+    const auto t1 = std::chrono::steady_clock::now();
+    sgbm->compute(s.left, s.right, theirs);
+    const auto t2 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(ours.data);
+    benchmark::DoNotOptimize(theirs.data);
+    mxr_ms.push_back(ms(t0, t1));
+    cv_ms.push_back(ms(t1, t2));
+    ratio.push_back(mxr_ms.back() / cv_ms.back());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["mxr_ms"] = median(mxr_ms);
+  state.counters["sgbm_3way_ms"] = median(cv_ms);
+  state.counters["ratio"] = median(ratio);
+  label(state, "mxr (" + std::string(to_string(matcher.simd())) + ") vs MODE_SGBM_3WAY", w, h, n, threads);
+}
+
 void vga(benchmark::internal::Benchmark* b, bool opencv) {
   for (int threads : {1, 2}) {
     if (!opencv) b->Args({threads, 640, 480, 64, 0});
@@ -109,3 +155,12 @@ BENCHMARK(BM_mxr_sgm)->Apply([](auto* b) { vga(b, false); })->Unit(benchmark::kM
 BENCHMARK(BM_cv_StereoSGBM)->Apply([](auto* b) { vga(b, true); })->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_mxr_sgm)->Apply([](auto* b) { scaling(b, false); })->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_cv_StereoSGBM)->Apply([](auto* b) { scaling(b, true); })->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_mxr_sgm_vs_SGBM_3WAY)
+    ->Apply([](auto* b) {
+      for (int threads : {1, 2}) b->Args({threads, 640, 480, 64});
+      for (auto [w, h] : {std::pair{320, 240}, {960, 720}, {1280, 960}}) b->Args({2, w, h, 64});
+      for (int n : {32, 128, 256}) b->Args({2, 640, 480, n});
+    })
+    ->MinTime(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();

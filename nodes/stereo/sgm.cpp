@@ -46,7 +46,7 @@ enum Hole : std::uint8_t { kValid = 0, kOccluded = 1, kMismatch = 2 };
 // neighbours 16j .. 16j + 15 (in raster order) go to plane j, so 16-bit lanes hold them.
 // `mirror` stores each row right to left, at offset `pad` of rows `stride` long, so that
 // the right-image candidates x - d of a left pixel lie at increasing addresses.
-[[gnu::target_clones("avx2", "default")]] void census(const cv::Mat& grey, bool mirror, int pad,
+[[gnu::target_clones("arch=x86-64-v4", "avx2", "default")]] void census(const cv::Mat& grey, bool mirror, int pad,
                                                      int stride, cv::Mat& padded,
                                                      std::vector<std::uint16_t>& row,
                                                      std::array<std::vector<std::uint16_t>, 4>& out) {
@@ -117,7 +117,11 @@ void winner_row(const SgmParams& p, void (*winners)(const sgm::WinnerRow&), int 
                                                            : 2 * (std::max(cm, cp) - c);
       if (denom > 0) shift = (cm - cp) / denom;
     }
-    out[x] = static_cast<std::int16_t>(std::lround((p.min_disparity + bd + shift) * 16));
+    // std::lround (half away from zero) without its call: v - int(v) is exact in float.
+    const float v = (p.min_disparity + bd + shift) * 16;
+    const int whole = static_cast<int>(v);
+    const float frac = v - static_cast<float>(whole);
+    out[x] = static_cast<std::int16_t>(whole + (frac >= 0.5f) - (frac <= -0.5f));
   }
   if (p.lr_check < 0) return;
   const std::uint16_t* right_disp = scratch.right_disp.data() + pad;
@@ -190,16 +194,27 @@ struct SemiGlobalMatcher::Impl {
       for (int k = i; k < kDirs; k += threads) {
         const int sy = dy[k] > 0 ? 1 : -1, sx = dx[k] > 0 ? 1 : -1;
         for (int y = sy > 0 ? 0 : h - 1; y >= 0 && y < h; y += sy) {
-          const std::int16_t* f = fixed.ptr<std::int16_t>(y);
-          std::int16_t* out = nearest[k].ptr<std::int16_t>(y);
+          const std::int16_t* __restrict f = fixed.ptr<std::int16_t>(y);
+          std::int16_t* __restrict out = nearest[k].ptr<std::int16_t>(y);
           const int py = y - dy[k];
-          const std::int16_t* before = py < 0 || py >= h ? nullptr : nearest[k].ptr<std::int16_t>(py);
-          for (int x = sx > 0 ? 0 : w - 1; x >= 0 && x < w; x += sx) {
-            const int px = x - dx[k];
-            out[x] = f[x] != kInvalid                           ? f[x]
-                     : before == nullptr || px < 0 || px >= w ? kInvalid
-                                                              : before[px];
+          if (dy[k] == 0) {  // along the row: each pixel takes its predecessor's, in order
+            std::int16_t last = kInvalid;
+            for (int x = sx > 0 ? 0 : w - 1; x >= 0 && x < w; x += sx)
+              out[x] = last = f[x] != kInvalid ? f[x] : last;
+            continue;
           }
+          // From the row before (none on the first): independent pixels, in any order, so
+          // the compiler vectorises the interior; the pixel whose predecessor lies outside
+          // the image keeps its own value or none.
+          if (py < 0 || py >= h) {
+            for (int x = 0; x < w; ++x) out[x] = f[x];
+            continue;
+          }
+          const std::int16_t* __restrict before = nearest[k].ptr<std::int16_t>(py) - dx[k];
+          const int x0 = std::max(0, dx[k]), x1 = std::min(w, w + dx[k]);
+          for (int x = 0; x < x0; ++x) out[x] = f[x];
+          for (int x = x1; x < w; ++x) out[x] = f[x];
+          for (int x = x0; x < x1; ++x) out[x] = f[x] != kInvalid ? f[x] : before[x];
         }
       }
     });
