@@ -46,33 +46,40 @@ enum Hole : std::uint8_t { kValid = 0, kOccluded = 1, kMismatch = 2 };
 // neighbours 16j .. 16j + 15 (in raster order) go to plane j, so 16-bit lanes hold them.
 // `mirror` stores each row right to left, at offset `pad` of rows `stride` long, so that
 // the right-image candidates x - d of a left pixel lie at increasing addresses.
-[[gnu::target_clones("arch=x86-64-v4", "avx2", "default")]] void census(const cv::Mat& grey, bool mirror, int pad,
-                                                     int stride, cv::Mat& padded,
+// avx512: rows from census_row_avx512 (the CPU has AVX-512 BW).
+[[gnu::target_clones("avx2", "default")]] void census(const cv::Mat& grey, bool mirror, int pad,
+                                                     int stride, bool avx512, cv::Mat& padded,
                                                      std::vector<std::uint16_t>& row,
                                                      std::array<std::vector<std::uint16_t>, 4>& out) {
   cv::copyMakeBorder(grey, padded, kCensusH / 2, kCensusH / 2, kCensusW / 2, kCensusW / 2,
                      cv::BORDER_REPLICATE);
   const int w = grey.cols;
-  row.resize(w);
+  row.resize(4 * std::size_t(w));
   for (auto& plane : out) plane.assign(std::size_t(grey.rows) * stride, 0);
+  std::uint16_t* const planes[4] = {row.data(), row.data() + w, row.data() + 2 * w, row.data() + 3 * w};
   for (int y = 0; y < grey.rows; ++y) {
-    const std::uint8_t* centre = padded.ptr<std::uint8_t>(y + kCensusH / 2) + kCensusW / 2;
-    int bit = 0;
-    std::uint16_t* __restrict c = row.data();
-    for (int dy = 0; dy < kCensusH; ++dy)
-      for (int dx = 0; dx < kCensusW; ++dx) {
-        if (dy == kCensusH / 2 && dx == kCensusW / 2) continue;
-        if (bit % 16 == 0) std::fill(c, c + w, std::uint16_t(0));
-        const std::uint8_t* n = padded.ptr<std::uint8_t>(y + dy) + dx;
-        for (int x = 0; x < w; ++x) c[x] = std::uint16_t((c[x] << 1) | (n[x] < centre[x]));
-        if (++bit % 16 == 0 || bit == kCensusW * kCensusH - 1) {
-          std::uint16_t* o = out[(bit - 1) / 16].data() + std::size_t(y) * stride + pad;
-          if (mirror)
-            std::reverse_copy(c, c + w, o);
-          else
-            std::copy(c, c + w, o);
+    if (avx512) {
+      sgm::census_row_avx512(padded, y, w, planes);
+    } else {
+      const std::uint8_t* centre = padded.ptr<std::uint8_t>(y + kCensusH / 2) + kCensusW / 2;
+      int bit = 0;
+      for (int dy = 0; dy < kCensusH; ++dy)
+        for (int dx = 0; dx < kCensusW; ++dx) {
+          if (dy == kCensusH / 2 && dx == kCensusW / 2) continue;
+          std::uint16_t* __restrict c = planes[bit / 16];
+          if (bit % 16 == 0) std::fill(c, c + w, std::uint16_t(0));
+          const std::uint8_t* n = padded.ptr<std::uint8_t>(y + dy) + dx;
+          for (int x = 0; x < w; ++x) c[x] = std::uint16_t((c[x] << 1) | (n[x] < centre[x]));
+          ++bit;
         }
-      }
+    }
+    for (int j = 0; j < 4; ++j) {
+      std::uint16_t* o = out[j].data() + std::size_t(y) * stride + pad;
+      if (mirror)
+        std::reverse_copy(planes[j], planes[j] + w, o);
+      else
+        std::copy(planes[j], planes[j] + w, o);
+    }
   }
 }
 
@@ -269,12 +276,13 @@ struct SemiGlobalMatcher::Impl {
     check_grey_pair("semi-global matcher", left, right);
     const int w = left.cols, h = left.rows, n = p.num_disparities;
     const int threads = pool.size();
+    const bool census_avx512 = simd == Simd::Avx512;
     // Every candidate address of a left pixel lies in its right row.
     const int pad = n + std::abs(p.min_disparity) + 1, right_stride = w + 2 * pad;
     pool.run([&](int i) {
-      if (i == 0) census(left, false, 0, w, padded[0], census_row[0], census_planes[0]);
+      if (i == 0) census(left, false, 0, w, census_avx512, padded[0], census_row[0], census_planes[0]);
       if (i == 1 || threads == 1)
-        census(right, true, pad, right_stride, padded[1], census_row[1], census_planes[1]);
+        census(right, true, pad, right_stride, census_avx512, padded[1], census_row[1], census_planes[1]);
     });
     sgm::Frame f{};
     for (int j = 0; j < 4; ++j) {

@@ -288,6 +288,34 @@ void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& r, Pass& pas
   _mm_sfence();  // the streamed sums are seen by the other sweep's thread
 }
 
+// 32 pixels at a time, each plane's 16 bits gathered in a register: a neighbour costs a
+// compare and a shift, and the row is stored once per plane.
+void census_row_avx512(const cv::Mat& padded, int y, int w, std::uint16_t* const planes[4]) {
+  constexpr int kW = 9, kH = 7;
+  const std::uint8_t* rows[kH];
+  for (int dy = 0; dy < kH; ++dy) rows[dy] = padded.ptr<std::uint8_t>(y + dy);
+  const __m512i one = _mm512_set1_epi16(1);
+  for (int x = 0; x < w; x += 32) {
+    // Masked at the row's end: a full load there would read past the image's last row.
+    const __mmask32 in = w - x >= 32 ? ~__mmask32(0) : (__mmask32(1) << (w - x)) - 1;
+    const __m256i centre = _mm256_maskz_loadu_epi8(in, rows[kH / 2] + x + kW / 2);
+    __m512i acc = _mm512_setzero_si512();
+    int bit = 0;
+    for (int dy = 0; dy < kH; ++dy)
+      for (int dx = 0; dx < kW; ++dx) {
+        if (dy == kH / 2 && dx == kW / 2) continue;
+        const __mmask32 darker =
+            _mm256_cmplt_epu8_mask(_mm256_maskz_loadu_epi8(in, rows[dy] + x + dx), centre);
+        const __m512i shifted = _mm512_add_epi16(acc, acc);
+        acc = _mm512_mask_add_epi16(shifted, darker, shifted, one);
+        if (++bit % 16 == 0 || bit == kW * kH - 1) {
+          _mm512_mask_storeu_epi16(planes[(bit - 1) / 16] + x, in, acc);
+          acc = _mm512_setzero_si512();
+        }
+      }
+  }
+}
+
 void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
                   void* context) {
   sweep<Avx512Ops>(f, diagonals, rows, pass, sink, context);

@@ -114,6 +114,10 @@ inline constexpr int kMaxBytesP2 = 255 - kMaxCost;
 void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& pass,
                         RowSink sink, void* context);
 
+// Row y of the 9x7 census planes (sgm.cpp's census() says which bit is which) into
+// planes[j][0 .. w), from `padded`, the image with a 4 x 3 replicated border.
+void census_row_avx512(const cv::Mat& padded, int y, int w, std::uint16_t* const planes[4]);
+
 // One row of the winner search. For each left pixel x: best[x] = the disparity of the
 // lowest sum (the first on ties), or -1 where a disparity not next to it sums within
 // uniqueness_ratio % of it (0: no check). For each right pixel xr: right_cost and
