@@ -322,11 +322,27 @@ void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, 
 }
 
 // The winner search of sgm_kernel.hpp's winners() with AVX-512's compare masks: the first
-// lowest lane from a mask's trailing zeros, the right view's update as masked stores.
-void winners_avx512(const WinnerRow& r) {
+// lowest lane from a mask's trailing zeros. The right view's minima over the current left
+// pixel's candidates stay in registers: they are the previous pixel's shifted by one lane
+// (the right index of disparity d falls by one per left pixel), so each pixel stores only
+// the one candidate no later pixel reaches, instead of reloading what the pixel before
+// it had just stored one lane over (a load that store forwarding cannot serve).
+namespace {
+
+// kChunks = n / 32, a constant, so that the windows' arrays are registers.
+template <int kChunks>
+void winners_in_registers(const WinnerRow& r) {
   using Ops = Avx512Ops;
-  const int n = r.n;
-  const __m512i two = Ops::set1(2);
+  constexpr int kMaxChunks = kChunks, chunks = kChunks, n = 32 * kChunks;
+  const __m512i two = Ops::set1(2), no_cost = Ops::set1(0xffff), no_disp = _mm512_setzero_si512();
+  const __mmask32 last = __mmask32(1) << 31;
+  // Lane d of chunk k: right index first + k * 32 + d, first = that of pixel x, d = 0.
+  __m512i cost[kMaxChunks], disp[kMaxChunks];
+  for (int k = 0; k < chunks; ++k) {
+    cost[k] = no_cost;
+    disp[k] = no_disp;
+  }
+  const std::size_t first = std::size_t(r.pad + r.width - 1 + r.min_disparity);
   for (int x = 0; x < r.width; ++x) {
     const std::uint16_t* t = r.total + std::size_t(x) * n;
     __m512i m = Ops::load(t);
@@ -339,13 +355,28 @@ void winners_avx512(const WinnerRow& r) {
         bd = d + __builtin_ctz(at);
         break;
       }
-    std::uint16_t* rc = r.right_cost + (r.pad + r.width - 1 - x + r.min_disparity);
-    std::uint16_t* rd = r.right_disp + (r.pad + r.width - 1 - x + r.min_disparity);
-    for (int d = 0; d < n; d += 32) {
-      const __m512i v = Ops::load(t + d);
-      const __mmask32 lower = _mm512_cmplt_epu16_mask(v, Ops::load(rc + d));
-      _mm512_mask_storeu_epi16(rc + d, lower, v);
-      _mm512_mask_storeu_epi16(rd + d, lower, Ops::index(d));
+    for (int k = 0; k < chunks; ++k) {
+      const __m512i v = Ops::load(t + 32 * k);
+      const __mmask32 lower = _mm512_cmplt_epu16_mask(v, cost[k]);
+      cost[k] = _mm512_mask_mov_epi16(cost[k], lower, v);
+      disp[k] = _mm512_mask_mov_epi16(disp[k], lower, Ops::index(32 * k));
+    }
+    // Candidate n - 1 of pixel x is no later pixel's: store it; then shift for x + 1,
+    // whose candidate 0 is new.
+    std::uint16_t* out_cost = r.right_cost + (first - x + n - 32);
+    std::uint16_t* out_disp = r.right_disp + (first - x + n - 32);
+    if (x + 1 < r.width) {
+      _mm512_mask_storeu_epi16(out_cost, last, cost[chunks - 1]);
+      _mm512_mask_storeu_epi16(out_disp, last, disp[chunks - 1]);
+      for (int k = chunks - 1; k >= 0; --k) {
+        cost[k] = Ops::shift_down(k > 0 ? cost[k - 1] : no_cost, cost[k]);
+        disp[k] = Ops::shift_down(k > 0 ? disp[k - 1] : no_disp, disp[k]);
+      }
+    } else {
+      for (int k = 0; k < chunks; ++k) {
+        Ops::store(r.right_cost + (first - x + 32 * k), cost[k]);
+        Ops::store(r.right_disp + (first - x + 32 * k), disp[k]);
+      }
     }
     r.best[x] = std::int16_t(bd);
     if (r.uniqueness_ratio == 0) continue;
@@ -360,6 +391,21 @@ void winners_avx512(const WinnerRow& r) {
         r.best[x] = -1;
         break;
       }
+  }
+}
+
+}  // namespace
+
+void winners_avx512(const WinnerRow& r) {
+  switch (r.n / 32) {
+    case 1: return winners_in_registers<1>(r);
+    case 2: return winners_in_registers<2>(r);
+    case 3: return winners_in_registers<3>(r);
+    case 4: return winners_in_registers<4>(r);
+    case 5: return winners_in_registers<5>(r);
+    case 6: return winners_in_registers<6>(r);
+    case 7: return winners_in_registers<7>(r);
+    default: return winners_in_registers<8>(r);
   }
 }
 
