@@ -83,6 +83,16 @@ enum Hole : std::uint8_t { kValid = 0, kOccluded = 1, kMismatch = 2 };
   }
 }
 
+// out[x] = f[x], or from[x] where f[x] is invalid (hole filling's scans).
+[[gnu::target_clones("arch=x86-64-v4", "avx2", "default")]] void take_where_invalid(
+    const std::int16_t* __restrict f, const std::int16_t* __restrict from,
+    std::int16_t* __restrict out, int count) {
+  for (int x = 0; x < count; ++x) {
+    const std::int16_t other = from[x];  // read either way, so that the loop has no branch
+    out[x] = f[x] != kInvalid ? f[x] : other;
+  }
+}
+
 // Per-thread buffers of the winner search: the right view's winners, pad lanes either side.
 struct WinnerScratch {
   std::vector<std::uint16_t> right_cost, right_disp;
@@ -221,7 +231,7 @@ struct SemiGlobalMatcher::Impl {
           const int x0 = std::max(0, dx[k]), x1 = std::min(w, w + dx[k]);
           for (int x = 0; x < x0; ++x) out[x] = f[x];
           for (int x = x1; x < w; ++x) out[x] = f[x];
-          for (int x = x0; x < x1; ++x) out[x] = f[x] != kInvalid ? f[x] : before[x];
+          take_where_invalid(f + x0, before + x0, out + x0, x1 - x0);
         }
       }
     });
