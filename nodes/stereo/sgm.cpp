@@ -55,7 +55,9 @@ enum Hole : std::uint8_t { kValid = 0, kOccluded = 1, kMismatch = 2 };
                      cv::BORDER_REPLICATE);
   const int w = grey.cols;
   row.resize(4 * std::size_t(w));
-  for (auto& plane : out) plane.assign(std::size_t(grey.rows) * stride, 0);
+  // Every row is written below; the pads (right view) are read but their costs replaced
+  // by the maximum, so they are zeroed once, not per frame.
+  for (auto& plane : out) plane.resize(std::size_t(grey.rows) * stride);
   std::uint16_t* const planes[4] = {row.data(), row.data() + w, row.data() + 2 * w, row.data() + 3 * w};
   for (int y = 0; y < grey.rows; ++y) {
     if (avx512) {
@@ -358,11 +360,13 @@ struct SemiGlobalMatcher::Impl {
 
     disparity.create(h, w, CV_32FC1);
     const float nan = std::numeric_limits<float>::quiet_NaN();
-    for (int y = 0; y < h; ++y) {
-      const std::int16_t* s = fixed.ptr<std::int16_t>(y);
-      float* o = disparity.ptr<float>(y);
-      for (int x = 0; x < w; ++x) o[x] = s[x] == kInvalid ? nan : s[x] * (1.0f / 16);
-    }
+    pool.run([&](int i) {
+      for (int y = h * i / threads; y < h * (i + 1) / threads; ++y) {
+        const std::int16_t* s = fixed.ptr<std::int16_t>(y);
+        float* o = disparity.ptr<float>(y);
+        for (int x = 0; x < w; ++x) o[x] = s[x] == kInvalid ? nan : s[x] * (1.0f / 16);
+      }
+    });
   }
 };
 
