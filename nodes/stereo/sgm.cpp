@@ -319,11 +319,14 @@ struct SemiGlobalMatcher::Impl {
     }
 
     const bool avx512 = simd == Simd::Avx512 && n % 32 == 0, avx2 = simd != Simd::Baseline;
-    const bool bytes = avx512 && n % 64 == 0 && p.p2 <= sgm::kMaxBytesP2;
-    const auto sweep = bytes    ? &sgm::sweep_avx512_bytes
-                       : avx512 ? &sgm::sweep_avx512
-                       : avx2   ? &sgm::sweep_avx2
-                                : &sgm::sweep_baseline;
+    // Path costs in bytes where P2 keeps them below 256: AVX-512 takes 64 disparities a
+    // register, AVX2 (also on an AVX-512 CPU, for a range of 32 x an odd number) 32.
+    const bool bytes = p.p2 <= sgm::kMaxBytesP2;
+    const auto sweep = bytes && avx512 && n % 64 == 0 ? &sgm::sweep_avx512_bytes
+                       : bytes && avx2 && n % 32 == 0 ? &sgm::sweep_avx2_bytes
+                       : avx512                       ? &sgm::sweep_avx512
+                       : avx2                         ? &sgm::sweep_avx2
+                                                      : &sgm::sweep_baseline;
     const auto pick = avx512 ? &sgm::winners_avx512 : avx2 ? &sgm::winners_avx2 : &sgm::winners_baseline;
     const bool diagonals = p.paths == 8;
     std::array<Sink, 2> sinks{Sink{this, 0, pick, pad}, Sink{this, 1, pick, pad}};

@@ -1,6 +1,7 @@
 // The semi-global matcher's sweeps in AVX2 (this file is compiled with -mavx2 and only
-// called when the CPU has it): 16 disparities per register; the census Hamming distance
-// from a nibble lookup (pshufb) per byte.
+// called when the CPU has it): 16 disparities per register in 16-bit lanes, or 32 in
+// 8-bit lanes where P2 allows; the census Hamming distance from a nibble lookup (pshufb)
+// per byte.
 #include <immintrin.h>
 
 #include "nodes/stereo/sgm_kernel.hpp"
@@ -55,7 +56,63 @@ struct Avx2Ops {
   }
 };
 
+// The byte sweep's lanes in AVX2: 32 disparities a register (see sgm_avx512.cpp's
+// Avx512Bytes for what each does).
+struct Avx2Bytes {
+  using V = __m256i;
+  static constexpr int L = 32;
+
+  static V zero() { return _mm256_setzero_si256(); }
+  static V set1(int a) { return _mm256_set1_epi8(static_cast<char>(a)); }
+  static V set1_16(std::uint16_t a) { return Avx2Ops::set1(a); }
+  static V load(const void* p) { return _mm256_loadu_si256(static_cast<const V*>(p)); }
+  static void store(void* p, V a) { _mm256_storeu_si256(static_cast<V*>(p), a); }
+  static void stream(std::uint16_t* p, V a) { _mm256_stream_si256(reinterpret_cast<V*>(p), a); }
+  static void fence() { _mm_sfence(); }
+  static V min(V a, V b) { return _mm256_min_epu8(a, b); }
+  static V add(V a, V b) { return _mm256_add_epi8(a, b); }
+  static V adds(V a, V b) { return _mm256_adds_epu8(a, b); }
+  static V subs(V a, V b) { return _mm256_subs_epu8(a, b); }
+  static V add16(V a, V b) { return _mm256_add_epi16(a, b); }
+  static V shift_down(V before, V here) {
+    return _mm256_alignr_epi8(here, _mm256_permute2x128_si256(before, here, 0x21), 15);
+  }
+  static V shift_up(V here, V after) {
+    return _mm256_alignr_epi8(_mm256_permute2x128_si256(here, after, 0x21), here, 1);
+  }
+  static __m128i minimum(V a) {
+    __m128i q = _mm_min_epu8(_mm256_castsi256_si128(a), _mm256_extracti128_si256(a, 1));
+    q = _mm_min_epu8(q, _mm_srli_epi16(q, 8));
+    return _mm_minpos_epu16(q);
+  }
+  static std::uint8_t hmin(V a) { return static_cast<std::uint8_t>(_mm_cvtsi128_si32(minimum(a))); }
+  static V hmin_broadcast(V a) { return _mm256_broadcastb_epi8(minimum(a)); }
+  static V widen_lo(V a, V zero) { return _mm256_unpacklo_epi8(a, zero); }
+  static V widen_hi(V a, V zero) { return _mm256_unpackhi_epi8(a, zero); }
+  static V first_half(V lo, V hi) { return _mm256_permute2x128_si256(lo, hi, 0x20); }
+  static V second_half(V lo, V hi) { return _mm256_permute2x128_si256(lo, hi, 0x31); }
+  static V cost(const V (&l)[4], const std::uint16_t* const (&r)[4], std::size_t at, int d,
+                bool clipped, int lo, int hi) {
+    V c0 = Avx2Ops::cost(l[0], l[1], l[2], l[3], r[0] + at + d, r[1] + at + d, r[2] + at + d,
+                         r[3] + at + d);
+    V c1 = Avx2Ops::cost(l[0], l[1], l[2], l[3], r[0] + at + d + 16, r[1] + at + d + 16,
+                         r[2] + at + d + 16, r[3] + at + d + 16);
+    if (clipped) {
+      const V max_cost = Avx2Ops::set1(kMaxCost);
+      c0 = Avx2Ops::outside(c0, max_cost, d, lo, hi);
+      c1 = Avx2Ops::outside(c1, max_cost, d + 16, lo, hi);
+    }
+    // packus interleaves the halves by 128-bit lane: qwords 0 2 1 3 back in order.
+    return _mm256_permute4x64_epi64(_mm256_packus_epi16(c0, c1), 0xd8);
+  }
+};
+
 }  // namespace
+
+void sweep_avx2_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& pass,
+                      RowSink sink, void* context) {
+  bytes::sweep<Avx2Bytes>(f, diagonals, rows, pass, sink, context);
+}
 
 void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
                 void* context) {

@@ -108,11 +108,14 @@ void sweep_avx2(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, Ro
 // n a multiple of 32; the CPU has AVX-512 BW and BITALG.
 void sweep_avx512(const Frame& f, bool diagonals, const Rows& rows, Pass& pass, RowSink sink,
                   void* context);
-// The same in 8-bit lanes, 64 disparities a register: path costs stay below kMaxCost + P2,
-// so this needs P2 <= kMaxBytesP2, and n a multiple of 64.
+// The same in 8-bit lanes (bytes::sweep below), 64 disparities a register: path costs stay
+// below kMaxCost + P2, so this needs P2 <= kMaxBytesP2, and n a multiple of 64.
 inline constexpr int kMaxBytesP2 = 255 - kMaxCost;
 void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& pass,
                         RowSink sink, void* context);
+// The same in AVX2, 32 disparities a register: n a multiple of 32, P2 <= kMaxBytesP2.
+void sweep_avx2_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& pass,
+                      RowSink sink, void* context);
 
 // Row y of the 9x7 census planes (sgm.cpp's census() says which bit is which) into
 // planes[j][0 .. w), from `padded`, the image with a 4 x 3 replicated border.
@@ -391,6 +394,201 @@ void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink si
                 : sweep_row<Ops, false, false>(f, r.s, y, first_row, pass, sink, context);
   }
 }
+
+// The sweep in 8-bit lanes. With the predecessor's minimum m taken out first,
+//   L_r(p, d) = C(p, d) + min(min(L_r(p-r, d), L_r(p-r, d-+1) + P1) - m, P2'),
+// every term stays below kMaxCost + P2 <= 255: the minimum's subtraction never wraps
+// (every L_r(p-r, .) >= m), and P1's addition may saturate at 255 only where L_r(p-r, d)
+// <= 255 wins the min anyway. So it is the 16-bit sweep's arithmetic, value for value.
+// The same layout in bytes; the sentinel is 255.
+namespace bytes {
+
+constexpr std::uint8_t kSentinel = 0xff;
+constexpr int kAhead = 16;  // pixels: how far ahead the stored sums are prefetched
+
+// One path's step: predecessor `here` with neighbours `near` (the min of d - 1 and d + 1).
+template <class B, class V>
+[[gnu::always_inline]] inline V step(V c, V here, V near, V m, V p1, V p2) {
+  return B::add(c, B::min(B::subs(B::min(here, B::adds(near, p1)), m), p2));
+}
+
+// The byte sweep's state, in the Pass's buffers. rows[which][x + 1][i]: per row (which:
+// previous, current), pixel (x = -1 .. width; -1 and width stay zero) and path i (0:
+// diagonal behind, 1: straight, 2: diagonal ahead), a slot of L sentinels and n values,
+// and after the last slot L more sentinels. So the predecessors of path i lie at fixed
+// offsets from one pointer per row. mins[which][x + 1][4]: each path's minimum (3 used).
+// p2[x][4]: the row's P2' for paths 0 .. 2 and the path along the row.
+struct ByteRows {
+  std::uint8_t *rows, *mins, *along, *p2;
+  std::uint16_t* total;
+};
+
+// A row of slots as a sweep's first row reads them: sentinels and zero values.
+template <int L>
+void clear_row(std::uint8_t* row, int w, int stride) {
+  for (std::size_t slot = 0; slot < 3 * std::size_t(w + 2); ++slot) {
+    std::fill(row + slot * stride, row + slot * stride + L, kSentinel);
+    std::fill(row + slot * stride + L, row + (slot + 1) * stride, std::uint8_t(0));
+  }
+}
+
+// One row of one sweep in direction kS; kChunks = n / L, or 0 where only known at run time.
+template <class B, int kS, int kChunks, bool kDiagonals, bool kCombine>
+void sweep_row(const Frame& f, int y, bool first_row, const ByteRows& b, int& current,
+               RowSink sink, void* context) {
+  using V = typename B::V;
+  constexpr int L = B::L;
+  const int w = f.width, n = kChunks > 0 ? kChunks * L : f.n, chunks = n / L, stride = n + L;
+  const std::size_t pixel = 3 * std::size_t(stride), block = std::size_t(w + 2) * pixel;
+  const int cur = current, prev = cur ^ 1;
+  if (first_row) {
+    // The paths start here: their predecessors are zero (L = C).
+    clear_row<L>(b.rows + prev * block, w, stride);
+    std::fill(b.mins + std::size_t(prev) * (w + 2) * 4, b.mins + std::size_t(prev + 1) * (w + 2) * 4,
+              std::uint8_t(0));
+  }
+  const int x0 = kS > 0 ? 0 : w - 1;
+  {
+    // P2' from the grey-level step along each path (on a first row any value does: the
+    // zero predecessors make the min 0).
+    const std::uint8_t* grey = f.grey->ptr<std::uint8_t>(y);
+    const std::uint8_t* grey_prev = first_row ? grey : f.grey->ptr<std::uint8_t>(y - kS);
+    const auto p2 = [&](int a, int b2) { return std::uint8_t(f.p2_by_step[std::abs(a - b2)]); };
+    for (int x = 0; x < w; ++x) {
+      std::uint8_t* out = b.p2 + 4 * std::size_t(x);
+      const int g = grey[x];
+      out[0] = x - kS >= 0 && x - kS < w ? p2(g, grey_prev[x - kS]) : std::uint8_t(f.p2_by_step[0]);
+      out[1] = p2(g, grey_prev[x]);
+      out[2] = x + kS >= 0 && x + kS < w ? p2(g, grey_prev[x + kS]) : std::uint8_t(f.p2_by_step[0]);
+      out[3] = x == x0 ? std::uint8_t(f.p2_by_step[0]) : p2(g, grey[x - kS]);
+    }
+  }
+  const std::size_t left_row = std::size_t(y) * w;
+  const std::size_t right_row = std::size_t(y) * f.right_stride + f.pad + w - 1 + f.min_disparity;
+  const V sentinel = B::set1(kSentinel), p1 = B::set1(f.p1), zeros = B::zero();
+  // Path i's predecessor, from the previous row's slot of this pixel's path 0.
+  const std::ptrdiff_t from[3] = {-kS * std::ptrdiff_t(pixel), std::ptrdiff_t(stride),
+                                  kS * std::ptrdiff_t(pixel) + 2 * stride};
+
+  const std::uint8_t* before_row = b.rows + prev * block + std::size_t(x0 + 1) * pixel + L;
+  std::uint8_t* row = b.rows + cur * block + std::size_t(x0 + 1) * pixel + L;
+  const std::uint8_t* mins_before = b.mins + (std::size_t(prev) * (w + 2) + x0 + 1) * 4;
+  std::uint8_t* mins = b.mins + (std::size_t(cur) * (w + 2) + x0 + 1) * 4;
+  std::fill(b.along, b.along + 2 * std::size_t(n), std::uint8_t(0));  // the row's first pixel starts the path
+  V along_m = zeros, along_here = zeros;
+  for (int x = x0, a = 1; x >= 0 && x < w; x += kS, a ^= 1, before_row += kS * std::ptrdiff_t(pixel),
+           row += kS * std::ptrdiff_t(pixel), mins_before += 4 * kS, mins += 4 * kS) {
+    const V l[4] = {B::set1_16(f.left[0][left_row + x]), B::set1_16(f.left[1][left_row + x]),
+                    B::set1_16(f.left[2][left_row + x]), B::set1_16(f.left[3][left_row + x])};
+    const std::size_t r0 = right_row - x;
+    const int lo = std::max(0, x - f.min_disparity - w + 1), hi = std::min(n - 1, x - f.min_disparity);
+    const bool clipped = lo > 0 || hi < n - 1;
+    const std::uint8_t* p2 = b.p2 + 4 * std::size_t(x);
+    const V along_p2 = B::set1(p2[3]);
+    V pm[3], jump[3];
+    for (int i = 0; i < 3; ++i) {
+      pm[i] = B::set1(mins_before[4 * (i - 1) * kS + i]);
+      jump[i] = B::set1(p2[i]);
+    }
+    const std::uint8_t* along_prev = b.along + (a ^ 1) * n;
+    std::uint8_t* along_cur = b.along + a * n;
+
+    V acc_along = sentinel, acc[3] = {sentinel, sentinel, sentinel};
+    V before = sentinel, here = kChunks == 1 ? along_here : B::load(along_prev);
+    std::uint16_t* const out = kCombine ? b.total + std::size_t(x) * n
+                                        : f.sums + (std::size_t(y) * w + x) * n;
+    for (int k = 0; k < chunks; ++k) {
+      const int d = k * L;
+      const V c = B::cost(l, f.right, r0, d, clipped, lo, hi);
+      const V after = k + 1 < chunks ? B::load(along_prev + d + L) : sentinel;
+      const V v = step<B>(c, here, B::min(B::shift_down(before, here), B::shift_up(here, after)),
+                          along_m, p1, along_p2);
+      if constexpr (kChunks == 1) along_here = v;
+      else B::store(along_cur + d, v);
+      acc_along = B::min(acc_along, v);
+      V sum_lo = B::widen_lo(v, zeros), sum_hi = B::widen_hi(v, zeros);
+      before = here;
+      here = after;
+
+      for (int i = 0; i < 3; ++i) {
+        if (!kDiagonals && i != 1) continue;
+        const std::uint8_t* q = before_row + from[i] + d;
+        const V u = step<B>(c, B::load(q), B::min(B::load(q - 1), B::load(q + 1)), pm[i], p1,
+                            jump[i]);
+        B::store(row + i * stride + d, u);
+        acc[i] = B::min(acc[i], u);
+        sum_lo = B::add16(sum_lo, B::widen_lo(u, zeros));
+        sum_hi = B::add16(sum_hi, B::widen_hi(u, zeros));
+      }
+      // The sums of disparities d .. d + L / 2 - 1 and the L / 2 after.
+      V s0 = B::first_half(sum_lo, sum_hi), s1 = B::second_half(sum_lo, sum_hi);
+      if constexpr (kCombine) {
+        const std::uint16_t* stored = f.sums + (std::size_t(y) * w + x) * n + d;
+        // The stored sums stream in from memory: ask for them kAhead pixels early.
+        for (int line = 0; line < L; line += 32)
+          __builtin_prefetch(stored + kS * kAhead * n + line);
+        s0 = B::add16(s0, B::load(stored));
+        s1 = B::add16(s1, B::load(stored + L / 2));
+        B::store(out + d, s0);
+        B::store(out + d + L / 2, s1);
+      } else {
+        // Read back by the other sweep long after: past the caches.
+        B::stream(out + d, s0);
+        B::stream(out + d + L / 2, s1);
+      }
+    }
+    along_m = B::hmin_broadcast(acc_along);
+    for (int i = 0; i < 3; ++i)
+      if (kDiagonals || i == 1) mins[i] = B::hmin(acc[i]);
+  }
+  current = prev;
+  if constexpr (kCombine) sink(context, y, b.total);
+}
+
+template <class B, int kS, int kChunks>
+void sweep_rows(const Frame& f, bool diagonals, const Rows& r, Pass& pass, const ByteRows& b,
+                RowSink sink, void* context) {
+  const auto row = diagonals ? (r.combine ? &sweep_row<B, kS, kChunks, true, true> : &sweep_row<B, kS, kChunks, true, false>)
+                             : (r.combine ? &sweep_row<B, kS, kChunks, false, true> : &sweep_row<B, kS, kChunks, false, false>);
+  for (int y = r.from; y != r.to; y += kS) {
+    const bool first_row = !pass.started;
+    pass.started = true;
+    row(f, y, first_row, b, pass.current, sink, context);
+  }
+}
+
+// The byte sweep with the lanes of policy B (see sgm_avx512.cpp's Avx512Bytes).
+template <class B>
+void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink sink, void* context) {
+  constexpr int L = B::L;
+  const int w = f.width, n = f.n, stride = n + L;
+  const std::size_t block = std::size_t(w + 2) * 3 * stride;
+  // Byte lanes in the Pass's 16-bit buffers: the two rows of slots and L sentinels after
+  // them, the along path's two pixels, each pixel's P2'; the minima in its vector.
+  const auto as_bytes = [](Buffer& buffer, std::size_t count) {
+    return reinterpret_cast<std::uint8_t*>(buffer.get((count + 1) / 2));
+  };
+  ByteRows b{as_bytes(pass.rows, 2 * block + L), nullptr, as_bytes(pass.along, 2 * std::size_t(n)),
+                    as_bytes(pass.zero, 4 * std::size_t(w)), pass.total.get(std::size_t(w) * n)};
+  if (pass.laid_out_width != w || pass.laid_out_stride != stride || pass.laid_out_lane != 1) {
+    clear_row<L>(b.rows, w, stride);
+    clear_row<L>(b.rows + block, w, stride);
+    std::fill(b.rows + 2 * block, b.rows + 2 * block + L, kSentinel);
+    pass.mins.assign(std::size_t(4) * (w + 2), 0);  // 8 (w + 2) bytes, as two rows of 4 per pixel
+    pass.laid_out_width = w;
+    pass.laid_out_stride = stride;
+    pass.laid_out_lane = 1;
+  }
+  b.mins = reinterpret_cast<std::uint8_t*>(pass.mins.data());
+  const bool one = n == L;
+  if (r.s > 0) one ? sweep_rows<B, +1, 1>(f, diagonals, r, pass, b, sink, context)
+               : sweep_rows<B, +1, 0>(f, diagonals, r, pass, b, sink, context);
+  else one ? sweep_rows<B, -1, 1>(f, diagonals, r, pass, b, sink, context)
+           : sweep_rows<B, -1, 0>(f, diagonals, r, pass, b, sink, context);
+  B::fence();  // the streamed sums are seen by the other sweep's thread
+}
+
+}  // namespace bytes
 
 }  // namespace
 }  // namespace mxr::stereo::sgm
