@@ -206,7 +206,7 @@ NodeSpec SgmNode::spec() {
   P::Range::declare(s)
       .param(P::kP1, d.p1, "penalty for a 1 px disparity step (census bits)")
       .range(0, 100)
-      .param(P::kP2, d.p2, "penalty for a larger step in flat image regions")
+      .param(P::kP2, d.p2, "penalty for a larger step in flat image regions (up to 192 keeps path costs in bytes: the fast sweeps)")
       .range(1, 1000)
       .param(P::kP2Gradient, d.p2_gradient, "grey-level step between neighbours that halves p2 (0 = constant p2)")
       .range(0, 255)
