@@ -115,14 +115,17 @@ BENCHMARK(BM_HsvConversion_cvtColor) SIZES;
 // a source of the VGA frame above -> extract.colour -> sink.null on a pool of 1 or 2
 // threads. The source is source.images on the frame as a PNG, looped (decoded once), or
 // source.video on an MJPG AVI of it (decoded for every frame, on a thread beside the node's
-// when there are two). Counters: the node's process-time p50 from the run's stats, and the
-// p50 of colour_extract called in a loop on the same decoded image, timed the same way
-// (steady_clock around the call, into the scheduler's histogram), in the same iteration;
-// for the video, also that loop on frames decoded one by one (decoding_loop_p50_ms), and on
-// 2 threads the loop beside a thread that decodes (beside_decoder_p50_ms).
+// when there are two). Each iteration runs rounds of 200 frames of every variant in turn,
+// so that a host whose speed wanders over seconds slows them alike. Counters (p50s, ms):
+// the node's process time from the graph's stats; colour_extract called in a loop on the
+// decoded image, timed the same way (steady_clock around the call, into the scheduler's
+// histogram); cvtColor + inRange so timed (the reference); for the video, the loop on
+// frames decoded one by one on the calling thread, and on 2 threads the loop beside a
+// thread that decodes (nothing shared but the machine).
 // args: threads, source (0 images, 1 video)
 void BM_Colour_graph_vs_loop(benchmark::State& state) {
-  const int threads = static_cast<int>(state.range(0)), frames = 2000;
+  constexpr int kRounds = 10, kFrames = 200;
+  const int threads = static_cast<int>(state.range(0));
   const bool video = state.range(1) == 1;
   cv::setNumThreads(1);
   Frames f({640, 480});
@@ -130,12 +133,12 @@ void BM_Colour_graph_vs_loop(benchmark::State& state) {
   const std::string png = (dir / "mxr_bench_colour.png").string(), avi = (dir / "mxr_bench_colour.avi").string();
   cv::imwrite(png, f.image);
   mxr::json source = {{"id", "src"}, {"type", "source.images"}, {"partition", "pool"},
-                      {"params", {{"pattern", png}, {"loop", true}, {"count", frames}}}};
+                      {"params", {{"pattern", png}, {"loop", true}, {"count", kFrames}}}};
   if (video) {
     cv::VideoWriter writer(avi, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30, f.image.size());
     for (int i = 0; i < 100; ++i) writer.write(f.image);
     source = {{"id", "src"}, {"type", "source.video"}, {"partition", "pool"},
-              {"params", {{"path", avi}, {"loop", true}, {"count", frames}}}};
+              {"params", {{"path", avi}, {"loop", true}, {"count", kFrames}}}};
   }
   const mxr::json doc = {
       {"format", "mxr.graph"}, {"version", 1}, {"partitions", {{"pool", {{"threads", threads}}}}},
@@ -147,47 +150,43 @@ void BM_Colour_graph_vs_loop(benchmark::State& state) {
   const mxr::Graph graph = mxr::load_graph_text(doc.dump(), "bench_colour.json", mxr::builtin_registry());
   const mxr::HsvRange range{170, 20, 60, 255, 40, 255};
   const cv::Mat image = cv::imread(png);
-  mxr::Histogram in_graph, in_loop;
-  for (auto _ : state) {
-    mxr::Scheduler s(graph);
-    s.open();
-    s.run();
-    for (const mxr::NodeStats& n : s.stats().nodes)
-      if (n.id == "colour") in_graph.merge(n.process);
-    cv::Mat mask;
-    for (int i = 0; i < frames; ++i) {
+  cv::VideoCapture capture;
+  if (video) capture.open(avi);
+  mxr::Histogram in_graph, in_loop, reference, decoding, beside;
+  cv::Mat mask, hsv, low, high, frame;
+  // kFrames calls of `call`, each timed.
+  const auto timed = [](mxr::Histogram& h, auto&& call) {
+    for (int i = 0; i < kFrames; ++i) {
       const auto start = std::chrono::steady_clock::now();
-      mxr::colour_extract(image, range, mask);
-      in_loop.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
-      benchmark::DoNotOptimize(mask.data);
+      call();
+      h.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
     }
-  }
-  state.counters["graph_p50_ms"] = in_graph.percentile_ms(0.5);
-  state.counters["loop_p50_ms"] = in_loop.percentile_ms(0.5);
-  state.counters["graph_vs_loop"] = in_graph.percentile_ms(0.5) / in_loop.percentile_ms(0.5);
-  if (video) {
-    // The control for a decoding source: the loop again, but each call on a frame just
-    // decoded from the same file on this thread, as the node gets it on one thread.
-    mxr::Histogram decoding;
-    cv::VideoCapture capture(avi);
-    cv::Mat frame, mask;
-    for (int i = 0; i < frames; ++i) {
-      if (!capture.read(frame)) {
-        capture.set(cv::CAP_PROP_POS_FRAMES, 0);
-        capture.read(frame);
+  };
+  for (auto _ : state)
+    for (int round = 0; round < kRounds; ++round) {
+      mxr::Scheduler s(graph);
+      s.open();
+      s.run();
+      for (const mxr::NodeStats& n : s.stats().nodes)
+        if (n.id == "colour") in_graph.merge(n.process);
+      timed(in_loop, [&] { mxr::colour_extract(image, range, mask); });
+      timed(reference, [&] {
+        cv::cvtColor(image, hsv, cv::COLOR_BGR2HSV);
+        cv::inRange(hsv, cv::Scalar(170, 60, 40), cv::Scalar(179, 255, 255), low);
+        cv::inRange(hsv, cv::Scalar(0, 60, 40), cv::Scalar(20, 255, 255), high);
+        cv::bitwise_or(low, high, mask);
+      });
+      if (!video) continue;
+      for (int i = 0; i < kFrames; ++i) {
+        if (!capture.read(frame)) {
+          capture.set(cv::CAP_PROP_POS_FRAMES, 0);
+          capture.read(frame);
+        }
+        const auto start = std::chrono::steady_clock::now();
+        mxr::colour_extract(frame, range, mask);
+        decoding.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
       }
-      const auto start = std::chrono::steady_clock::now();
-      mxr::colour_extract(frame, range, mask);
-      decoding.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
-      benchmark::DoNotOptimize(mask.data);
-    }
-    state.counters["decoding_loop_p50_ms"] = decoding.percentile_ms(0.5);
-    state.counters["graph_vs_decoding_loop"] = in_graph.percentile_ms(0.5) / decoding.percentile_ms(0.5);
-    if (threads == 2) {
-      // The control for the pool's two threads: the loop on the decoded-once image while
-      // another thread decodes the file into frames of its own (nothing shared but the
-      // machine's caches and memory).
-      mxr::Histogram beside;
+      if (threads != 2) continue;
       std::atomic<bool> stop{false};
       std::thread decoder([&] {
         cv::VideoCapture c(avi);
@@ -195,21 +194,22 @@ void BM_Colour_graph_vs_loop(benchmark::State& state) {
         while (!stop.load())
           if (!c.read(m)) c.set(cv::CAP_PROP_POS_FRAMES, 0);
       });
-      for (int i = 0; i < frames; ++i) {
-        const auto start = std::chrono::steady_clock::now();
-        mxr::colour_extract(image, range, mask);
-        beside.add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count());
-        benchmark::DoNotOptimize(mask.data);
-      }
+      timed(beside, [&] { mxr::colour_extract(image, range, mask); });
       stop = true;
       decoder.join();
-      state.counters["beside_decoder_p50_ms"] = beside.percentile_ms(0.5);
     }
-  }
+  benchmark::DoNotOptimize(mask.data);
+  state.counters["graph_p50_ms"] = in_graph.percentile_ms(0.5);
+  state.counters["loop_p50_ms"] = in_loop.percentile_ms(0.5);
+  state.counters["graph_vs_loop"] = in_graph.percentile_ms(0.5) / in_loop.percentile_ms(0.5);
+  state.counters["cvtColor_inRange_p50_ms"] = reference.percentile_ms(0.5);
+  state.counters["graph_vs_cvtColor_inRange"] = in_graph.percentile_ms(0.5) / reference.percentile_ms(0.5);
+  if (video) state.counters["decoding_loop_p50_ms"] = decoding.percentile_ms(0.5);
+  if (video && threads == 2) state.counters["beside_decoder_p50_ms"] = beside.percentile_ms(0.5);
   state.SetLabel(std::string(video ? "source.video (decoding)" : "source.images (decoded once)") + ", threads " +
                  std::to_string(threads));
 }
-BENCHMARK(BM_Colour_graph_vs_loop)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Colour_graph_vs_loop)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // --- foreground extraction (thesis: FE1 GS 100.0, FE1 RGB 148.95, FE2 333.3)
 void BM_Foreground1_gray_mxr(benchmark::State& state) {
