@@ -109,8 +109,8 @@ struct WinnerScratch {
 // Winner, uniqueness and sub-pixel fit of the left view of row y; winners of the right
 // view from the same sums; then the left-right check, which also says why a pixel failed.
 // total: the row's sums, [x][d].
-void winner_row(const SgmParams& p, void (*winners)(const sgm::WinnerRow&), int pad,
-                const std::uint16_t* total, int y, WinnerScratch& scratch, cv::Mat& fixed,
+void winner_row(const SgmParams& p, void (*winners)(const sgm::WinnerRow&),
+                void (*fit)(const sgm::FitRow&), int pad, const std::uint16_t* total, int y, WinnerScratch& scratch, cv::Mat& fixed,
                 cv::Mat& holes) {
   const int n = p.num_disparities, width = fixed.cols;
   std::fill(scratch.right_cost.begin(), scratch.right_cost.end(),
@@ -121,27 +121,8 @@ void winner_row(const SgmParams& p, void (*winners)(const sgm::WinnerRow&), int 
            scratch.right_disp.data(), best});
   std::int16_t* out = fixed.ptr<std::int16_t>(y);
   std::uint8_t* hole = holes.ptr<std::uint8_t>(y);
-  for (int x = 0; x < width; ++x, total += n) {
-    const int bd = best[x];
-    if (bd < 0) {
-      out[x] = kInvalid;
-      hole[x] = kMismatch;
-      continue;
-    }
-    hole[x] = kValid;
-    float shift = 0;
-    if (p.subpixel != Subpixel::None && bd > 0 && bd < n - 1) {
-      const float cm = total[bd - 1], c = total[bd], cp = total[bd + 1];
-      const float denom = p.subpixel == Subpixel::Parabola ? 2 * (cm - 2 * c + cp)
-                                                           : 2 * (std::max(cm, cp) - c);
-      if (denom > 0) shift = (cm - cp) / denom;
-    }
-    // std::lround (half away from zero) without its call: v - int(v) is exact in float.
-    const float v = (p.min_disparity + bd + shift) * 16;
-    const int whole = static_cast<int>(v);
-    const float frac = v - static_cast<float>(whole);
-    out[x] = static_cast<std::int16_t>(whole + (frac >= 0.5f) - (frac <= -0.5f));
-  }
+  fit({total, best, width, n, p.min_disparity, p.subpixel, kInvalid, out});
+  for (int x = 0; x < width; ++x) hole[x] = best[x] < 0 ? kMismatch : kValid;
   if (p.lr_check < 0) return;
   const std::uint16_t* right_disp = scratch.right_disp.data() + pad;
   for (int x = 0; x < width; ++x) {
@@ -173,6 +154,28 @@ void sgm::sweep_baseline(const Frame& f, bool diagonals, const Rows& rows, Pass&
 }
 
 void sgm::winners_baseline(const WinnerRow& r) { winners<U16x8>(r); }
+
+void sgm::fit_baseline(const FitRow& r) {
+  const std::uint16_t* total = r.total;
+  for (int x = 0; x < r.width; ++x, total += r.n) {
+    const int bd = r.best[x];
+    if (bd < 0) {
+      r.out[x] = r.none;
+      continue;
+    }
+    float shift = 0;
+    if (r.mode != Subpixel::None && bd > 0 && bd < r.n - 1) {
+      const float cm = total[bd - 1], c = total[bd], cp = total[bd + 1];
+      const float denom = r.mode == Subpixel::Parabola ? 2 * (cm - 2 * c + cp) : 2 * (std::max(cm, cp) - c);
+      if (denom > 0) shift = (cm - cp) / denom;
+    }
+    // std::lround (half away from zero) without its call: v - int(v) is exact in float.
+    const float v = (r.min_disparity + bd + shift) * 16;
+    const int whole = static_cast<int>(v);
+    const float frac = v - static_cast<float>(whole);
+    r.out[x] = static_cast<std::int16_t>(whole + (frac >= 0.5f) - (frac <= -0.5f));
+  }
+}
 
 struct SemiGlobalMatcher::Impl {
   SgmParams p;
@@ -276,12 +279,13 @@ struct SemiGlobalMatcher::Impl {
     Impl* impl;
     int thread;
     void (*winners)(const sgm::WinnerRow&);
+    void (*fit)(const sgm::FitRow&);
     int pad;
   };
   static void winners_of(void* context, int y, const std::uint16_t* total) {
     const Sink& sink = *static_cast<const Sink*>(context);
     Impl& m = *sink.impl;
-    winner_row(m.p, sink.winners, sink.pad, total, y, m.winners[sink.thread], m.fixed, m.holes);
+    winner_row(m.p, sink.winners, sink.fit, sink.pad, total, y, m.winners[sink.thread], m.fixed, m.holes);
   }
 
   void compute(const cv::Mat& left, const cv::Mat& right, cv::Mat& disparity) {
@@ -329,7 +333,8 @@ struct SemiGlobalMatcher::Impl {
                                                       : &sgm::sweep_baseline;
     const auto pick = avx512 ? &sgm::winners_avx512 : avx2 ? &sgm::winners_avx2 : &sgm::winners_baseline;
     const bool diagonals = p.paths == 8;
-    std::array<Sink, 2> sinks{Sink{this, 0, pick, pad}, Sink{this, 1, pick, pad}};
+    const auto fit = simd == Simd::Avx512 ? &sgm::fit_avx512 : &sgm::fit_baseline;
+    std::array<Sink, 2> sinks{Sink{this, 0, pick, fit, pad}, Sink{this, 1, pick, fit, pad}};
     if (threads == 1) {
       // Top to bottom storing the sums, then bottom to top adding and picking winners.
       sweep(f, diagonals, {+1, 0, h, false}, passes[0], winners_of, &sinks[0]);

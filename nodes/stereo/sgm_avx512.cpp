@@ -124,6 +124,48 @@ void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& r, Pass& pas
   bytes::sweep<Avx512Bytes>(f, diagonals, r, pass, sink, context);
 }
 
+// 16 pixels at a time: the three sums around each winner from two gathers of 32-bit
+// words (t[d - 1] | t[d] << 16 and t[d] | t[d + 1] << 16, never past the pixel's sums),
+// then fit_baseline's float arithmetic, operation for operation.
+void fit_avx512(const FitRow& r) {
+  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i zero = _mm512_setzero_si512(), one = _mm512_set1_epi32(1), low = _mm512_set1_epi32(0xffff);
+  const __m512 two = _mm512_set1_ps(2), sixteen = _mm512_set1_ps(16), half = _mm512_set1_ps(0.5f);
+  for (int x = 0; x < r.width; x += 16) {
+    const __mmask16 in = r.width - x >= 16 ? __mmask16(0xffff) : __mmask16((1u << (r.width - x)) - 1);
+    const __m512i bd = _mm512_cvtepi16_epi32(_mm256_maskz_loadu_epi16(in, r.best + x));
+    __m512 shift = _mm512_setzero_ps();
+    if (r.mode != Subpixel::None) {
+      const __mmask16 inside = _mm512_mask_cmpgt_epi32_mask(in, bd, zero) &
+                               _mm512_cmplt_epi32_mask(bd, _mm512_set1_epi32(r.n - 1));
+      const __m512i at = _mm512_add_epi32(
+          _mm512_mullo_epi32(_mm512_add_epi32(_mm512_set1_epi32(x), lane), _mm512_set1_epi32(r.n)), bd);
+      const __m512i before = _mm512_mask_i32gather_epi32(zero, inside, _mm512_sub_epi32(at, one), r.total, 2);
+      const __m512i after = _mm512_mask_i32gather_epi32(zero, inside, at, r.total, 2);
+      const __m512 cm = _mm512_cvtepi32_ps(_mm512_and_si512(before, low));
+      const __m512 c = _mm512_cvtepi32_ps(_mm512_srli_epi32(before, 16));
+      const __m512 cp = _mm512_cvtepi32_ps(_mm512_srli_epi32(after, 16));
+      const __m512 denom =
+          r.mode == Subpixel::Parabola
+              ? _mm512_mul_ps(two, _mm512_add_ps(_mm512_sub_ps(cm, _mm512_mul_ps(two, c)), cp))
+              : _mm512_mul_ps(two, _mm512_sub_ps(_mm512_max_ps(cm, cp), c));
+      const __mmask16 fit = inside & _mm512_cmp_ps_mask(denom, _mm512_setzero_ps(), _CMP_GT_OQ);
+      shift = _mm512_maskz_div_ps(fit, _mm512_sub_ps(cm, cp), denom);
+    }
+    const __m512 v = _mm512_mul_ps(
+        _mm512_add_ps(_mm512_cvtepi32_ps(_mm512_add_epi32(bd, _mm512_set1_epi32(r.min_disparity))), shift),
+        sixteen);
+    __m512i whole = _mm512_cvttps_epi32(v);
+    const __m512 frac = _mm512_sub_ps(v, _mm512_cvtepi32_ps(whole));
+    whole = _mm512_mask_add_epi32(whole, _mm512_cmp_ps_mask(frac, half, _CMP_GE_OQ), whole, one);
+    whole = _mm512_mask_sub_epi32(whole, _mm512_cmp_ps_mask(frac, _mm512_sub_ps(_mm512_setzero_ps(), half), _CMP_LE_OQ),
+                                  whole, one);
+    const __mmask16 none = _mm512_cmplt_epi32_mask(bd, zero);
+    whole = _mm512_mask_mov_epi32(whole, none, _mm512_set1_epi32(r.none));
+    _mm256_mask_storeu_epi16(r.out + x, in, _mm512_cvtepi32_epi16(whole));
+  }
+}
+
 // 32 pixels at a time, each plane's 16 bits gathered in a register: a neighbour costs a
 // compare and a shift, and the row is stored once per plane.
 void census_row_avx512(const cv::Mat& padded, int y, int w, std::uint16_t* const planes[4]) {

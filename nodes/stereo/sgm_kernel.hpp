@@ -117,6 +117,21 @@ void sweep_avx512_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& 
 void sweep_avx2_bytes(const Frame& f, bool diagonals, const Rows& rows, Pass& pass,
                       RowSink sink, void* context);
 
+// One row of the sub-pixel fit: out[x] = 16 (min_disparity + best[x] + shift), rounded half
+// away from zero, shift from the sums total[x][best[x] -+ 1] by `mode` (none where best[x]
+// is the first or last candidate, or the fit is not a minimum); `none` where best[x] < 0.
+struct FitRow {
+  const std::uint16_t* total;  // [x][d]
+  const std::int16_t* best;
+  int width, n, min_disparity;
+  Subpixel mode;
+  std::int16_t none;
+  std::int16_t* out;
+};
+
+void fit_baseline(const FitRow& r);
+void fit_avx512(const FitRow& r);
+
 // Row y of the 9x7 census planes (sgm.cpp's census() says which bit is which) into
 // planes[j][0 .. w), from `padded`, the image with a 4 x 3 replicated border.
 void census_row_avx512(const cv::Mat& padded, int y, int w, std::uint16_t* const planes[4]);
