@@ -72,7 +72,8 @@ struct Frame {
   std::uint16_t* sums;              // [y][x][d]: the first sweep to reach a row stores here
 };
 
-// A sweep direction's state between the calls that run its rows.
+// A sweep direction's state between the calls that run its rows. The layouts below are
+// the 16-bit sweep's; the byte sweep keeps its own in the same buffers (bytes::ByteRows).
 struct Pass {
   Buffer along;  // the path along the row: two pixels of n lanes
   // The three paths from the previous row, for two rows (previous, current): each row
@@ -84,6 +85,7 @@ struct Pass {
   std::vector<std::uint16_t> mins;  // [row][path][x + 1]
   Buffer total;                     // one row's full sums, width * n
   Buffer zero;                      // a zero pixel: the predecessor on a sweep's first row
+                                    // (the byte sweep: each pixel's P2')
   int current = 0;                  // which of the two rows is the current one
   bool started = false;             // a row of this frame has been swept; reset per frame
   // The layout its sentinels were written for: width, lanes per pixel, bytes per lane.
@@ -584,7 +586,7 @@ void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink si
     return reinterpret_cast<std::uint8_t*>(buffer.get((count + 1) / 2));
   };
   ByteRows b{as_bytes(pass.rows, 2 * block + L), nullptr, as_bytes(pass.along, 2 * std::size_t(n)),
-                    as_bytes(pass.zero, 4 * std::size_t(w)), pass.total.get(std::size_t(w) * n)};
+             as_bytes(pass.zero, 4 * std::size_t(w)), pass.total.get(std::size_t(w) * n)};
   if (pass.laid_out_width != w || pass.laid_out_stride != stride || pass.laid_out_lane != 1) {
     clear_row<L>(b.rows, w, stride);
     clear_row<L>(b.rows + block, w, stride);
