@@ -417,7 +417,8 @@ void sweep(const Frame& f, bool diagonals, const Rows& r, Pass& pass, RowSink si
 // every term stays below kMaxCost + P2 <= 255: the minimum's subtraction never wraps
 // (every L_r(p-r, .) >= m), and P1's addition may saturate at 255 only where L_r(p-r, d)
 // <= 255 wins the min anyway. So it is the 16-bit sweep's arithmetic, value for value.
-// The same layout in bytes; the sentinel is 255.
+// Policy B supplies the lanes (B::L of them: sgm_avx512.cpp's Avx512Bytes, sgm_avx2.cpp's
+// Avx2Bytes); the sentinel is 255.
 namespace bytes {
 
 constexpr std::uint8_t kSentinel = 0xff;
@@ -459,7 +460,7 @@ void sweep_row(const Frame& f, int y, bool first_row, const ByteRows& b, int& cu
   const std::size_t pixel = 3 * std::size_t(stride), block = std::size_t(w + 2) * pixel;
   const int cur = current, prev = cur ^ 1;
   if (first_row) {
-    // The paths start here: their predecessors are zero (L = C).
+    // The paths start here: their predecessors are zero (L_r = C).
     clear_row<L>(b.rows + prev * block, w, stride);
     std::fill(b.mins + std::size_t(prev) * (w + 2) * 4, b.mins + std::size_t(prev + 1) * (w + 2) * 4,
               std::uint8_t(0));
