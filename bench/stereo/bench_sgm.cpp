@@ -62,12 +62,19 @@ void BM_mxr_sgm(benchmark::State& state) {
   label(state, std::string("census 9x7, 8 paths, ") + to_string(matcher.simd()), w, h, n, threads);
 }
 
+// OpenCV's matcher as both benches configure it: 5x5 blocks, P1 and P2 at OpenCV's usual
+// 8 and 32 x the block area, left-right check 1 px, prefilter cap 31, uniqueness 10,
+// speckle window 100 within 2.
+cv::Ptr<cv::StereoSGBM> opencv_sgbm(int n, int mode) {
+  return cv::StereoSGBM::create(0, n, 5, 8 * 25, 32 * 25, 1, 31, 10, 100, 2, mode);
+}
+
 // args: threads, width, height, disparities, mode
 void BM_cv_StereoSGBM(benchmark::State& state) {
   const int threads = int(state.range(0)), w = int(state.range(1)), h = int(state.range(2)),
             n = int(state.range(3)), mode = int(state.range(4));
   cv::setNumThreads(threads);
-  auto sgbm = cv::StereoSGBM::create(0, n, 5, 8 * 25, 32 * 25, 1, 31, 10, 100, 2, mode);
+  auto sgbm = opencv_sgbm(n, mode);
   const auto& s = pair(w, h);
   cv::Mat disparity;
   sgbm->compute(s.left, s.right, disparity);  // the same warm-up
@@ -90,8 +97,7 @@ void BM_mxr_sgm_vs_SGBM_3WAY(benchmark::State& state) {
   p.num_disparities = n;
   p.threads = threads;
   mxr::stereo::SemiGlobalMatcher matcher(p);
-  auto sgbm = cv::StereoSGBM::create(0, n, 5, 8 * 25, 32 * 25, 1, 31, 10, 100, 2,
-                                     cv::StereoSGBM::MODE_SGBM_3WAY);
+  auto sgbm = opencv_sgbm(n, cv::StereoSGBM::MODE_SGBM_3WAY);
   const auto& s = pair(w, h);
   cv::Mat ours, theirs;
   matcher.compute(s.left, s.right, ours);

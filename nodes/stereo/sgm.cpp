@@ -110,8 +110,8 @@ struct WinnerScratch {
 // view from the same sums; then the left-right check, which also says why a pixel failed.
 // total: the row's sums, [x][d].
 void winner_row(const SgmParams& p, void (*winners)(const sgm::WinnerRow&),
-                void (*fit)(const sgm::FitRow&), int pad, const std::uint16_t* total, int y, WinnerScratch& scratch, cv::Mat& fixed,
-                cv::Mat& holes) {
+                void (*fit)(const sgm::FitRow&), int pad, const std::uint16_t* total, int y,
+                WinnerScratch& scratch, cv::Mat& fixed, cv::Mat& holes) {
   const int n = p.num_disparities, width = fixed.cols;
   std::fill(scratch.right_cost.begin(), scratch.right_cost.end(),
             std::numeric_limits<std::uint16_t>::max());
@@ -232,11 +232,11 @@ struct SemiGlobalMatcher::Impl {
             for (int x = 0; x < w; ++x) out[x] = f[x];
             continue;
           }
-          const std::int16_t* __restrict before = nearest[k].ptr<std::int16_t>(py) - dx[k];
+          const std::int16_t* before = nearest[k].ptr<std::int16_t>(py);
           const int x0 = std::max(0, dx[k]), x1 = std::min(w, w + dx[k]);
           for (int x = 0; x < x0; ++x) out[x] = f[x];
           for (int x = x1; x < w; ++x) out[x] = f[x];
-          take_where_invalid(f + x0, before + x0, out + x0, x1 - x0);
+          take_where_invalid(f + x0, before + x0 - dx[k], out + x0, x1 - x0);
         }
       }
     });

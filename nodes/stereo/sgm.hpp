@@ -22,8 +22,8 @@
 // of the sweep that reaches a row first, 2 bytes per pixel and disparity on any thread
 // count (546 MB for 1282x1110 with 192 disparities); the census, 8 bytes per pixel and
 // view; per sweep two rows of path costs, 6 x 2 bytes per pixel and disparity (6 x 1 in
-// the AVX-512 sweep's 8-bit lanes, taken when num_disparities is a multiple of 64 and
-// p2 <= 192, so that path costs fit a byte).
+// the 8-bit lanes of the AVX2 and AVX-512 sweeps, taken when num_disparities is a
+// multiple of 32 and p2 <= 192, so that path costs fit a byte).
 #pragma once
 
 #include <memory>

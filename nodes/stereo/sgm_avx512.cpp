@@ -211,12 +211,12 @@ namespace {
 template <int kChunks>
 void winners_in_registers(const WinnerRow& r) {
   using Ops = Avx512Ops;
-  constexpr int kMaxChunks = kChunks, chunks = kChunks, n = 32 * kChunks;
+  constexpr int n = 32 * kChunks;
   const __m512i two = Ops::set1(2), no_cost = Ops::set1(0xffff), no_disp = _mm512_setzero_si512();
   const __mmask32 last = __mmask32(1) << 31;
   // Lane d of chunk k: right index first + k * 32 + d, first = that of pixel x, d = 0.
-  __m512i cost[kMaxChunks], disp[kMaxChunks];
-  for (int k = 0; k < chunks; ++k) {
+  __m512i cost[kChunks], disp[kChunks];
+  for (int k = 0; k < kChunks; ++k) {
     cost[k] = no_cost;
     disp[k] = no_disp;
   }
@@ -233,7 +233,7 @@ void winners_in_registers(const WinnerRow& r) {
         bd = d + __builtin_ctz(at);
         break;
       }
-    for (int k = 0; k < chunks; ++k) {
+    for (int k = 0; k < kChunks; ++k) {
       const __m512i v = Ops::load(t + 32 * k);
       const __mmask32 lower = _mm512_cmplt_epu16_mask(v, cost[k]);
       cost[k] = _mm512_mask_mov_epi16(cost[k], lower, v);
@@ -244,14 +244,14 @@ void winners_in_registers(const WinnerRow& r) {
     std::uint16_t* out_cost = r.right_cost + (first - x + n - 32);
     std::uint16_t* out_disp = r.right_disp + (first - x + n - 32);
     if (x + 1 < r.width) {
-      _mm512_mask_storeu_epi16(out_cost, last, cost[chunks - 1]);
-      _mm512_mask_storeu_epi16(out_disp, last, disp[chunks - 1]);
-      for (int k = chunks - 1; k >= 0; --k) {
+      _mm512_mask_storeu_epi16(out_cost, last, cost[kChunks - 1]);
+      _mm512_mask_storeu_epi16(out_disp, last, disp[kChunks - 1]);
+      for (int k = kChunks - 1; k >= 0; --k) {
         cost[k] = Ops::shift_down(k > 0 ? cost[k - 1] : no_cost, cost[k]);
         disp[k] = Ops::shift_down(k > 0 ? disp[k - 1] : no_disp, disp[k]);
       }
     } else {
-      for (int k = 0; k < chunks; ++k) {
+      for (int k = 0; k < kChunks; ++k) {
         Ops::store(r.right_cost + (first - x + 32 * k), cost[k]);
         Ops::store(r.right_disp + (first - x + 32 * k), disp[k]);
       }

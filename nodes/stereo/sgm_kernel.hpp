@@ -492,7 +492,8 @@ void sweep_row(const Frame& f, int y, bool first_row, const ByteRows& b, int& cu
   std::uint8_t* row = b.rows + cur * block + std::size_t(x0 + 1) * pixel + L;
   const std::uint8_t* mins_before = b.mins + (std::size_t(prev) * (w + 2) + x0 + 1) * 4;
   std::uint8_t* mins = b.mins + (std::size_t(cur) * (w + 2) + x0 + 1) * 4;
-  std::fill(b.along, b.along + 2 * std::size_t(n), std::uint8_t(0));  // the row's first pixel starts the path
+  // The row's first pixel starts the path along it (with one chunk, in a register).
+  if constexpr (kChunks != 1) std::fill(b.along, b.along + 2 * std::size_t(n), std::uint8_t(0));
   V along_m = zeros, along_here = zeros;
   for (int x = x0, a = 1; x >= 0 && x < w; x += kS, a ^= 1, before_row += kS * std::ptrdiff_t(pixel),
            row += kS * std::ptrdiff_t(pixel), mins_before += 4 * kS, mins += 4 * kS) {
