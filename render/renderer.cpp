@@ -55,8 +55,8 @@ void main() {
 }
 )";
 
-// One triangle covering the viewport; each fragment fetches its own video texel, so the
-// background is the input frame bit for bit (no filtering, no half-pixel offsets).
+// Anaglyph's background: one triangle covering the viewport, each fragment fetching its own
+// video texel (no filtering, no half-pixel offsets), as a blit ignores the colour mask.
 const char* kVideoVertex = R"(#version 330 core
 void main() {
   vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
@@ -188,11 +188,15 @@ Renderer::Renderer(RenderOptions options, std::shared_ptr<const Scene> scene)
   for (int i = 0; i < eye_count(options_.mode); ++i) {
     glGenTextures(1, &video_tex_[i]);
     glBindTexture(GL_TEXTURE_2D, video_tex_[i]);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, eye.width, eye.height, 0, GL_BGR, GL_UNSIGNED_BYTE,
+    // RGBA8, the framebuffer's format, so that the blit in draw_eye is a plain copy.
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, eye.width, eye.height, 0, GL_BGR, GL_UNSIGNED_BYTE,
                  nullptr);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+    glGenFramebuffers(1, &video_fbo_[i]);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, video_fbo_[i]);
+    glFramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, video_tex_[i], 0);
   }
 
   const cv::Size out = output_size();
@@ -220,6 +224,7 @@ Renderer::~Renderer() {
     glDeleteBuffers(1, &m.ibo);
     glDeleteVertexArrays(1, &m.vao);
   }
+  glDeleteFramebuffers(2, video_fbo_.data());
   glDeleteTextures(2, video_tex_.data());
   glDeleteFramebuffers(1, &fbo_);
   glDeleteRenderbuffers(1, &colour_rb_);
@@ -291,14 +296,24 @@ void Renderer::draw_eye(const FrameState& frame, int eye) {
   scissored_viewport(rect);
   const glm::vec3 bg = options_.background;
   glClearColor(bg.r, bg.g, bg.b, 1.0f);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-
-  if (frame.video[eye] >= 0) {
+  const int video = frame.video[eye];
+  // The video goes in by a blit where it can: a copy, where drawing it costs a software
+  // renderer (llvmpipe) a fragment per pixel, doubling the frame's CPU (bench_render BM_Frame).
+  if (video >= 0 && options_.mode != StereoMode::Anaglyph) {
+    glClear(GL_DEPTH_BUFFER_BIT);
+    const cv::Size size = options_.eye_size;
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, video_fbo_[video]);
+    glBlitFramebuffer(0, 0, size.width, size.height, rect.x, rect.y, rect.x + size.width,
+                      rect.y + size.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  } else {
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  }
+  if (video >= 0 && options_.mode == StereoMode::Anaglyph) {
     glDisable(GL_DEPTH_TEST);
     glDisable(GL_BLEND);
     glUseProgram(video_program_);
     glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D, video_tex_[frame.video[eye]]);
+    glBindTexture(GL_TEXTURE_2D, video_tex_[video]);
     glUniform1i(u_video_, 0);
     glUniform2i(u_origin_, rect.x, rect.y);
     glBindVertexArray(empty_vao_);

@@ -3,7 +3,7 @@
 // one or two eyes laid out in one framebuffer object, read back as a BGR image.
 //
 // Everything sized is made once in the constructor: the framebuffer, one persistent
-// video texture per eye (frames go in with glTexSubImage2D), the meshes. A frame then
+// video texture per eye (frames go in with glTexSubImage2D, and out by a blit), the meshes. A frame then
 // allocates nothing. Needs a current OpenGL 3.3 core context (GlContext).
 #pragma once
 
@@ -89,7 +89,7 @@ class Renderer {
   unsigned mesh_program_ = 0, video_program_ = 0, empty_vao_ = 0;
   int u_mvp_ = -1, u_model_view_ = -1, u_normal_ = -1, u_colour_ = -1, u_alpha_ = -1, u_lit_ = -1;
   int u_video_ = -1, u_origin_ = -1;
-  std::array<unsigned, 2> video_tex_{0, 0};
+  std::array<unsigned, 2> video_tex_{0, 0}, video_fbo_{0, 0};  // video_fbo_: to blit from
   unsigned fbo_ = 0, colour_rb_ = 0, depth_rb_ = 0;
 };
 

@@ -5,7 +5,10 @@
 //   BM_Upload    video frame(s) -> persistent texture (glTexSubImage2D)
 //   BM_Draw      background + 10 lit objects, every eye
 //   BM_ReadBack  framebuffer -> cv::Mat (glReadPixels)
-//   BM_Frame     all three, as the node runs them
+//   BM_Frame     all three, as the node runs them; process_cpu_ms counts every thread's
+//                CPU (llvmpipe rasterises on its own threads), which is what a user's
+//                CPU meter shows. Anaglyph still draws its video as a full-screen triangle
+//                (a blit ignores the colour mask), the other modes blit it.
 // References in the same run:
 //   BM_CopyFrame     cv::Mat::copyTo of the same bytes: the floor for upload / read-back
 //   BM_CpuComposite  the thesis's CPU route (5.6.2: "rendered to the marker position
@@ -21,6 +24,7 @@
 
 #include "render/gl_context.hpp"
 #include "render/renderer.hpp"
+#include "runtime/stats.hpp"
 
 using namespace mxr::render;
 
@@ -148,12 +152,15 @@ void BM_Frame(benchmark::State& state) {
   const StereoMode mode = mode_of(state);
   Renderer& r = f.renderer(mode);
   const FrameState frame = f.frame(mode);
+  const double cpu_started = mxr::process_cpu_s();
   for (auto _ : state) {
     f.upload(r, mode);
     r.draw(frame);
     r.read_back(f.out);
     benchmark::DoNotOptimize(f.out.data);
   }
+  state.counters["process_cpu_ms"] =
+      benchmark::Counter(1e3 * (mxr::process_cpu_s() - cpu_started), benchmark::Counter::kAvgIterations);
   label(state);
   // Thesis 5.6.1: two 640x480 frames through Direct3D ran at under 10 fps (> 100 ms).
   if (mode != StereoMode::Mono) state.counters["thesis_stereo_ms"] = 100;
@@ -198,11 +205,11 @@ void BM_CpuComposite(benchmark::State& state) {
 
 }  // namespace
 
-// Args: 0 = mono, 1 = side_by_side (StereoMode order).
+// Args: 0 = mono, 1 = side_by_side, 3 = anaglyph (StereoMode order).
 BENCHMARK(BM_Upload)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Draw)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadBack)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Frame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Frame)->Arg(0)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CopyFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuComposite)->Unit(benchmark::kMillisecond)->UseRealTime();
 
