@@ -15,6 +15,8 @@
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <opencv2/calib3d.hpp>
@@ -33,18 +35,20 @@ using namespace mxr::marker;
 const mxr::CameraModel kCamera = mxr::pinhole_camera(800, 800, 319.5, 239.5);
 
 // 1 tag of 16 cm at 1 m (128 px), or 10 tags of 9 cm at 1.2 m (~60 px) in a 5 x 2 grid, on
-// white paper (ArUco needs the quiet zone), blurred and noisy like a webcam frame.
-cv::Mat scene(int tags, bool aruco) {
+// white paper (ArUco needs the quiet zone), blurred and noisy like a webcam frame; `shift`
+// px to the right, with the noise of `seed`.
+cv::Mat scene(int tags, bool aruco, double shift = 0, std::uint64_t seed = 1) {
   cv::Mat image(480, 640, CV_8UC1, cv::Scalar(245));
   for (int i = 0; i < tags; ++i) {
     cv::Matx33d r = synth::rotation_deg(10.0 * (i % 3) - 10, 8.0 * (i % 2), 15.0 * i);
     double size = tags == 1 ? 0.16 : 0.09;
     cv::Vec3d t = tags == 1 ? cv::Vec3d(0, 0, 1) : cv::Vec3d(-0.32 + 0.16 * (i % 5), -0.09 + 0.18 * (i / 5), 1.2);
+    t[0] += shift * t[2] / kCamera.K(0, 0);
     int id = 3 + 17 * i;
     synth::draw(image, aruco ? synth::aruco(id, size, r, t, cv::aruco::DICT_6X6_250) : synth::apriltag(id, size, r, t),
                 kCamera);
   }
-  synth::degrade(image, 0.8, 2.0, 1);
+  synth::degrade(image, 0.8, 2.0, seed);
   return image;
 }
 
@@ -127,6 +131,65 @@ void BM_PoseRefine(benchmark::State& state) {
     benchmark::DoNotOptimize(markers.data());
   }
   counters(state, markers.size(), 0);
+}
+
+// The refinement frame after frame as the nodes run it, with the tags' RefineTracks, beside
+// it without them (each frame refined afresh), in turn on every frame: 30 frames, each with
+// its own noise, the tags moving `speed` tenths of a pixel a frame to the right (then back
+// to the start: a jump). One thread. Counters: the medians over the frames of fresh_ms and
+// tracked_ms, and of their ratio, and resumed, the share of tags that resumed their track.
+// args: tags, speed
+void BM_PoseRefineTracked(benchmark::State& state) {
+  const int tags = static_cast<int>(state.range(0));
+  const double speed = static_cast<double>(state.range(1)) / 10;
+  AprilTagConfig c;
+  c.decimate = 2;
+  c.refine_edges = true;
+  AprilTagDetector detector(c);
+  TagSizes sizes(tags == 1 ? 0.16 : 0.09);
+  std::map<int, MarkerTemplate> templates;
+  const auto template_of = [&](int id) -> const MarkerTemplate& {
+    auto [it, added] = templates.try_emplace(id);
+    if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
+    return it->second;
+  };
+  constexpr int kFrames = 30;
+  std::vector<cv::Mat> images;
+  std::vector<mxr::Markers> detected(kFrames);
+  for (int f = 0; f < kFrames; ++f) {
+    images.push_back(scene(tags, false, speed * f, static_cast<std::uint64_t>(f + 1)));
+    detector.detect(images.back(), detected[f]);
+    set_marker_poses(detected[f], sizes, kCamera);
+  }
+  mxr::BandPool pool(1);
+  RefineTracks tracks;
+  std::vector<double> fresh_ms, tracked_ms, ratio;
+  std::size_t resumed = 0, refined = 0;
+  const auto ms_since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+  };
+  for (auto _ : state)
+    for (int f = 0; f < kFrames; ++f) {
+      mxr::Markers fresh = detected[f], tracked = detected[f];
+      auto t0 = std::chrono::steady_clock::now();
+      refine_marker_poses(fresh, images[f], sizes, kCamera, PoseRefineConfig{}, template_of, pool);
+      fresh_ms.push_back(ms_since(t0));
+      t0 = std::chrono::steady_clock::now();
+      refine_marker_poses(tracked, images[f], sizes, kCamera, PoseRefineConfig{}, template_of, pool, &tracks);
+      tracked_ms.push_back(ms_since(t0));
+      ratio.push_back(tracked_ms.back() / fresh_ms.back());
+      for (const auto& [id, track] : tracks) resumed += track.resumed();
+      refined += tracks.size();
+    }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["fresh_ms"] = median(fresh_ms);
+  state.counters["tracked_ms"] = median(tracked_ms);
+  state.counters["ratio"] = median(ratio);
+  state.counters["resumed"] = refined > 0 ? static_cast<double>(resumed) / static_cast<double>(refined) : 0;
+  counters(state, detected[0].size(), 0);
 }
 
 // Pose jitter, what an AR user sees as a model trembling on a still marker: one tag held
@@ -256,6 +319,8 @@ BENCHMARK(BM_AprilTag_mxr_refined)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"t
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_PoseRefine)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_PoseRefineTracked)->ArgsProduct({{1, 10}, {0, 5, 30}})->ArgNames({"tags", "speed"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PoseJitter)->ArgsProduct({{0, 30}, {100, 250}})->ArgNames({"tilt", "cm"})
     ->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})

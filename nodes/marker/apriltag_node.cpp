@@ -71,7 +71,7 @@ void AprilTagNode::process(Context& ctx) {
           if (added) it->second.image = apriltag_image(detector_->config().family, id, &it->second.black_lo, &it->second.black_hi);
           return it->second;
         },
-        *refine_pool_);
+        *refine_pool_, &refine_tracks_);
     for (const auto& [id, why] : kept) refine_fallback_(ctx.log(), "tag {}: {}", id, describe(why));
   }
   if (smoother_) smooth_marker_poses(markers, *pose_.sizes, *camera, *smoother_, ctx.capture());

@@ -65,6 +65,7 @@ class AprilTagNode : public NodeBase<AprilTagNode> {
   PoseRequest pose_;
   CameraInput camera_;
   std::map<int, MarkerTemplate> templates_;
+  RefineTracks refine_tracks_;  // a still tag starts its alignment where the last frame's ended
   std::optional<PoseSmoother> smoother_;  // smooth: true
   WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
   std::unique_ptr<BandPool> refine_pool_;  // the detector's thread count

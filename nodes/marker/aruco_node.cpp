@@ -48,7 +48,7 @@ void ArucoNode::process(Context& ctx) {
           if (added) it->second = detector_->marker_template(id);
           return it->second;
         },
-        *refine_pool_);
+        *refine_pool_, &refine_tracks_);
     for (const auto& [id, why] : kept) refine_fallback_(ctx.log(), "tag {}: {}", id, describe(why));
   }
   if (smoother_) smooth_marker_poses(markers, *pose_.sizes, *camera, *smoother_, ctx.capture());

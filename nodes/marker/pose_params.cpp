@@ -1,6 +1,8 @@
 #include "nodes/marker/pose_params.hpp"
 
 #include <algorithm>
+#include <iterator>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -64,7 +66,7 @@ double TagSizes::of(int id) const {
 std::vector<std::pair<int, RefineFallback>> refine_marker_poses(
     Markers& markers, const cv::Mat& gray, const TagSizes& sizes, const CameraModel& camera,
     const PoseRefineConfig& config, const std::function<const MarkerTemplate&(int id)>& template_of,
-    BandPool& pool) {
+    BandPool& pool, RefineTracks* tracks) {
   std::vector<std::size_t> posed;
   std::vector<const MarkerTemplate*> templates;
   for (std::size_t i = 0; i < markers.size(); ++i)
@@ -72,12 +74,22 @@ std::vector<std::pair<int, RefineFallback>> refine_marker_poses(
       posed.push_back(i);
       templates.push_back(&template_of(markers[i].id));
     }
+  // Each tag's track, looked up here: the pool's threads only use them.
+  std::vector<RefineTrack*> track(posed.size(), nullptr);
+  if (tracks != nullptr) {
+    std::map<int, int> seen;
+    for (const Marker& m : markers) ++seen[m.id];
+    for (auto it = tracks->begin(); it != tracks->end();)
+      it = seen[it->first] == 1 ? std::next(it) : tracks->erase(it);
+    for (std::size_t k = 0; k < posed.size(); ++k)
+      if (const int id = markers[posed[k]].id; seen[id] == 1) track[k] = &(*tracks)[id];
+  }
   std::vector<RefineFallback> why(posed.size(), RefineFallback::None);
   const auto refine = [&](std::size_t k) {
     Marker& m = markers[posed[k]];
     const double size = sizes.of(m.id);
     MarkerPose start{m.rotation, m.translation, m.reprojection_error};
-    MarkerPose p = refine_marker_pose(gray, *templates[k], size, camera, start, config, &why[k]);
+    MarkerPose p = refine_marker_pose(gray, *templates[k], size, camera, start, config, &why[k], track[k]);
     m.rotation = p.rotation;
     m.translation = p.translation;
     m.reprojection_error = corner_reprojection_error(m.corners, size, p.rotation, p.translation, camera);

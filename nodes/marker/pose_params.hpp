@@ -102,14 +102,19 @@ void open_pose_camera(const PoseRequest& request, const OpenContext& ctx, int ri
 // Poses for the markers that have a size, through `camera`.
 void set_marker_poses(Markers& markers, const TagSizes& sizes, const CameraModel& camera);
 
+// A detector's refinement tracks, by marker id (pose_refine.hpp).
+using RefineTracks = std::map<int, RefineTrack>;
+
 // Refines the poses of the markers that have one (pose_refine.hpp) against `gray`, the
 // frame they were found in; `template_of` gives a marker id's own image (a reference that
 // stays valid; it is called on this thread only). The markers are shared among the
 // pool's threads. Returns the markers that kept their corner pose, by id, and why.
+// `tracks`, when given, carries each id's alignment to the next frame; it keeps the ids
+// seen once in this frame (an id seen twice cannot say which tag is which).
 std::vector<std::pair<int, RefineFallback>> refine_marker_poses(Markers& markers, const cv::Mat& gray, const TagSizes& sizes,
                          const CameraModel& camera, const PoseRefineConfig& config,
                          const std::function<const MarkerTemplate&(int id)>& template_of,
-                         BandPool& pool);
+                         BandPool& pool, RefineTracks* tracks = nullptr);
 
 // Smooths the poses of the markers that have one and a size, seen at `time`; their
 // reprojection errors are those of the smoothed poses.

@@ -500,6 +500,14 @@ Mat9 normal_matrix(const Samples& m) {
   return out;
 }
 
+// What the iterations align: the samples, and the normal matrix of the pose where their
+// Jacobian was last taken.
+struct Model {
+  Samples samples;
+  Mat9 h, h_inverse;
+  State linearised;  // where
+};
+
 // Gauss-Newton over (rotation as a left increment, translation, bias, gain, surround)
 // with the Jacobian and normal matrix of the start pose, linearised again only after a
 // step that turned the tag by half a degree or moved a corner by a quarter pixel: near
@@ -507,7 +515,8 @@ Mat9 normal_matrix(const Samples& m) {
 // and each costs one pass of residuals instead of a new J and normal matrix.
 class Alignment {
  public:
-  Alignment(const cv::Mat& gray, Samples& samples) : gray_(gray), m_(samples) { m_.allocate(); }
+  // `model`'s samples as built (allocate() them first) or as a previous alignment left them.
+  Alignment(const cv::Mat& gray, Model& model) : gray_(gray), model_(model), m_(model.samples) {}
 
   // The lens at each sample's start pixel (CameraModel' K and D).
   void linearise_lens(const State& s, const CameraModel& camera) {
@@ -576,8 +585,9 @@ class Alignment {
     sample(m_, gray_);
     jacobians(m_, s, scale * cv::Vec3d(R(0, 0), R(1, 0), R(2, 0)), scale * cv::Vec3d(R(0, 1), R(1, 1), R(2, 1)));
     out = accumulate(m_, s.bias, s.gain, s.surround);
-    h_ = normal_matrix(m_);
-    return cv::invert(h_, h_inverse_, cv::DECOMP_CHOLESKY) != 0;
+    model_.h = normal_matrix(m_);
+    model_.linearised = s;
+    return cv::invert(model_.h, model_.h_inverse, cv::DECOMP_CHOLESKY) != 0;
   }
 
   Residuals residuals(const State& s) {
@@ -587,11 +597,11 @@ class Alignment {
     return accumulate(m_, s.bias, s.gain, s.surround);
   }
 
-  Vec9 step(const Residuals& r) const { return -(h_inverse_ * r.g); }
+  Vec9 step(const Residuals& r) const { return -(model_.h_inverse * r.g); }
 
   // A step's length in standard deviations of the estimate, squared: the estimate's
   // covariance is sigma^2 H^-1, sigma^2 the residuals' mean square.
-  double significance(const Vec9& d, const Residuals& r) const { return (d.t() * h_ * d)(0) / r.cost; }
+  double significance(const Vec9& d, const Residuals& r) const { return (d.t() * model_.h * d)(0) / r.cost; }
 
  private:
   // True when every sample is in front of the camera at `s`: depth is affine over the
@@ -604,8 +614,8 @@ class Alignment {
   }
 
   const cv::Mat& gray_;
+  Model& model_;
   Samples& m_;
-  Mat9 h_, h_inverse_;
 };
 
 // `s` after the step f * d.
@@ -635,44 +645,17 @@ double max_corner_shift(const std::array<cv::Point2f, 4>& a, const std::array<cv
   return worst;
 }
 
-}  // namespace
-
-const char* describe(RefineFallback why) {
-  switch (why) {
-    case RefineFallback::None: return "refined";
-    case RefineFallback::TooSmall: return "the tag is too small (under 8 px or 64 edge samples)";
-    case RefineFallback::OutOfImage: return "over a tenth of the tag's samples are outside the image";
-    case RefineFallback::Degenerate: return "the alignment is degenerate (tag behind the camera or singular normal equations)";
-    case RefineFallback::RanAway: return "the alignment ran away from the detected corners";
-  }
-  return "unknown";
-}
-
-MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, double size,
-                              const CameraModel& camera, const MarkerPose& start,
-                              const PoseRefineConfig& config, RefineFallback* fallback) {
-  const auto keep_start = [&](RefineFallback why) {
-    if (fallback) *fallback = why;
-    return start;
-  };
-  if (fallback) *fallback = RefineFallback::None;
-  std::array<cv::Point2f, 4> corners = project_marker(size, start.rotation, start.translation, camera);
-  double edge = 0;
-  for (int i = 0; i < 4; ++i) edge = std::max(edge, double(cv::norm(corners[i] - corners[(i + 1) % 4])));
-  double modules = tag.black_hi - tag.black_lo;
-  if (edge < 8) return keep_start(RefineFallback::TooSmall);
-  if (modules <= 0) return keep_start(RefineFallback::Degenerate);
-
-  double scale = size / modules;  // metres per module
-  double mid = (tag.black_lo + tag.black_hi) / 2;
+// The samples of `tag` at the pose `start`, where its longest edge is `edge` px.
+void build_samples(const MarkerTemplate& tag, double size, const CameraModel& camera, const MarkerPose& start,
+                   double edge, const PoseRefineConfig& config, Samples& samples) {
+  const double modules = tag.black_hi - tag.black_lo, scale = size / modules;  // metres per module
+  const double mid = (tag.black_lo + tag.black_hi) / 2;
   // Pixel area and bilinear sampling add about 1/12 + 1/6 px^2 to the blur's variance.
-  double sigma = std::sqrt(config.blur * config.blur + 0.25);
+  const double sigma = std::sqrt(config.blur * config.blur + 0.25);
   // A sample with a gradient under 10% of a black-to-white edge's peak, over 2.1 sigma
   // from it, carries 0.24% of the edge's information (erfc(2.15)): not worth its cost.
-  double min_grad = 0.10 * 255 / (std::sqrt(2 * CV_PI) * sigma);
+  const double min_grad = 0.10 * 255 / (std::sqrt(2 * CV_PI) * sigma);
 
-  if (tag.image.cols > kMaxModules || tag.image.rows > kMaxModules) return keep_start(RefineFallback::Degenerate);
-  Samples samples;
   TemplateBlur blurred(tag.image);
   const cv::Vec3d du = scale * cv::Vec3d(start.rotation(0, 0), start.rotation(1, 0), start.rotation(2, 0));
   const cv::Vec3d dv = scale * cv::Vec3d(start.rotation(0, 1), start.rotation(1, 1), start.rotation(2, 1));
@@ -734,17 +717,115 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
           samples.add(scale * (u - mid), scale * (v - mid), b);
         }
     }
-  if (samples.size() < 64) return keep_start(RefineFallback::TooSmall);
+}
+
+}  // namespace
+
+// What a track keeps of a tag's last alignment.
+struct RefineTrack::Memory {
+  // What the model was made for: another template, size, camera or blur starts afresh.
+  cv::Mat tag;
+  double black_lo = 0, black_hi = 0, size = 0, blur = 0;
+  cv::Matx33d K;
+  cv::Mat D;
+  std::array<cv::Point2f, 4> built;  // the corner pose's corners when the samples were built
+  Model model;
+  State end;  // where the alignment ended
+
+  Memory(const MarkerTemplate& t, double s, const CameraModel& camera, const PoseRefineConfig& config,
+         const std::array<cv::Point2f, 4>& corners)
+      : tag(t.image.clone()), black_lo(t.black_lo), black_hi(t.black_hi), size(s), blur(config.blur), K(camera.K),
+        D(camera.D.clone()), built(corners) {}
+
+  bool made_for(const MarkerTemplate& t, double s, const CameraModel& camera, const PoseRefineConfig& config) const {
+    const auto same = [](const cv::Mat& a, const cv::Mat& b) {
+      return a.size() == b.size() && a.type() == b.type() && (a.empty() || cv::norm(a, b, cv::NORM_INF) == 0);
+    };
+    return same(tag, t.image) && black_lo == t.black_lo && black_hi == t.black_hi && size == s &&
+           blur == config.blur && K == camera.K && same(D, camera.D);
+  }
+};
+
+RefineTrack::RefineTrack() = default;
+RefineTrack::~RefineTrack() = default;
+RefineTrack::RefineTrack(RefineTrack&&) noexcept = default;
+RefineTrack& RefineTrack::operator=(RefineTrack&&) noexcept = default;
+
+const char* describe(RefineFallback why) {
+  switch (why) {
+    case RefineFallback::None: return "refined";
+    case RefineFallback::TooSmall: return "the tag is too small (under 8 px or 64 edge samples)";
+    case RefineFallback::OutOfImage: return "over a tenth of the tag's samples are outside the image";
+    case RefineFallback::Degenerate: return "the alignment is degenerate (tag behind the camera or singular normal equations)";
+    case RefineFallback::RanAway: return "the alignment ran away from the detected corners";
+  }
+  return "unknown";
+}
+
+MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, double size,
+                              const CameraModel& camera, const MarkerPose& start,
+                              const PoseRefineConfig& config, RefineFallback* fallback, RefineTrack* track) {
+  const auto keep_start = [&](RefineFallback why) {
+    if (fallback) *fallback = why;
+    if (track != nullptr) {
+      track->memory_.reset();
+      track->resumed_ = false;
+    }
+    return start;
+  };
+  if (fallback) *fallback = RefineFallback::None;
+  std::array<cv::Point2f, 4> corners = project_marker(size, start.rotation, start.translation, camera);
+  double edge = 0;
+  for (int i = 0; i < 4; ++i) edge = std::max(edge, double(cv::norm(corners[i] - corners[(i + 1) % 4])));
+  const double modules = tag.black_hi - tag.black_lo;
+  if (edge < 8) return keep_start(RefineFallback::TooSmall);
+  if (modules <= 0 || tag.image.cols > kMaxModules || tag.image.rows > kMaxModules)
+    return keep_start(RefineFallback::Degenerate);
+  const double scale = size / modules;  // metres per module
+
+  // A tag that has not moved starts where its last alignment ended, with the samples and
+  // normal equations it ended with: its corner pose is within max_shift of the one its
+  // samples were built at and of where it ended (the result it would be allowed to keep).
+  RefineTrack::Memory* memory = track != nullptr ? track->memory_.get() : nullptr;
+  const bool warm =
+      memory != nullptr && memory->made_for(tag, size, camera, config) &&
+      max_corner_shift(corners, memory->built) <= config.max_shift &&
+      max_corner_shift(project_marker(size, memory->end.rotation, memory->end.translation, camera), corners) <=
+          config.max_shift;
+  Model own;
+  if (track != nullptr && !warm) track->memory_ = std::make_unique<RefineTrack::Memory>(tag, size, camera, config, corners);
+  if (track != nullptr) track->resumed_ = warm;
+  Model& model = track != nullptr ? track->memory_->model : own;
+  const std::array<cv::Point3d, 4> object = marker_object_points(size);
 
   State s{start.rotation, start.translation};
-  Alignment align(gray, samples);
-  align.linearise_lens(s, camera);
-  align.fit_photometry(s);
+  Alignment align(gray, model);
   Residuals cur;
-  if (!align.linearise(s, scale, cur)) return keep_start(RefineFallback::Degenerate);
-  const int needed = static_cast<int>(samples.size() * 0.9);
+  if (warm) {
+    s = memory->end;
+    align.fit_photometry(s);
+    // Within the bounds the iterations keep a Jacobian for (below), the track's holds.
+    const State& at = model.linearised;
+    cv::Vec3d turn;
+    cv::Rodrigues(s.rotation * at.rotation.t(), turn);
+    const bool holds = cv::norm(turn) <= 0.5 * CV_PI / 180 &&
+                       max_corner_shift(project_marker(size, s.rotation, s.translation, camera),
+                                        project_marker(size, at.rotation, at.translation, camera)) <= 0.25 &&
+                       std::abs(s.gain - at.gain) <= 0.05 * std::abs(at.gain);
+    if (holds)
+      cur = align.residuals(s);
+    else if (!align.linearise(s, scale, cur))
+      return keep_start(RefineFallback::Degenerate);
+  } else {
+    build_samples(tag, size, camera, start, edge, config, model.samples);
+    if (model.samples.size() < 64) return keep_start(RefineFallback::TooSmall);
+    model.samples.allocate();
+    align.linearise_lens(s, camera);
+    align.fit_photometry(s);
+    if (!align.linearise(s, scale, cur)) return keep_start(RefineFallback::Degenerate);
+  }
+  const int needed = static_cast<int>(model.samples.size() * 0.9);
   if (cur.count < needed) return keep_start(RefineFallback::OutOfImage);  // cut by the image border
-  const std::array<cv::Point3d, 4> object = marker_object_points(size);
   for (int it = 0; it < config.max_iterations; ++it) {
     const Vec9 delta = align.step(cur);
     const double sd2 = align.significance(delta, cur);
@@ -783,6 +864,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
   out.translation = s.translation;
   if (max_corner_shift(project_marker(size, s.rotation, s.translation, camera), corners) > config.max_shift)
     return keep_start(RefineFallback::RanAway);
+  if (track != nullptr) track->memory_->end = s;
   return out;
 }
 

@@ -9,5 +9,6 @@ mxr_add_test(test_marker
   test_aruco.cpp
   test_draw.cpp
   test_pose.cpp
+  test_refine_track.cpp
   test_smooth.cpp
 LIBS mxr_marker mxr_marker_synth)
