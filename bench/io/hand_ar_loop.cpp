@@ -72,6 +72,7 @@ struct HandArLoop::State {
   marker::PoseRequest pose;
   std::unique_ptr<BandPool> refine_pool;
   std::map<int, marker::MarkerTemplate> templates;
+  marker::RefineTracks refine_tracks;  // as the node keeps them
   cv::Mat tag_grey;
   // hand/foreground: ForegroundExtractor1 on BGR, its background the mean of the first
   // learn_frames frames
@@ -210,7 +211,7 @@ std::int64_t HandArLoop::run() {
                                                         &it->second.black_hi);
             return it->second;
           },
-          *s.refine_pool);
+          *s.refine_pool, &s.refine_tracks);
 
     // hand/foreground, hand/shadow: no background (and no shadow) while it is learned
     const bool learning = s.learned < s.learn_frames;
