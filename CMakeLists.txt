@@ -53,6 +53,8 @@ find_package(glfw3 REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(glm QUIET)
 find_package(tinyobjloader REQUIRED)
+# OpenCV's own TBB backend, behind nodes/opencv_parallel.cpp.
+find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
@@ -84,9 +86,16 @@ target_link_libraries(mxr_runtime PUBLIC nlohmann_json::nlohmann_json spdlog::sp
 
 # nodes/: one folder per area; each adds its sources to mxr_nodes.
 # The value types shared by nodes and the renderer (nodes/types.hpp).
-add_library(mxr_types STATIC nodes/band_pool.cpp nodes/camera_model.cpp nodes/scene.cpp nodes/storage.cpp
-            nodes/types.cpp)
-target_link_libraries(mxr_types PUBLIC mxr_runtime ${OpenCV_LIBS})
+add_library(mxr_types STATIC nodes/band_pool.cpp nodes/camera_model.cpp nodes/opencv_parallel.cpp nodes/scene.cpp
+            nodes/storage.cpp nodes/types.cpp)
+target_link_libraries(mxr_types PUBLIC mxr_runtime ${OpenCV_LIBS} PRIVATE TBB::tbb)
+# TBB's templates, instantiated there, synchronise inside libtbb, which TSan does not see:
+# left uninstrumented, as they were inside libopencv_core before, telling TSan what the
+# loops order (the loops' bodies stay instrumented where they are compiled).
+if(MXR_SANITIZE MATCHES "thread")
+  set_source_files_properties(nodes/opencv_parallel.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=thread
+                              COMPILE_DEFINITIONS MXR_TSAN_ANNOTATE=1)
+endif()
 
 # nodes/<area>/: one static library per area (mxr_io, mxr_stereo, ...), so an area's
 # tests and benchmarks build without the others; an area is the prefix of its node types

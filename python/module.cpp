@@ -25,6 +25,7 @@
 #include <cstring>
 #include <opencv2/core.hpp>
 
+#include "nodes/opencv_parallel.hpp"
 #include "nodes/register_all.hpp"
 #include "nodes/types.hpp"
 #include "runtime/graph.hpp"
@@ -705,6 +706,7 @@ py::object describe_type(const std::string& type) {
 PYBIND11_MODULE(_mxr, m) {
   using namespace mxr;
   m.doc() = "mxr: load, check and run mxr dataflow graphs";
+  use_partition_parallel_for();  // as graphrun does: OpenCV's loops follow the partitions
 
   static py::handle error = py::exception<Error>(m, "Error", PyExc_RuntimeError).release();
   g_graph_error = py::exception<GraphError>(m, "GraphError", error.ptr()).release();

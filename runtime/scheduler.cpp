@@ -245,6 +245,12 @@ struct Scheduler::Impl {
   bool waits_on_outside() const;
 };
 
+namespace {
+thread_local int partition_threads = 0;  // this_thread_partition_threads()
+}  // namespace
+
+int this_thread_partition_threads() { return partition_threads; }
+
 thread_local int Scheduler::Impl::current_partition = -1;
 thread_local int Scheduler::Impl::current_thread = 0;
 thread_local bool Scheduler::Impl::publishing = false;
@@ -792,6 +798,11 @@ void Scheduler::Impl::worker(int partition, int thread_index, int slot) {
   current_partition = partition;
   current_thread = thread_index;
   Partition& p = *partitions[partition];
+  partition_threads = p.spec.main_thread ? 1 : p.spec.threads;
+  // The main-thread partition runs on the caller's thread, which is its own again after.
+  struct Leave {
+    ~Leave() { partition_threads = 0; }
+  } leave;
   std::unique_lock<std::mutex> lock(mutex);
   int spins_left = kSpins;
   while (!done) {

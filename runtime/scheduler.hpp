@@ -76,4 +76,9 @@ class Scheduler {
   std::int64_t progress_total_ = -1;
 };
 
+// The thread count of the partition whose thread calls this, inside Scheduler::run() (1 for
+// the main-thread partition); 0 on any other thread. Libraries' own thread pools can follow
+// it (nodes/opencv_parallel.hpp does for OpenCV's).
+int this_thread_partition_threads();
+
 }  // namespace mxr

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 packages=(
   cmake g++ make pkg-config
-  libopencv-dev libopencv-contrib-dev libeigen3-dev nlohmann-json3-dev
+  libopencv-dev libopencv-contrib-dev libtbb-dev libeigen3-dev nlohmann-json3-dev
   doctest-dev libcli11-dev libbenchmark-dev
   libspdlog-dev
   libglfw3-dev libglm-dev libgl-dev libopengl-dev libegl-dev libgl1-mesa-dri libegl-mesa0 libtinyobjloader-dev

@@ -4,6 +4,8 @@
 #include <random>
 #include <atomic>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+#include <thread>
 
 #include "nodes/register_all.hpp"
 #include "nodes/types.hpp"
@@ -125,6 +127,38 @@ class MatRecord : public Node {
     Recorder::get().with(id_, [&](Recorded& r) {
       r.seqs.push_back(seq);
       r.data.push_back(data);
+    });
+  }
+
+ private:
+  std::string id_;
+};
+
+// test.parallel_for: each firing runs a cv::parallel_for_ of 64 stripes of ~50 us each (long
+// enough for OpenCV's pool to take some), recording the firing's thread first, then the
+// thread of every stripe.
+class ParallelFor : public Node {
+ public:
+  static constexpr In<Int> kIn{0, "in"};
+  static NodeSpec spec() {
+    return NodeSpec("test.parallel_for", "records the threads of a cv::parallel_for_").input(kIn, "int", "any");
+  }
+  void open(const Params&, OpenContext& ctx) override { id_ = ctx.node_id(); }
+  void process(Context& ctx) override {
+    std::vector<std::thread::id> threads(65);
+    threads[0] = std::this_thread::get_id();
+    cv::parallel_for_(cv::Range(0, 64), [&](const cv::Range& r) {
+      for (int i = r.start; i < r.end; ++i) {
+        const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(50);
+        while (std::chrono::steady_clock::now() < until) {
+        }
+        threads[i + 1] = std::this_thread::get_id();
+      }
+    });
+    Int seq = ctx.seq();
+    Recorder::get().with(id_, [&](Recorded& r) {
+      r.seqs.push_back(seq);
+      r.threads.insert(r.threads.end(), threads.begin(), threads.end());
     });
   }
 
@@ -423,6 +457,7 @@ const Registry& test_registry() {
     r.add<Record>();
     r.add<LatestRecord>();
     r.add<MatRecord>();
+    r.add<ParallelFor>();
     r.add<Add>();
     r.add<Filter>();
     r.add<Throw>();

@@ -22,6 +22,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "nodes/opencv_parallel.hpp"
 #include "nodes/register_all.hpp"
 #include "runtime/graph.hpp"
 #include "runtime/graph_format.hpp"
@@ -360,6 +361,7 @@ int dot(const mxr::Registry& registry, const std::string& file) {
 
 int main(int argc, char** argv) {
   mxr::tune_heap_for_long_runs();
+  mxr::use_partition_parallel_for();
   install_interrupt_handler();
 
   CLI::App app{"graphrun: run and inspect mxr dataflow graphs"};
