@@ -14,7 +14,9 @@ NodeSpec ArucoNode::spec() {
       .param(kDictionary, "DICT_6X6_250", "predefined ArUco dictionary")
       .choices(aruco_dictionaries())
       .param(kCornerRefinement, "none", "corner refinement after detection (subpix for pose)")
-      .choices(aruco_corner_refinements());
+      .choices(aruco_corner_refinements())
+      .param(kThreads, 1, "pose refinement threads (the search's follow the partition's threads)")
+      .range(1, 64);
   return Pose::declare(s);
 }
 
@@ -26,21 +28,22 @@ void ArucoNode::open(const Params& params, OpenContext& ctx) {
   open_pose_camera(pose_, ctx, kRig.index, camera_);
   if (pose_.sizes && pose_.smooth) smoother_.emplace(*pose_.smooth);
   detector_ = std::make_unique<ArucoDetector>(c);
-  refine_pool_ = std::make_unique<BandPool>(cv::getNumThreads());
+  refine_pool_ = std::make_unique<BandPool>(params.get(kThreads));
 }
 
 void ArucoNode::process(Context& ctx) {
   const cv::Mat& image = gray_or_bgr_input(ctx, kImage);
+  // Grey once, for the search (which would convert a BGR image itself) and the refinement.
+  const cv::Mat* gray = &image;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
+    gray = &gray_;
+  }
   Markers markers;
-  detector_->detect(image, markers);
+  detector_->detect(*gray, markers);
   const CameraModel* camera = camera_.get(ctx.get(kRig));
   if (pose_.sizes) set_marker_poses(markers, *pose_.sizes, *camera);
   if (pose_.sizes && pose_.refine) {
-    const cv::Mat* gray = &image;
-    if (image.channels() == 3) {
-      cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
-      gray = &gray_;
-    }
     const auto kept = refine_marker_poses(
         markers, *gray, *pose_.sizes, *camera, *pose_.refine,
         [this](int id) -> const MarkerTemplate& {

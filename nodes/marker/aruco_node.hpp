@@ -11,7 +11,9 @@
 //            (none = OpenCV's default, whole-pixel corners; subpix, contour, apriltag),
 //            tag_size, camera or fx, fy, cx, cy, dist (without a rig), refine_pose, refine_blur (as
 //            marker.apriltag's: photometric alignment of the marker's image, the default),
-//            smooth, smooth_min_cutoff, smooth_beta (as marker.apriltag's: a One Euro filter)
+//            smooth, smooth_min_cutoff, smooth_beta (as marker.apriltag's: a One Euro filter),
+//            threads (the pose refinement's; OpenCV's search follows the partition's threads:
+//            nodes/opencv_parallel.hpp)
 //
 // For pose set corner_refinement: subpix; whole-pixel corners cost ~0.5 px per corner.
 // ArUco needs a white quiet zone round the black square: on a mid-grey background with a
@@ -42,6 +44,7 @@ class ArucoNode : public NodeBase<ArucoNode> {
   static constexpr In<Rig> kRig{1, "rig"};
   static constexpr Out<Markers> kMarkers{0, "markers"};
   static inline const Param<std::string> kDictionary{"dictionary"}, kCornerRefinement{"corner_refinement"};
+  static inline const Param<int> kThreads{"threads"};
   static NodeSpec spec();
 
   void open(const Params& params, OpenContext& ctx) override;
@@ -56,7 +59,7 @@ class ArucoNode : public NodeBase<ArucoNode> {
   RefineTracks refine_tracks_;  // a still tag starts its alignment where the last frame's ended
   std::optional<PoseSmoother> smoother_;  // smooth: true
   WarnOnce refine_fallback_{"photometric pose refinement fell back to the corner pose"};
-  std::unique_ptr<BandPool> refine_pool_;  // as many threads as ArUco's own search
+  std::unique_ptr<BandPool> refine_pool_;  // `threads`
   cv::Mat gray_;
 };
 

@@ -4,6 +4,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 #include "nodes/marker/apriltag_detector.hpp"
 #include "nodes/marker/aruco_detector.hpp"
@@ -144,6 +145,38 @@ TEST_CASE("the OpenCV tutorial photo: all 6 reference markers within 1 px, no ot
     }
     MESSAGE("ArUco tutorial photo, " << refinement << ": " << m.matched << "/6 matched, worst corner "
                                      << m.max_corner << " px per axis, " << m.unmatched_found << " others");
+  }
+}
+
+TEST_CASE("the tutorial photo: the same markers from grey or BGR, on 1 or 2 refinement threads") {
+  cv::Mat image = cv::imread(kData + "singlemarkersoriginal.jpg"), grey;
+  if (image.empty()) {
+    MESSAGE("skipped: " << kData << "singlemarkersoriginal.jpg absent");
+    return;
+  }
+  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  mxr::Registry registry = marker_registry();
+  const auto markers = [&](const cv::Mat& input, int threads) {
+    mxr::NodeRunner node(registry, "marker.aruco",
+                         {{"tag_size", 0.05}, {"camera", kData + "tutorial_camera_params.yml"}, {"threads", threads}});
+    node.push("image", mxr::Packet::make<cv::Mat>(input, 1, 1));
+    node.run();
+    return node.output<mxr::Markers>("markers", 0);
+  };
+  const mxr::Markers reference = markers(image, 1);
+  REQUIRE(reference.size() == 6);
+  for (const auto& run : {std::pair{image, 2}, std::pair{grey, 1}}) {
+    const int channels = run.first.channels(), threads = run.second;
+    CAPTURE(channels);
+    CAPTURE(threads);
+    const mxr::Markers found = markers(run.first, threads);
+    REQUIRE(found.size() == reference.size());
+    for (std::size_t i = 0; i < found.size(); ++i) {
+      CHECK(found[i].id == reference[i].id);
+      CHECK(found[i].corners == reference[i].corners);
+      CHECK(found[i].rotation == reference[i].rotation);
+      CHECK(found[i].translation == reference[i].translation);
+    }
   }
 }
 
