@@ -18,7 +18,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <map>
+#include <utility>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgproc.hpp>
@@ -52,6 +54,27 @@ cv::Mat scene(int tags, bool aruco, double shift = 0, std::uint64_t seed = 1) {
   return image;
 }
 
+// marker.apriltag's defaults: decimate 2 with refine_edges.
+AprilTagConfig refined_config() {
+  AprilTagConfig c;
+  c.decimate = 2;
+  c.refine_edges = true;
+  return c;
+}
+
+// Tag images by id, made on first use: refine_marker_poses' template_of (pass it by
+// std::ref: a std::function would copy it).
+struct AprilTagTemplates {
+  explicit AprilTagTemplates(std::string family) : family(std::move(family)) {}
+  std::string family;
+  std::map<int, MarkerTemplate> by_id;
+  const MarkerTemplate& operator()(int id) {
+    auto [it, added] = by_id.try_emplace(id);
+    if (added) it->second.image = apriltag_image(family, id, &it->second.black_lo, &it->second.black_hi);
+    return it->second;
+  }
+};
+
 void counters(benchmark::State& state, std::size_t found, double goal_ms) {
   state.counters["found"] = static_cast<double>(found);
   if (goal_ms > 0) state.counters["goal_ms"] = goal_ms;
@@ -82,24 +105,17 @@ void BM_AprilTag_mxr(benchmark::State& state) {
 void BM_AprilTag_mxr_refined(benchmark::State& state) {
   int tags = static_cast<int>(state.range(0));
   cv::Mat image = scene(tags, false);
-  AprilTagConfig c;
-  c.decimate = 2;
-  c.refine_edges = true;
+  AprilTagConfig c = refined_config();
   c.threads = static_cast<int>(state.range(1));
   AprilTagDetector detector(c);
   TagSizes sizes(tags == 1 ? 0.16 : 0.09);
-  std::map<int, MarkerTemplate> templates;
-  const auto template_of = [&](int id) -> const MarkerTemplate& {
-    auto [it, added] = templates.try_emplace(id);
-    if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
-    return it->second;
-  };
+  AprilTagTemplates template_of{c.family};
   mxr::BandPool pool(c.threads);
   mxr::Markers markers;
   for (auto _ : state) {
     detector.detect(image, markers);
     set_marker_poses(markers, sizes, kCamera);
-    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of, pool);
+    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, std::ref(template_of), pool);
     benchmark::DoNotOptimize(markers.data());
   }
   counters(state, markers.size(), c.threads == 2 ? 8.0 : 0.0);
@@ -110,24 +126,17 @@ void BM_AprilTag_mxr_refined(benchmark::State& state) {
 void BM_PoseRefine(benchmark::State& state) {
   int tags = static_cast<int>(state.range(0));
   cv::Mat image = scene(tags, false);
-  AprilTagConfig c;
-  c.decimate = 2;
-  c.refine_edges = true;
+  AprilTagConfig c = refined_config();
   AprilTagDetector detector(c);
   TagSizes sizes(tags == 1 ? 0.16 : 0.09);
-  std::map<int, MarkerTemplate> templates;
-  const auto template_of = [&](int id) -> const MarkerTemplate& {
-    auto [it, added] = templates.try_emplace(id);
-    if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
-    return it->second;
-  };
+  AprilTagTemplates template_of{c.family};
   mxr::Markers detected, markers;
   detector.detect(image, detected);
   set_marker_poses(detected, sizes, kCamera);
   mxr::BandPool pool(static_cast<int>(state.range(1)));
   for (auto _ : state) {
     markers = detected;
-    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, template_of, pool);
+    refine_marker_poses(markers, image, sizes, kCamera, PoseRefineConfig{}, std::ref(template_of), pool);
     benchmark::DoNotOptimize(markers.data());
   }
   counters(state, markers.size(), 0);
@@ -142,17 +151,10 @@ void BM_PoseRefine(benchmark::State& state) {
 void BM_PoseRefineTracked(benchmark::State& state) {
   const int tags = static_cast<int>(state.range(0));
   const double speed = static_cast<double>(state.range(1)) / 10;
-  AprilTagConfig c;
-  c.decimate = 2;
-  c.refine_edges = true;
+  AprilTagConfig c = refined_config();
   AprilTagDetector detector(c);
   TagSizes sizes(tags == 1 ? 0.16 : 0.09);
-  std::map<int, MarkerTemplate> templates;
-  const auto template_of = [&](int id) -> const MarkerTemplate& {
-    auto [it, added] = templates.try_emplace(id);
-    if (added) it->second.image = apriltag_image(c.family, id, &it->second.black_lo, &it->second.black_hi);
-    return it->second;
-  };
+  AprilTagTemplates template_of{c.family};
   constexpr int kFrames = 30;
   std::vector<cv::Mat> images;
   std::vector<mxr::Markers> detected(kFrames);
@@ -172,10 +174,10 @@ void BM_PoseRefineTracked(benchmark::State& state) {
     for (int f = 0; f < kFrames; ++f) {
       mxr::Markers fresh = detected[f], tracked = detected[f];
       auto t0 = std::chrono::steady_clock::now();
-      refine_marker_poses(fresh, images[f], sizes, kCamera, PoseRefineConfig{}, template_of, pool);
+      refine_marker_poses(fresh, images[f], sizes, kCamera, PoseRefineConfig{}, std::ref(template_of), pool);
       fresh_ms.push_back(ms_since(t0));
       t0 = std::chrono::steady_clock::now();
-      refine_marker_poses(tracked, images[f], sizes, kCamera, PoseRefineConfig{}, template_of, pool, &tracks);
+      refine_marker_poses(tracked, images[f], sizes, kCamera, PoseRefineConfig{}, std::ref(template_of), pool, &tracks);
       tracked_ms.push_back(ms_since(t0));
       ratio.push_back(tracked_ms.back() / fresh_ms.back());
       for (const auto& [id, track] : tracks) resumed += track.resumed();
