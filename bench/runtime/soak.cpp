@@ -27,6 +27,7 @@
 #include <string>
 #include <thread>
 
+#include "nodes/opencv_parallel.hpp"
 #include "nodes/register_all.hpp"
 #include "runtime/heap.hpp"
 #include "runtime/pipeline.hpp"
@@ -90,6 +91,7 @@ int main(int argc, char** argv) {
   app.add_option("--creep-limit", creep_limit, "most relative rise of p99 latency, last 10 % vs first 10 %");
   CLI11_PARSE(app, argc, argv);
   mxr::tune_heap_for_long_runs();  // as graphrun does
+  mxr::use_partition_parallel_for();
 
   const mxr::Registry& registry = mxr::builtin_registry();
   mxr::RunOptions options;
