@@ -334,6 +334,11 @@ struct Samples {
     outside_grad_u.push_back(b.outside_grad[0]);
     outside_grad_v.push_back(b.outside_grad[1]);
   }
+  // Empty, keeping the columns' memory.
+  void clear() {
+    for (std::vector<double>* v : {&x, &y, &value, &outside, &grad_u, &grad_v, &outside_grad_u, &outside_grad_v})
+      v->clear();
+  }
   void allocate() {
     const std::size_t n = size();
     for (std::vector<double>* v : {&offset_x, &offset_y, &lens00, &lens01, &lens10, &lens11, &px, &py, &intensity, &inside})
@@ -732,10 +737,15 @@ struct RefineTrack::Memory {
   Model model;
   State end;  // where the alignment ended
 
-  Memory(const MarkerTemplate& t, double s, const CameraModel& camera, const PoseRefineConfig& config,
-         const std::array<cv::Point2f, 4>& corners)
-      : tag(t.image.clone()), black_lo(t.black_lo), black_hi(t.black_hi), size(s), blur(config.blur), K(camera.K),
-        D(camera.D.clone()), built(corners) {}
+  // Made for this tag, camera and pose; the samples emptied, keeping their memory.
+  void start(const MarkerTemplate& t, double s, const CameraModel& camera, const PoseRefineConfig& config,
+             const std::array<cv::Point2f, 4>& corners) {
+    t.image.copyTo(tag);
+    black_lo = t.black_lo, black_hi = t.black_hi, size = s, blur = config.blur, K = camera.K;
+    camera.D.copyTo(D);
+    built = corners;
+    model.samples.clear();
+  }
 
   bool made_for(const MarkerTemplate& t, double s, const CameraModel& camera, const PoseRefineConfig& config) const {
     const auto same = [](const cv::Mat& a, const cv::Mat& b) {
@@ -793,7 +803,10 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
       max_corner_shift(project_marker(size, memory->end.rotation, memory->end.translation, camera), corners) <=
           config.max_shift;
   Model own;
-  if (track != nullptr && !warm) track->memory_ = std::make_unique<RefineTrack::Memory>(tag, size, camera, config, corners);
+  if (track != nullptr && !warm) {
+    if (memory == nullptr) track->memory_ = std::make_unique<RefineTrack::Memory>();
+    track->memory_->start(tag, size, camera, config, corners);
+  }
   if (track != nullptr) track->resumed_ = warm;
   Model& model = track != nullptr ? track->memory_->model : own;
   const std::array<cv::Point3d, 4> object = marker_object_points(size);
