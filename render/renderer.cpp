@@ -299,16 +299,14 @@ void Renderer::draw_eye(const FrameState& frame, int eye) {
   const int video = frame.video[eye];
   // The video goes in by a blit where it can: a copy, where drawing it costs a software
   // renderer (llvmpipe) a fragment per pixel, doubling the frame's CPU (bench_render BM_Frame).
-  if (video >= 0 && options_.mode != StereoMode::Anaglyph) {
-    glClear(GL_DEPTH_BUFFER_BIT);
+  const bool blit = video >= 0 && options_.mode != StereoMode::Anaglyph;
+  glClear(blit ? GL_DEPTH_BUFFER_BIT : GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  if (blit) {
     const cv::Size size = options_.eye_size;
     glBindFramebuffer(GL_READ_FRAMEBUFFER, video_fbo_[video]);
     glBlitFramebuffer(0, 0, size.width, size.height, rect.x, rect.y, rect.x + size.width,
                       rect.y + size.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-  } else {
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  }
-  if (video >= 0 && options_.mode == StereoMode::Anaglyph) {
+  } else if (video >= 0) {  // anaglyph: drawn, under the eye's colour mask
     glDisable(GL_DEPTH_TEST);
     glDisable(GL_BLEND);
     glUseProgram(video_program_);

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <string>
 #include <utility>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/aruco.hpp>

@@ -79,10 +79,13 @@ std::vector<std::pair<int, RefineFallback>> refine_marker_poses(
   if (tracks != nullptr) {
     std::map<int, int> seen;
     for (const Marker& m : markers) ++seen[m.id];
-    for (auto it = tracks->begin(); it != tracks->end();)
-      it = seen[it->first] == 1 ? std::next(it) : tracks->erase(it);
+    const auto once = [&](int id) {
+      const auto it = seen.find(id);
+      return it != seen.end() && it->second == 1;
+    };
+    for (auto it = tracks->begin(); it != tracks->end();) it = once(it->first) ? std::next(it) : tracks->erase(it);
     for (std::size_t k = 0; k < posed.size(); ++k)
-      if (const int id = markers[posed[k]].id; seen[id] == 1) track[k] = &(*tracks)[id];
+      if (const int id = markers[posed[k]].id; once(id)) track[k] = &(*tracks)[id];
   }
   std::vector<RefineFallback> why(posed.size(), RefineFallback::None);
   const auto refine = [&](std::size_t k) {

@@ -513,6 +513,10 @@ struct Model {
   State linearised;  // where
 };
 
+// How far the pose may move from where the Jacobian was taken before it is taken again.
+constexpr double kLinearTurn = 0.5 * CV_PI / 180;  // rad
+constexpr double kLinearShift = 0.25;              // px, at any corner
+
 // Gauss-Newton over (rotation as a left increment, translation, bias, gain, surround)
 // with the Jacobian and normal matrix of the start pose, linearised again only after a
 // step that turned the tag by half a degree or moved a corner by a quarter pixel: near
@@ -821,9 +825,9 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
     const State& at = model.linearised;
     cv::Vec3d turn;
     cv::Rodrigues(s.rotation * at.rotation.t(), turn);
-    const bool holds = cv::norm(turn) <= 0.5 * CV_PI / 180 &&
+    const bool holds = cv::norm(turn) <= kLinearTurn &&
                        max_corner_shift(project_marker(size, s.rotation, s.translation, camera),
-                                        project_marker(size, at.rotation, at.translation, camera)) <= 0.25 &&
+                                        project_marker(size, at.rotation, at.translation, camera)) <= kLinearShift &&
                        std::abs(s.gain - at.gain) <= 0.05 * std::abs(at.gain);
     if (holds)
       cur = align.residuals(s);
@@ -867,7 +871,7 @@ MarkerPose refine_marker_pose(const cv::Mat& gray, const MarkerTemplate& tag, do
     // After a turn of half a degree or a quarter pixel of motion the start's Jacobian no
     // longer holds.
     const double turn = taken * std::sqrt(delta(0) * delta(0) + delta(1) * delta(1) + delta(2) * delta(2));
-    if ((turn > 0.5 * CV_PI / 180 || taken * step_shift(s, delta, object, camera.K(0, 0)) > 0.25) &&
+    if ((turn > kLinearTurn || taken * step_shift(s, delta, object, camera.K(0, 0)) > kLinearShift) &&
         !align.linearise(s, scale, cur))
       break;
   }

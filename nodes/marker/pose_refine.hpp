@@ -38,8 +38,9 @@ const char* describe(RefineFallback why);
 // One tag's alignment carried from frame to frame. A tag that has hardly moved (its corner
 // pose within max_shift of the last result, and of the pose its samples were built at)
 // starts from the last result, with the samples and normal equations it ended with: one
-// pass over the samples, where a fresh start builds them and makes several. It ends as close
-// to the truth (tests/marker/test_refine_track.cpp); bench_marker BM_PoseRefineTracked.
+// pass over the samples (and a sparse one for the photometry), where a fresh start builds
+// them and makes several. It ends as close to the truth (tests/marker/test_refine_track.cpp);
+// bench_marker BM_PoseRefineTracked.
 class RefineTrack {
  public:
   RefineTrack();

@@ -1,5 +1,5 @@
 // OpenCV's parallel loops within the partition (nodes/opencv_parallel.hpp): a partition of
-// one thread runs every stripe on the firing's thread; a wider one runs every stripe once.
+// one thread runs every stripe on the firing's thread; a wider one runs every stripe.
 // Every test has a timeout: a hang is a failure. (In the scheduler suite: TSan runs it.)
 #include <doctest/doctest.h>
 
@@ -13,10 +13,19 @@ using namespace mxr::testing;
 
 namespace {
 
-json parallel_doc(int threads) {
-  return graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", 20}}}},
-                                {{"id", "par"}, {"type", "test.parallel_for"}}}),
-                   json::array({{{"from", "src.value"}, {"to", "par.in"}}}), threads);
+constexpr int kFirings = 20, kStripes = 64;  // as test.parallel_for records them
+
+// What test.parallel_for recorded in a partition of `threads`, through mxr's backend:
+// per firing, its thread, then each stripe's.
+Recorded run_parallel_for(int threads) {
+  use_partition_parallel_for();
+  run_doc(graph_doc(json::array({{{"id", "src"}, {"type", "source.counter"}, {"params", {{"count", kFirings}}}},
+                                 {{"id", "par"}, {"type", "test.parallel_for"}}}),
+                    json::array({{{"from", "src.value"}, {"to", "par.in"}}}), threads));
+  Recorded r = Recorder::get().at("par");
+  REQUIRE(r.seqs.size() == kFirings);
+  REQUIRE(r.threads.size() == kFirings * (kStripes + 1));
+  return r;
 }
 
 }  // namespace
@@ -24,27 +33,20 @@ json parallel_doc(int threads) {
 TEST_SUITE("scheduler") {
 
 TEST_CASE("OpenCV loops in a partition of one thread run on that thread" * doctest::timeout(60)) {
-  use_partition_parallel_for();
-  run_doc(parallel_doc(1));
-  const Recorded r = Recorder::get().at("par");
-  REQUIRE(r.seqs.size() == 20);
-  REQUIRE(r.threads.size() == 20 * 65);
-  for (std::size_t f = 0; f < r.seqs.size(); ++f)
-    for (std::size_t i = 1; i <= 64; ++i) CHECK(r.threads[f * 65 + i] == r.threads[f * 65]);
+  const Recorded r = run_parallel_for(1);
+  for (std::size_t f = 0; f < kFirings; ++f)
+    for (std::size_t i = 1; i <= kStripes; ++i) CHECK(r.threads[f * (kStripes + 1) + i] == r.threads[f * (kStripes + 1)]);
   CHECK(this_thread_partition_threads() == 0);  // outside a run
 }
 
-TEST_CASE("OpenCV loops in a wider partition run every stripe once" * doctest::timeout(60)) {
-  use_partition_parallel_for();
-  run_doc(parallel_doc(2));
-  const Recorded r = Recorder::get().at("par");
-  REQUIRE(r.seqs.size() == 20);
-  REQUIRE(r.threads.size() == 20 * 65);
+TEST_CASE("OpenCV loops in a wider partition run every stripe" * doctest::timeout(60)) {
+  const Recorded r = run_parallel_for(2);
   std::set<std::thread::id> seen;
-  for (std::size_t f = 0; f < r.seqs.size(); ++f)
-    for (std::size_t i = 1; i <= 64; ++i) {
-      CHECK(r.threads[f * 65 + i] != std::thread::id());  // the stripe ran
-      seen.insert(r.threads[f * 65 + i]);
+  for (std::size_t f = 0; f < kFirings; ++f)
+    for (std::size_t i = 1; i <= kStripes; ++i) {
+      const std::thread::id stripe = r.threads[f * (kStripes + 1) + i];
+      CHECK(stripe != std::thread::id());  // it ran
+      seen.insert(stripe);
     }
   MESSAGE("stripes ran on " << seen.size() << " threads");
 }
