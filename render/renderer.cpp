@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "render/gl.hpp"
 #include "runtime/error.hpp"
@@ -189,7 +190,7 @@ Renderer::Renderer(RenderOptions options, std::shared_ptr<const Scene> scene)
     glGenTextures(1, &video_tex_[i]);
     glBindTexture(GL_TEXTURE_2D, video_tex_[i]);
     // RGBA8, the framebuffer's format, so that the blit in draw_eye is a plain copy.
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, eye.width, eye.height, 0, GL_BGR, GL_UNSIGNED_BYTE,
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, eye.width, eye.height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
                  nullptr);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -269,12 +270,13 @@ void Renderer::upload(int eye, const cv::Mat& bgr) {
                 std::to_string(size.height) + " 8-bit BGR (params width, height), got " +
                 std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) + " with " +
                 std::to_string(bgr.channels()) + " channel(s)");
+  // The texture's own layout: a software renderer (llvmpipe) then copies rows, where it
+  // converts BGR pixel by pixel (0.58 vs 0.05 ms at VGA); cvtColor's SIMD costs 0.07 ms.
+  cv::cvtColor(bgr, video_rgba_, cv::COLOR_BGR2RGBA);
   glBindTexture(GL_TEXTURE_2D, video_tex_[eye]);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(bgr.step / bgr.elemSize()));
   // Row 0 of the texture is the image's top row: the same order as the framebuffer.
-  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, size.width, size.height, GL_BGR, GL_UNSIGNED_BYTE,
-                  bgr.data);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, size.width, size.height, GL_RGBA, GL_UNSIGNED_BYTE,
+                  video_rgba_.data);
 }
 
 void Renderer::draw_mesh(const Mesh& mesh, const glm::dmat4& projection,
@@ -399,10 +401,11 @@ void Renderer::read_back(cv::Mat& bgr) {
   bgr.create(out, CV_8UC3);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glPixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(bgr.step / bgr.elemSize()));
-  glReadPixels(0, 0, out.width, out.height, GL_BGR, GL_UNSIGNED_BYTE, bgr.data);
-  glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+  // RGBA, as for upload(): 0.03 ms against 0.35 ms for GL_BGR on llvmpipe.
+  frame_rgba_.create(out, CV_8UC4);
+  glReadPixels(0, 0, out.width, out.height, GL_RGBA, GL_UNSIGNED_BYTE, frame_rgba_.data);
   check_gl("while reading the frame back");
+  cv::cvtColor(frame_rgba_, bgr, cv::COLOR_RGBA2BGR);
 }
 
 void Renderer::blit_to_window(cv::Size win) {

@@ -92,6 +92,7 @@ class Renderer {
   int u_video_ = -1, u_origin_ = -1;
   std::array<unsigned, 2> video_tex_{0, 0}, video_fbo_{0, 0};  // video_fbo_: to blit from
   unsigned fbo_ = 0, colour_rb_ = 0, depth_rb_ = 0;
+  cv::Mat video_rgba_, frame_rgba_;  // upload's and read_back's pixels, RGBA as the GL keeps them
 };
 
 }  // namespace mxr::render
