@@ -6,7 +6,7 @@ include(CMakePackageConfigHelpers)
 set(MXR_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/mxr)
 set(MXR_INCLUDE_DIR ${CMAKE_INSTALL_INCLUDEDIR}/mxr)
 
-# The plugin ABI version (runtime/plugin.hpp) is the libraries' SOVERSION: libmxr_runtime.so.1.
+# The plugin ABI version (runtime/plugin.hpp) is the libraries' SOVERSION (libmxr_runtime.so.N).
 file(STRINGS runtime/plugin.hpp abi_line REGEX "^#define MXR_ABI_VERSION [0-9]+$")
 string(REGEX MATCH "[0-9]+$" MXR_ABI_VERSION "${abi_line}")
 set_target_properties(mxr_runtime mxr_nodes PROPERTIES SOVERSION ${MXR_ABI_VERSION})

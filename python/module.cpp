@@ -311,7 +311,7 @@ Packet packet_from_python(const py::handle& value, const PortType& port, std::in
 // ---- Python nodes: a class registered with mxr.register, used as "py.<name>" ----
 
 // The firing as a Python node sees it: ctx.seq, ctx.capture, ctx.inputs["name"] (a value
-// as a tap gives it, None when absent), ctx.emit("name", value).
+// as a tap gives it, None when absent), ctx.emit("name", value), ctx.connected("name").
 struct PyFiring {
   Context* ctx = nullptr;  // valid during one process() call
   const NodeSpec* spec = nullptr;
@@ -331,10 +331,14 @@ struct PyFiring {
     }
     return d;
   }
-  void emit(const std::string& name, const py::object& value) {
+  int output(const char* what, const std::string& name) const {
     const PortSpec* out = spec->find_output(name);
-    if (!out) throw Error("emit: no output '" + name + "'");
-    int index = static_cast<int>(out - spec->outputs.data());
+    if (!out) throw Error(std::string(what) + ": no output '" + name + "'");
+    return static_cast<int>(out - spec->outputs.data());
+  }
+  bool connected(const std::string& name) const { return live().output_connected(output("connected", name)); }
+  void emit(const std::string& name, const py::object& value) {
+    const int index = output("emit", name);
     Context& c = live();
     c.emit_packet(index, packet_from_python(value, *(*out_types)[index], c.seq()).restamped(c.seq(), c.capture()));
   }
@@ -797,7 +801,9 @@ PYBIND11_MODULE(_mxr, m) {
       .def_property_readonly("inputs", &PyFiring::inputs,
                              "{input name: value} as a tap gives it (None where none arrived)")
       .def("emit", &PyFiring::emit, py::arg("output"), py::arg("value"),
-           "Emits on an output, with this firing's seq and capture time (arrays are copied)");
+           "Emits on an output, with this firing's seq and capture time (arrays are copied)")
+      .def("connected", &PyFiring::connected, py::arg("output"),
+           "Whether an edge or a tap reads that output: work for an output no one reads can be left out");
   m.def("register", &register_node, py::arg("cls"),
         "Registers a Python node class (usable as a decorator): type = \"py.<name>\", "
         "inputs / outputs = {name: port type}, params = {name: (kind, default, doc)}, and "

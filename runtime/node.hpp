@@ -223,6 +223,9 @@ class Context {
   // unconnected, a Latest input that has not received anything yet, or close()).
   virtual const Packet* packet(int index) const = 0;
   virtual void emit_packet(int index, Packet packet) = 0;
+  // Whether anything reads output `index` in this run (an edge or a tap), so that a node
+  // may leave out the work of an output no one reads; what it emits there is dropped.
+  virtual bool output_connected(int index) const = 0;
   // A source: its stream has ended; no further firings. Any other node (a render window
   // that was closed): the run should end, so every source ends and the graph drains.
   virtual void end_of_stream() = 0;
@@ -237,6 +240,10 @@ class Context {
     const Packet* p = packet(port.index);
     if (p == nullptr) throw Error(std::string("input '") + port.name + "' has no packet");
     return p->get<T>();
+  }
+  template <class T>
+  bool connected(Out<T> port) const {
+    return output_connected(port.index);
   }
   template <class T>
   void emit(Out<T> port, T value) {

@@ -41,6 +41,10 @@ class NodeRunner::Ctx final : public Context, public OpenContext {
       throw Error("output '" + outs[index].name + "' (" + outs[index].type + ") was given a " + packet.type().name());
     r_.outputs_[index].push_back(std::move(packet));
   }
+  // The runner keeps every output for the test to read.
+  bool output_connected(int index) const override {
+    return index >= 0 && index < static_cast<int>(r_.type_->spec.outputs.size());
+  }
   void end_of_stream() override { r_.ended_ = true; }
 
   std::string id_ = "node";

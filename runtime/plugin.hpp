@@ -21,7 +21,7 @@
 
 // Bump when a public header changes in a way a built plugin would notice (a class layout,
 // a virtual function, a signature). It is also the shared libraries' SOVERSION.
-#define MXR_ABI_VERSION 1
+#define MXR_ABI_VERSION 2
 
 #define MXR_PLUGIN(registry)                                                                 \
   extern "C" __attribute__((visibility("default"))) int mxr_plugin_abi_version() {           \

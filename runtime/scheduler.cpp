@@ -276,6 +276,11 @@ class Scheduler::Impl::FiringContext final : public Context, public FeedContext 
                   packet.type().name());
     s_.outputs[index].push_back(std::move(packet));
   }
+  bool output_connected(int index) const override {
+    // Taps are attached before the run, edges before open: both are fixed now.
+    return index >= 0 && index < static_cast<int>(s_.out_queues.size()) &&
+           !(s_.out_queues[index].empty() && s_.out_taps[index].empty());
+  }
   void end_of_stream() override { s_.end_requested = true; }
   const Packet* pushed() const override { return s_.pushed.empty() ? nullptr : &s_.pushed; }
 

@@ -1,7 +1,8 @@
 // The synthetic sources, one thread, per stereo frame at 640x480: source.synthetic_ar
 // (the applications' default input; goal: <= 3 ms, so it is never the bottleneck) beside
 // the floor of any source (copying two VGA frames and a disparity map) and the older
-// source.synthetic_stereo (a ball before a wall).
+// source.synthetic_stereo (a ball before a wall). BM_SyntheticAr/0 draws the left view alone,
+// as source.synthetic_ar does when nothing reads the rest.
 //
 //   build/bin/bench_io --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -13,17 +14,20 @@
 
 namespace {
 
+// Arg 1: everything; 0: the left view alone, as an AR application reads it.
 void BM_SyntheticAr(benchmark::State& state) {
   cv::setNumThreads(1);
   const mxr::SyntheticArRenderer renderer{mxr::SyntheticArOptions{}};
+  const bool all = state.range(0) != 0;
+  const mxr::SyntheticArParts drawn{.right = all, .truth = all};
   mxr::SyntheticArFrame frame;
   std::int64_t n = 0;
   for (auto _ : state) {
-    renderer.render(n, frame);
+    renderer.render(n, frame, drawn);
     n = (n + 1) % 300;  // the whole path: the hand in and out of view, near and far
     benchmark::DoNotOptimize(frame.left.data);
   }
-  state.SetLabel("640x480 stereo + truth, the hand's whole path");
+  state.SetLabel(all ? "640x480 stereo + truth, the hand's whole path" : "640x480 left view alone, the hand's whole path");
 }
 
 void BM_SyntheticStereo(benchmark::State& state) {
@@ -53,7 +57,7 @@ void BM_CopyFloor(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_SyntheticAr)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SyntheticAr)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SyntheticStereo)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CopyFloor)->Unit(benchmark::kMillisecond);
 

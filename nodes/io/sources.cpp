@@ -484,19 +484,28 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
   }
   void process(Context& ctx) override {
     const cv::Size size = renderer_->options().size;
+    // An AR application reads the left view alone: the right one and the truth cost more
+    // than half the frame.
+    const SyntheticArParts parts{.right = ctx.connected(kRight),
+                                 .truth = ctx.connected(kDisparity) || ctx.connected(kHandMask) ||
+                                          ctx.connected(kHand) || ctx.connected(kMarker)};
     SyntheticArFrame frame;
     frame.left = left_.acquire(size, CV_8UC3);
-    frame.right = right_.acquire(size, CV_8UC3);
-    frame.disparity = disparity_.acquire(size, CV_32F);
-    frame.hand_mask = mask_.acquire(size, CV_8UC1);
-    renderer_->render(ctx.seq(), frame);
+    if (parts.right) frame.right = right_.acquire(size, CV_8UC3);
+    if (parts.truth) {
+      frame.disparity = disparity_.acquire(size, CV_32F);
+      frame.hand_mask = mask_.acquire(size, CV_8UC1);
+    }
+    renderer_->render(ctx.seq(), frame, parts);
     ctx.emit(kLeft, frame.left);
-    ctx.emit(kRight, frame.right);
+    if (parts.right) ctx.emit(kRight, frame.right);
     ctx.emit(kRig, renderer_->rig());
-    ctx.emit(kDisparity, frame.disparity);
-    ctx.emit(kHandMask, frame.hand_mask);
-    ctx.emit(kHand, frame.hand_seen ? Spheres3d{frame.hand} : Spheres3d{});
-    ctx.emit(kMarker, frame.tag_seen ? Markers{renderer_->tag()} : Markers{});
+    if (parts.truth) {
+      ctx.emit(kDisparity, frame.disparity);
+      ctx.emit(kHandMask, frame.hand_mask);
+      ctx.emit(kHand, frame.hand_seen ? Spheres3d{frame.hand} : Spheres3d{});
+      ctx.emit(kMarker, frame.tag_seen ? Markers{renderer_->tag()} : Markers{});
+    }
   }
 
  private:

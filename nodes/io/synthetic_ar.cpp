@@ -396,7 +396,7 @@ cv::Mat shadow_map(const std::vector<Placed>& parts, const cv::Vec3d& light, con
 
 }  // namespace
 
-void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame) const {
+void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame, SyntheticArParts drawn) const {
   const SyntheticArOptions& o = options_;
   const double f = o.focal, cx = (o.size.width - 1) / 2.0, cy = (o.size.height - 1) / 2.0;
   const HandPose pose = synthetic_hand_pose(o, n);
@@ -411,16 +411,19 @@ void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame) const 
   const cv::Mat shadow = shadow_map(parts, light_, area);
 
   frame.left.create(o.size, CV_8UC3);
-  frame.right.create(o.size, CV_8UC3);
-  frame.disparity.create(o.size, CV_32F);
-  frame.hand_mask.create(o.size, CV_8UC1);
-  views_[0].disparity.copyTo(frame.disparity);
-  frame.hand_mask.setTo(0);
+  if (drawn.right) frame.right.create(o.size, CV_8UC3);
+  if (drawn.truth) {
+    frame.disparity.create(o.size, CV_32F);
+    frame.hand_mask.create(o.size, CV_8UC1);
+    views_[0].disparity.copyTo(frame.disparity);
+    frame.hand_mask.setTo(0);
+  }
+  const int views = drawn.right ? 2 : 1;
   const int margin = o.blur > 0 ? static_cast<int>(std::ceil(3 * o.blur)) : 0;
   const cv::Rect whole({0, 0}, o.size);
   bool tag_shadowed = false;  // some of the tag's paper lies in the hand's shadow (left view)
 
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < views; ++i) {
     const View& v = views_[static_cast<std::size_t>(i)];
     cv::Mat& image = i == 0 ? frame.left : frame.right;
     v.blurred.copyTo(image);
@@ -468,7 +471,7 @@ void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame) const 
         const double occ = (1 - ay) * ((1 - ax) * shadow.at<float>(iy, ix) + ax * shadow.at<float>(iy, ix + 1)) +
                            ay * ((1 - ax) * shadow.at<float>(iy + 1, ix) + ax * shadow.at<float>(iy + 1, ix + 1));
         if (occ < 1e-3) continue;
-        if (i == 0 && tag_box_.contains({x, y}) && tag_quad_.at<std::uint8_t>(y - tag_box_.y, x - tag_box_.x))
+        if (i == 0 && drawn.truth && tag_box_.contains({x, y}) && tag_quad_.at<std::uint8_t>(y - tag_box_.y, x - tag_box_.x))
           tag_shadowed = true;
         cv::Vec3b& px = row[x - outer.x];
         const double grey = (px[0] + px[1] + px[2]) / 3.0;
@@ -513,7 +516,7 @@ void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame) const 
         const cv::Vec3d colour = kSkin * (shade * texture);
         row[x - outer.x] = cv::Vec3b(cv::saturate_cast<std::uint8_t>(colour[0]), cv::saturate_cast<std::uint8_t>(colour[1]),
                                      cv::saturate_cast<std::uint8_t>(colour[2]));
-        if (i == 0) {
+        if (i == 0 && drawn.truth) {
           frame.disparity.at<float>(y, x) = static_cast<float>(f * o.baseline / best);
           frame.hand_mask.at<std::uint8_t>(y, x) = 255;
         }
@@ -531,7 +534,7 @@ void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame) const 
   }
 
   // Sensor noise, from the bank at an offset that depends on the frame and the view.
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < views; ++i) {
     cv::Mat& image = i == 0 ? frame.left : frame.right;
     const std::uint64_t h = (static_cast<std::uint64_t>(n) * 2 + static_cast<std::uint64_t>(i) + 1) * 0x9E3779B97F4A7C15ull;
     const int ox = static_cast<int>((h >> 20) % 64), oy = static_cast<int>((h >> 40) % 64);
@@ -543,8 +546,9 @@ void SyntheticArRenderer::render(std::int64_t n, SyntheticArFrame& frame) const 
   frame.hand.centre = cv::Point3d(R_ * (sphere - views_[0].origin));
   frame.hand.radius = r;
   frame.hand.blob = 0;
-  frame.hand_seen = cv::countNonZero(frame.hand_mask) > 0;
-  frame.tag_seen = tag_in_view_ && !tag_shadowed && cv::countNonZero(frame.hand_mask(tag_box_) & tag_quad_) == 0;
+  frame.hand_seen = drawn.truth && cv::countNonZero(frame.hand_mask) > 0;
+  frame.tag_seen = drawn.truth && tag_in_view_ && !tag_shadowed &&
+                   cv::countNonZero(frame.hand_mask(tag_box_) & tag_quad_) == 0;
 }
 
 }  // namespace mxr

@@ -17,6 +17,7 @@
 // Cost: the table, the tag and their disparity are drawn once (supersampled) at
 // construction; a frame copies them and redraws only the hand's and the shadow's
 // rectangles, then adds noise from a bank made at construction. Deterministic per seed.
+// source.synthetic_ar leaves out the right view and the truth when no one reads them.
 #pragma once
 
 #include <array>
@@ -79,6 +80,12 @@ struct SyntheticArFrame {
                            // by the hand nor in its shadow
 };
 
+// What render() draws besides the left view; a source leaves out what no one reads.
+struct SyntheticArParts {
+  bool right = true;  // the right view
+  bool truth = true;  // disparity, hand_mask, hand_seen and tag_seen
+};
+
 class SyntheticArRenderer {
  public:
   explicit SyntheticArRenderer(const SyntheticArOptions& options);
@@ -90,9 +97,10 @@ class SyntheticArRenderer {
   const Marker& tag() const { return tag_; }
   const HandModel& hand() const { return hand_; }
 
-  // Draws frame n into `frame`, reusing its buffers when they fit. One call at a time
-  // (it keeps scratch buffers).
-  void render(std::int64_t n, SyntheticArFrame& frame) const;
+  // Draws frame n into `frame`, reusing its buffers when they fit; the parts left out keep
+  // what they held (hand_seen and tag_seen: false). The left view is the same either way.
+  // One call at a time (it keeps scratch buffers).
+  void render(std::int64_t n, SyntheticArFrame& frame, SyntheticArParts drawn = {}) const;
 
  private:
   struct View;

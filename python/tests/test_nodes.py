@@ -161,6 +161,30 @@ def test_python_node_emits_markers_and_spheres():
     assert got["py.spheres"][0].value == [{"centre": [0.0, 0.1, 1.5], "radius": 0.05, "blob": -1}]
 
 
+@mxr.register
+class ReadOutputs:
+    """emits on both outputs how many of them are read: 1 for markers, 2 for spheres"""
+    type = "py.test_read_outputs"
+    inputs = {"image": "image.bgr8"}
+    outputs = {"markers": "markers", "spheres": "spheres3d"}
+
+    def process(self, ctx):
+        read = (1 if ctx.connected("markers") else 0) + (2 if ctx.connected("spheres") else 0)
+        ctx.emit("markers", [{"id": read, "family": "tag36h11", "corners": [[0, 0], [1, 0], [1, 1], [0, 1]], "centre": [0.5, 0.5]}])
+        ctx.emit("spheres", [{"centre": [0, 0, 1], "radius": float(read)}])
+
+
+def test_python_node_is_told_which_outputs_are_read():
+    g = mxr.Graph.from_json(pattern_into("py.test_read_outputs"))
+    got = run_taps(g, "py.markers")
+    assert g.wait(timeout=60) and g.state == "succeeded"
+    assert [p.value[0]["id"] for p in got["py.markers"]] == [1, 1, 1]
+    g = mxr.Graph.from_json(pattern_into("py.test_read_outputs"))
+    got = run_taps(g, "py.markers", "py.spheres")
+    assert g.wait(timeout=60) and g.state == "succeeded"
+    assert [p.value[0]["id"] for p in got["py.markers"]] == [3, 3, 3]
+
+
 def test_python_node_emitting_a_wrong_sphere_stops_the_run_naming_the_field():
     g = mxr.Graph.from_json(pattern_into("py.test_bad_sphere"))
     g.start()

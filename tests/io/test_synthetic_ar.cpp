@@ -134,3 +134,28 @@ TEST_CASE("synthetic AR: a frame is a function of the seed and its number") {
   a.render(kOnArrow, again);
   CHECK(cv::norm(fa.left, again.left, cv::NORM_INF) == 0);
 }
+
+TEST_CASE("synthetic AR: leaving out the right view and the truth keeps the left view bit for bit") {
+  const SyntheticArRenderer scene{SyntheticArOptions{}};
+  for (std::int64_t n : {std::int64_t{0}, kOnArrow}) {
+    CAPTURE(n);
+    SyntheticArFrame all, left_only, no_truth;
+    scene.render(n, all);
+    scene.render(n, left_only, {.right = false, .truth = false});
+    scene.render(n, no_truth, {.right = true, .truth = false});
+    CHECK(cv::norm(all.left, left_only.left, cv::NORM_INF) == 0);
+    CHECK(cv::norm(all.left, no_truth.left, cv::NORM_INF) == 0);
+    CHECK(cv::norm(all.right, no_truth.right, cv::NORM_INF) == 0);
+    CHECK(left_only.right.empty());
+    CHECK(left_only.disparity.empty());
+    CHECK(left_only.hand_mask.empty());
+    CHECK_FALSE(left_only.hand_seen);
+    CHECK_FALSE(left_only.tag_seen);
+  }
+  // The full frame says what the parts left out would have: frame 0 sees the tag, 80 the hand.
+  SyntheticArFrame f0, f80;
+  scene.render(0, f0);
+  scene.render(kOnArrow, f80);
+  CHECK(f0.tag_seen);
+  CHECK(f80.hand_seen);
+}

@@ -64,6 +64,33 @@ class Burst : public NodeBase<Burst> {
   Int burst_ = 1, firings_ = 1, fired_ = 0;
 };
 
+// test.outputs: a source of `count` firings with two outputs; each firing records which
+// of them it was told are read (bit 0: a, bit 1: b) and emits on both.
+class Outputs : public NodeBase<Outputs> {
+ public:
+  static constexpr Out<Int> kA{0, "a"}, kB{1, "b"};
+  static inline const Param<Int> kCount{"count"};
+  static NodeSpec spec() {
+    return NodeSpec("test.outputs", "records which of its outputs are read")
+        .output(kA, "int", "seqs")
+        .output(kB, "int", "seqs")
+        .param(kCount, 3, "firings");
+  }
+  void open(const Params& p, OpenContext& ctx) override {
+    id_ = ctx.node_id();
+    ctx.end_after(p.get(kCount));
+  }
+  void process(Context& ctx) override {
+    const Int read = (ctx.connected(kA) ? 1 : 0) | (ctx.connected(kB) ? 2 : 0);
+    Recorder::get().with(id_, [&](Recorded& r) { r.values.push_back(read); });
+    ctx.emit(kA, ctx.seq());
+    ctx.emit(kB, ctx.seq());
+  }
+
+ private:
+  std::string id_;
+};
+
 // test.record: records seqs, values and threads of int packets.
 class Record : public Node {
  public:
@@ -454,6 +481,7 @@ const Registry& test_registry() {
     register_io_nodes(r);
     register_util_nodes(r);
     r.add<Burst>();
+    r.add<Outputs>();
     r.add<Record>();
     r.add<LatestRecord>();
     r.add<MatRecord>();

@@ -82,6 +82,22 @@ TEST_CASE("pipeline: run on the calling thread with a block tap that sees every 
   CHECK(p.stats().frames == 500);
 }
 
+TEST_CASE("a node is told which of its outputs an edge or a tap reads" * doctest::timeout(30)) {
+  const json doc = graph_doc(json::array({{{"id", "src"}, {"type", "test.outputs"}, {"params", {{"count", 4}}}},
+                                          {{"id", "rec"}, {"type", "test.record"}}}),
+                             json::array({{{"from", "src.a"}, {"to", "rec.in"}}}), 2);
+  Pipeline edge_only = pipeline(doc);
+  edge_only.run();
+  CHECK(Recorder::get().at("src").values == std::vector<std::int64_t>(4, 1));
+  CHECK(Recorder::get().at("rec").seqs == iota(0, 4));
+
+  Pipeline tapped = pipeline(doc);
+  auto tap = tapped.tap("src.b", {.capacity = 4, .policy = QueuePolicy::Block});
+  tapped.run();
+  CHECK(Recorder::get().at("src").values == std::vector<std::int64_t>(4, 3));
+  CHECK(read_all(*tap) == iota(0, 4));
+}
+
 TEST_CASE("pipeline: start then read a tap to its end then wait" * doctest::timeout(30)) {
   Pipeline p = pipeline(counter_to_record(300));
   auto tap = p.tap("src.value");
