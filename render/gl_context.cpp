@@ -7,6 +7,7 @@
 #include <GLFW/glfw3.h>
 
 #include <cstdio>
+#include <cstdlib>
 
 #include "render/gl.hpp"
 #include "runtime/error.hpp"
@@ -33,6 +34,14 @@ EGLDisplay surfaceless_display() {
   return EGL_NO_DISPLAY;
 }
 
+// Mesa's software rasteriser (llvmpipe: machines without a GPU, CI) hands each frame's
+// tiles to a thread per core. A render node is one of its graph's tasks, whose other
+// partitions use those cores; the hand-over costs more CPU than it saves (ar_basic_aruco:
+// 0.945x the process CPU, median of 10 pairs of runs). So it rasterises on the thread
+// that draws, unless the user set LP_NUM_THREADS. Set before the driver loads, which
+// reads it once; a GPU's driver ignores it.
+void rasterise_on_calling_thread() { setenv("LP_NUM_THREADS", "0", /*overwrite=*/0); }
+
 // GLFW and an EGL display are process-wide: end them with their last context.
 int glfw_users = 0;
 int egl_users = 0;
@@ -40,6 +49,7 @@ int egl_users = 0;
 }  // namespace
 
 std::unique_ptr<GlContext> GlContext::headless() {
+  rasterise_on_calling_thread();
   EGLDisplay display = surfaceless_display();
   if (display == EGL_NO_DISPLAY) throw Error(egl_error("eglInitialize (surfaceless or default display)"));
   std::unique_ptr<GlContext> ctx(new GlContext());
@@ -67,6 +77,7 @@ std::unique_ptr<GlContext> GlContext::headless() {
 }
 
 std::unique_ptr<GlContext> GlContext::window(cv::Size size, const std::string& title, bool stereo) {
+  rasterise_on_calling_thread();
   if (glfw_users == 0 && !glfwInit()) {
     const char* why = nullptr;
     glfwGetError(&why);

@@ -2,6 +2,7 @@
 // checked against cv::projectPoints and the input video.
 #include <doctest/doctest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/calib3d.hpp>
@@ -141,6 +142,30 @@ TEST_CASE("mono AR: with no object in view the output is the input video, bit fo
   const cv::Mat& out = r.output<cv::Mat>("image", 0);
   REQUIRE(out.size() == video.size());
   CHECK(cv::norm(out, video, cv::NORM_INF) == 0);
+}
+
+TEST_CASE("a software rasteriser draws on the node's thread: no llvmpipe threads of its own") {
+  const char* before = std::getenv("LP_NUM_THREADS");
+  const std::string users = before ? before : "";
+  json params = camera_params();
+  params["scene"] = json::parse(kCubeOnMarker);
+  mxr::NodeRunner r(registry(), "render.scene", params);
+  r.push<cv::Mat>("video", noise_video(1), 1);
+  r.run();
+  REQUIRE(std::getenv("LP_NUM_THREADS") != nullptr);
+  if (!users.empty()) {  // the user's own setting stands
+    CHECK(std::string(std::getenv("LP_NUM_THREADS")) == users);
+    return;
+  }
+  CHECK(std::string(std::getenv("LP_NUM_THREADS")) == "0");
+  int raster_threads = 0;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    raster_threads += name.rfind("llvmpipe", 0) == 0;
+  }
+  CHECK(raster_threads == 0);
 }
 
 TEST_CASE("mono AR: a cube on a marker covers the pixels cv::projectPoints gives it") {
