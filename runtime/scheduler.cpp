@@ -26,8 +26,10 @@ Nanos now_ns() {
 constexpr Nanos kNever = std::numeric_limits<Nanos>::max();
 
 // Firings are often shorter than a futex sleep and wake-up, so a thread that finds the
-// lock taken, or no work, spins a little before it blocks (bounded: a few microseconds).
-constexpr int kSpins = 2000;
+// lock taken, or no work, spins a little before it blocks. The bound is a time: a pause
+// takes 10 to 140 cycles by CPU (2000 of them, the old bound, are 59 us on this Zen VM),
+// and a thread that spins for a camera frame 33 ms away only burns CPU.
+constexpr Nanos kSpinNs = 5'000;
 
 // A firing this short costs less than handing it to another core: the lock and the
 // scheduler's cache lines move over, and its inputs are cold there. A thread leaves such a
@@ -41,12 +43,25 @@ inline void cpu_relax() {
 #endif
 }
 
-void lock_spinning(std::unique_lock<std::mutex>& lock) {
-  for (int i = 0; i < kSpins; ++i) {
-    if (lock.try_lock()) return;
-    cpu_relax();
+// Spins while `waiting()` holds, until `deadline` (now_ns()); false if it still held then.
+// A deadline of 0 is set kSpinNs after the first clock read, which comes after 16 tries
+// (most waits end sooner); a caller that spins again keeps the deadline it got.
+template <class F>
+bool spin_while(F waiting, Nanos& deadline) {
+  for (;;) {
+    for (int i = 0; i < 16; ++i) {
+      if (!waiting()) return true;
+      cpu_relax();
+    }
+    const Nanos now = now_ns();
+    if (deadline == 0) deadline = now + kSpinNs;
+    else if (now >= deadline) return false;
   }
-  lock.lock();
+}
+
+void lock_spinning(std::unique_lock<std::mutex>& lock) {
+  Nanos deadline = 0;
+  if (!spin_while([&] { return !lock.try_lock(); }, deadline)) lock.lock();
 }
 
 }  // namespace
@@ -809,10 +824,13 @@ void Scheduler::Impl::worker(int partition, int thread_index, int slot) {
     ~Leave() { partition_threads = 0; }
   } leave;
   std::unique_lock<std::mutex> lock(mutex);
-  int spins_left = kSpins;
+  // Since this thread last found work: how long it may spin for more, and whether it has.
+  Nanos spin_deadline = 0;
+  bool spun = false;
   while (!done) {
     if (int pick = pick_ready(p); pick >= 0) {
-      spins_left = kSpins;
+      spin_deadline = 0;
+      spun = false;
       int n = p.ready[pick];
       if (pick == 0) p.ready.pop_front();
       else p.ready.erase(p.ready.begin() + pick);
@@ -854,14 +872,15 @@ void Scheduler::Impl::worker(int partition, int thread_index, int slot) {
     }
     // Nothing this thread may take: spin briefly for a change on the ready list (work, or a
     // cheap firing that ended) before the checks below and sleep.
-    if (spins_left > 0) {
+    if (!spun) {
       const int seen = static_cast<int>(p.ready.size());
       lock.unlock();
-      while (--spins_left > 0 && p.ready_count.load(std::memory_order_acquire) == seen) cpu_relax();
+      spun = !spin_while([&] { return p.ready_count.load(std::memory_order_acquire) == seen; }, spin_deadline);
       lock_spinning(lock);
       continue;
     }
-    spins_left = kSpins;
+    spin_deadline = 0;
+    spun = false;
     // Sources waiting for their time.
     for (int n : p.sources) evaluate(n);
     if (pick_ready(p) >= 0) continue;
