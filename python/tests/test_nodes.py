@@ -185,6 +185,24 @@ def test_python_node_is_told_which_outputs_are_read():
     assert [p.value[0]["id"] for p in got["py.markers"]] == [3, 3, 3]
 
 
+@mxr.register
+class AsksForNoSuchOutput:
+    type = "py.test_asks_for_no_such_output"
+    inputs = {"image": "image.bgr8"}
+    outputs = {"markers": "markers"}
+
+    def process(self, ctx):
+        ctx.connected("mask")
+
+
+def test_python_node_asking_about_an_output_it_lacks_stops_the_run_naming_it():
+    g = mxr.Graph.from_json(pattern_into("py.test_asks_for_no_such_output"))
+    g.start()
+    with pytest.raises(mxr.Error) as info:
+        g.wait(timeout=60)
+    assert "'py'" in str(info.value) and "connected: no output 'mask'" in str(info.value)
+
+
 def test_python_node_emitting_a_wrong_sphere_stops_the_run_naming_the_field():
     g = mxr.Graph.from_json(pattern_into("py.test_bad_sphere"))
     g.start()
