@@ -201,6 +201,8 @@ Renderer::Renderer(RenderOptions options, std::shared_ptr<const Scene> scene)
   }
 
   const cv::Size out = output_size();
+  video_rgba_.create(eye, CV_8UC4);
+  frame_rgba_.create(out, CV_8UC4);
   glGenRenderbuffers(1, &colour_rb_);
   glBindRenderbuffer(GL_RENDERBUFFER, colour_rb_);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, out.width, out.height);
@@ -398,14 +400,12 @@ void Renderer::draw(const FrameState& frame) {
 
 void Renderer::read_back(cv::Mat& bgr) {
   const cv::Size out = output_size();
-  bgr.create(out, CV_8UC3);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   // RGBA, as for upload(): 0.03 ms against 0.35 ms for GL_BGR on llvmpipe.
-  frame_rgba_.create(out, CV_8UC4);
   glReadPixels(0, 0, out.width, out.height, GL_RGBA, GL_UNSIGNED_BYTE, frame_rgba_.data);
   check_gl("while reading the frame back");
-  cv::cvtColor(frame_rgba_, bgr, cv::COLOR_RGBA2BGR);
+  cv::cvtColor(frame_rgba_, bgr, cv::COLOR_RGBA2BGR);  // (re)allocates bgr only if it does not fit
 }
 
 void Renderer::blit_to_window(cv::Size win) {

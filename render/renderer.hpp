@@ -3,9 +3,9 @@
 // one or two eyes laid out in one framebuffer object, read back as a BGR image.
 //
 // Everything sized is made once in the constructor: the framebuffer, one persistent
-// video texture per eye (frames go in with glTexSubImage2D, and out by a blit), the
-// meshes. A frame then allocates nothing. Needs a current OpenGL 3.3 core context
-// (GlContext).
+// video texture per eye (frames go in with glTexSubImage2D, and out by a blit), the RGBA
+// images pixels pass through on their way in and out, the meshes. A frame then allocates
+// nothing. Needs a current OpenGL 3.3 core context (GlContext).
 #pragma once
 
 #include <array>

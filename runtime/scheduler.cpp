@@ -26,9 +26,9 @@ Nanos now_ns() {
 constexpr Nanos kNever = std::numeric_limits<Nanos>::max();
 
 // Firings are often shorter than a futex sleep and wake-up, so a thread that finds the
-// lock taken, or no work, spins a little before it blocks. The bound is a time: a pause
-// takes 10 to 140 cycles by CPU (2000 of them, the old bound, are 59 us on this Zen VM),
-// and a thread that spins for a camera frame 33 ms away only burns CPU.
+// lock taken, or no work, spins a little before it blocks. The bound is a time, as a
+// pause takes 10 to 140 cycles by CPU (2000 of them take 59 us on a Zen VM), and a thread
+// that spins for a camera frame 33 ms away only burns CPU.
 constexpr Nanos kSpinNs = 5'000;
 
 // A firing this short costs less than handing it to another core: the lock and the

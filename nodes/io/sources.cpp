@@ -484,8 +484,8 @@ class SyntheticAr : public NodeBase<SyntheticAr> {
   }
   void process(Context& ctx) override {
     const cv::Size size = renderer_->options().size;
-    // An AR application reads the left view alone: the right one and the truth cost more
-    // than half the frame.
+    // An AR application reads the left view alone: the right one and the truth are 40 to
+    // 66 % of the frame's cost (bench_io BM_SyntheticAr/1 vs /0).
     const SyntheticArParts parts{.right = ctx.connected(kRight),
                                  .truth = ctx.connected(kDisparity) || ctx.connected(kHandMask) ||
                                           ctx.connected(kHand) || ctx.connected(kMarker)};
