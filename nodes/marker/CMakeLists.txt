@@ -3,6 +3,7 @@ add_library(mxr_marker STATIC
   apriltag_node.cpp
   aruco_detector.cpp
   aruco_node.cpp
+  aruco_search.cpp
   border.cpp
   draw.cpp
   image_input.cpp

@@ -1,5 +1,6 @@
 #include "nodes/marker/aruco_detector.hpp"
 
+#include <opencv2/imgproc.hpp>
 #include <utility>
 
 #include "nodes/marker/border.hpp"
@@ -96,13 +97,24 @@ ArucoDetector::ArucoDetector(const ArucoConfig& config)
   params_->cornerRefinementMethod =
       lookup(refinement_table(), config.corner_refinement, "ArUco corner refinement");
   if (config.dictionary.rfind("DICT_APRILTAG_", 0) == 0) first_corner_ = 2;
+  if (params_->cornerRefinementMethod == cv::aruco::CORNER_REFINE_NONE ||
+      params_->cornerRefinementMethod == cv::aruco::CORNER_REFINE_SUBPIX)
+    search_.emplace(dictionary_, params_);
 }
 
 void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw Error("ArUco detection needs an 8-bit gray or BGR image");
   out.clear();
-  cv::aruco::detectMarkers(image, dictionary_, corners_, ids_, params_);
+  const cv::Mat* gray = &image;
+  if (image.channels() == 3) {  // as detectMarkers turns it grey
+    cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
+    gray = &gray_;
+  }
+  if (search_)
+    search_->detect(*gray, corners_, ids_);
+  else
+    cv::aruco::detectMarkers(*gray, dictionary_, corners_, ids_, params_);
   for (std::size_t i = 0; i < ids_.size(); ++i) {
     Marker m;
     m.id = ids_[i];

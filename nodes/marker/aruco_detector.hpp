@@ -8,9 +8,11 @@
 #pragma once
 
 #include <opencv2/aruco.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "nodes/marker/aruco_search.hpp"
 #include "nodes/marker/pose_refine.hpp"
 #include "nodes/types.hpp"
 
@@ -43,7 +45,9 @@ class ArucoDetector {
   ArucoConfig config_;
   cv::Ptr<cv::aruco::Dictionary> dictionary_;
   cv::Ptr<cv::aruco::DetectorParameters> params_;
+  std::optional<ArucoSearch> search_;  // detectMarkers' search, faster; not for every refinement
   int first_corner_ = 0;  // ArUco corner that is the marker's top-left
+  cv::Mat gray_;
   std::vector<std::vector<cv::Point2f>> corners_;
   std::vector<int> ids_;
 };

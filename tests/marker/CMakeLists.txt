@@ -7,6 +7,7 @@ mxr_add_test(test_marker
   reference.cpp
   test_apriltag.cpp
   test_aruco.cpp
+  test_aruco_search.cpp
   test_draw.cpp
   test_pose.cpp
   test_refine_track.cpp
