@@ -1,7 +1,7 @@
 // Marker detection at 640x480 with 1 and with 10 tags: marker.apriltag's detector (with the
 // corner pose, and with the photometric refinement too) beside a bare libapriltag call, and
 // marker.aruco's beside a bare cv::aruco::detectMarkers, over decimate 1 / 2 (AprilTag) and
-// 1 / 2 threads.
+// 1 / 2 threads; and the two searches on the photo the ArUco AR app loops.
 // Time is wall clock; CPU is the whole process's CPU time per frame (all threads), which
 // a machine shared with other work inflates far less than the wall clock.
 // Counters: `found` (tags detected, so a fast run that finds nothing shows), `goal_ms`
@@ -24,10 +24,12 @@
 #include <utility>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/aruco.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "nodes/marker/apriltag_detector.hpp"
 #include "nodes/marker/aruco_detector.hpp"
+#include "nodes/marker/aruco_search.hpp"
 #include "nodes/marker/pose_params.hpp"
 #include "tests/marker/synth.hpp"
 
@@ -314,6 +316,29 @@ void BM_Aruco_opencv(benchmark::State& state) {
   counters(state, ids.size(), 0);
 }
 
+// graphs/eval/ar_basic_aruco.json's photo (OpenCV's ArUco tutorial: six markers on a
+// cluttered desk, ~1700 contours over the three thresholds) with marker.aruco's default, no
+// corner refinement, on one thread. arg: 0 mxr's ArucoSearch, 1 cv::aruco::detectMarkers.
+// Run from the repository root, with ../shared/data.
+void BM_ArucoPhoto(benchmark::State& state) {
+  const cv::Mat gray = cv::imread("../shared/data/markers/aruco_photos/singlemarkersoriginal.jpg",
+                                  cv::IMREAD_GRAYSCALE);
+  if (gray.empty()) return state.SkipWithError("../shared/data/markers is absent");
+  cv::setNumThreads(1);
+  auto dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_6X6_250);
+  auto params = cv::aruco::DetectorParameters::create();
+  ArucoSearch search(dict, params);
+  std::vector<std::vector<cv::Point2f>> corners;
+  std::vector<int> ids;
+  for (auto _ : state) {
+    if (state.range(0) == 0)
+      search.detect(gray, corners, ids);
+    else
+      cv::aruco::detectMarkers(gray, dict, corners, ids, params);
+  }
+  counters(state, ids.size(), 0);
+}
+
 }  // namespace
 
 BENCHMARK(BM_AprilTag_mxr)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames({"tags", "decimate", "threads"})
@@ -331,6 +356,8 @@ BENCHMARK(BM_AprilTag_library)->ArgsProduct({{1, 10}, {1, 2}, {1, 2}})->ArgNames
 BENCHMARK(BM_Aruco_mxr)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_Aruco_opencv)->ArgsProduct({{1, 10}, {1, 2}})->ArgNames({"tags", "threads"})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_ArucoPhoto)->Arg(0)->Arg(1)->ArgName("opencv")
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 BENCHMARK_MAIN();
