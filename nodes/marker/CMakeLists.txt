@@ -17,3 +17,6 @@ add_library(mxr_marker STATIC
 # libapriltag-utils, which apriltag.pc does not list.
 find_library(APRILTAG_UTILS_LIB apriltag-utils REQUIRED)
 target_link_libraries(mxr_marker PUBLIC mxr_types PkgConfig::APRILTAG ${APRILTAG_UTILS_LIB})
+# ArucoSearch matches detectMarkers to the bit only if its float sums round as OpenCV's
+# baseline build rounds them: no fused multiply-adds, whatever -march a user builds with.
+set_source_files_properties(aruco_search.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
