@@ -51,7 +51,9 @@ void mean_threshold_inv(const cv::Mat& gray, const BoxSums& sums, int window, do
                   cv::v_pack(cv::v_pack(mask[0], mask[1]), cv::v_pack(mask[2], mask[3])));
     }
     for (; x < gray.cols; ++x) {
-      const int sum = bottom[x + window] - top[x + window] - bottom[x] + top[x];
+      const auto sum = static_cast<int>(static_cast<unsigned>(bottom[x + window]) -
+                                        static_cast<unsigned>(top[x + window]) -
+                                        static_cast<unsigned>(bottom[x]) + static_cast<unsigned>(top[x]));
       d[x] = 2 * sum >= (2 * p[x] + offset) * n ? 255 : 0;
     }
   }

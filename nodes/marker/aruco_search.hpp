@@ -16,7 +16,9 @@ namespace mxr::marker {
 // pixels replicated round it (cv::BORDER_REPLICATE, as cv::adaptiveThreshold pads).
 struct BoxSums {
   cv::Mat padded;
-  cv::Mat sums;  // CV_32S, (rows + 2 pad + 1) x (cols + 2 pad + 1)
+  // CV_32S, (rows + 2 pad + 1) x (cols + 2 pad + 1). Past 8 Mpx of bright pixels the sums
+  // wrap modulo 2^32 (cv::integral wraps), and a window's sum, a difference, is still exact.
+  cv::Mat sums;
   int pad = 0;
 
   // Ready for windows up to `max_window` (odd) px.

@@ -79,6 +79,19 @@ TEST_CASE("mean_threshold_inv is cv::adaptiveThreshold (mean, binary inverted) t
       }
   }
   CHECK(checked > 0);  // the images were thresholded to something, not all black
+
+  // A bright 4099 x 2400 frame: its integral passes 2^31 and wraps (and 4099 is no multiple
+  // of the SIMD width: the scalar tail reads the largest sums).
+  cv::Mat bright(2400, 4099, CV_8UC1);
+  rng.fill(bright, cv::RNG::UNIFORM, 200, 256);
+  sums.compute(bright, 23);
+  REQUIRE(cv::sum(sums.padded)[0] > 2147483647.0);
+  for (int window : {3, 23}) {
+    mean_threshold_inv(bright, sums, window, 7, got);
+    cv::adaptiveThreshold(bright, want, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV,
+                          window, 7);
+    CHECK(cv::countNonZero(got != want) == 0);
+  }
 }
 
 TEST_CASE("ArucoSearch finds rendered markers exactly as detectMarkers does") {
