@@ -116,6 +116,7 @@ TEST_CASE("ArucoSearch finds rendered markers exactly as detectMarkers does") {
     found += check_same(image, dictionary, cv::aruco::CORNER_REFINE_NONE);
     found += check_same(image, dictionary, cv::aruco::CORNER_REFINE_SUBPIX);
   }
+  MESSAGE("markers both found in 30 scenes, two refinements: ", found);
   CHECK(found > 60);  // most markers were found: the comparison saw real detections
 }
 
@@ -165,6 +166,7 @@ TEST_CASE("ArucoSearch agrees with detectMarkers on the real photos of ../shared
       ++photos;
     }
   }
+  MESSAGE(photos, " photos, markers both found with two refinements: ", found);
   CHECK(photos > 0);
   CHECK(found >= 12);  // the tutorial photo's markers, twice, at least
 }
