@@ -84,9 +84,23 @@ AprilTagDetector::~AprilTagDetector() {
   if (family_) destroy_family_(family_);
 }
 
+cv::Size quad_search_size(cv::Size image, double decimate) {
+  // image_u8_decimate's arithmetic, on the float the detector keeps.
+  const auto factor = static_cast<float>(decimate);
+  if (factor == 1.5f) return {image.width / 3 * 2, image.height / 3 * 2};
+  if (factor <= 1) return image;
+  const int step = static_cast<int>(factor);
+  return {1 + (image.width - 1) / step, 1 + (image.height - 1) / step};
+}
+
 void AprilTagDetector::detect(const cv::Mat& gray, Markers& out) {
   if (gray.type() != CV_8UC1) throw Error("AprilTag detection needs an 8-bit gray image");
+  if (gray.empty()) throw Error("AprilTag detection needs a non-empty image");
   out.clear();
+  // libapriltag 3.3 reads past its buffers when the image it searches for quads has fewer
+  // than 3 rows or no column (a 640 x 4 frame at decimate 2 crashes it); no tag fits there.
+  const cv::Size searched = quad_search_size(gray.size(), config_.decimate);
+  if (searched.height < 3 || searched.width < 1) return;
   // The library only reads the image; image_u8_t has no const form.
   image_u8_t im{gray.cols, gray.rows, static_cast<int32_t>(gray.step[0]),
                 const_cast<uint8_t*>(gray.ptr<uint8_t>())};

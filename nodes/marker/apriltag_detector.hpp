@@ -40,6 +40,9 @@ struct AprilTagConfig {
 // The families libapriltag 3.3 ships, by their library names.
 const std::vector<std::string>& apriltag_families();
 
+// The size of the image libapriltag searches for quads: `image` after quad_decimate.
+cv::Size quad_search_size(cv::Size image, double decimate);
+
 class AprilTagDetector {
  public:
   // Throws mxr::Error on an unknown family or a value out of range.
@@ -48,8 +51,9 @@ class AprilTagDetector {
   AprilTagDetector(const AprilTagDetector&) = delete;
   AprilTagDetector& operator=(const AprilTagDetector&) = delete;
 
-  // `gray` is CV_8UC1. Replaces the contents of `out`; order as the library reports.
-  // Tags not inside the image with half their white border are dropped (border.hpp).
+  // `gray` is CV_8UC1 and not empty. Replaces the contents of `out`; order as the library
+  // reports. Tags not inside the image with half their white border are dropped
+  // (border.hpp). An image too small to search (quad_search_size) has no tags.
   void detect(const cv::Mat& gray, Markers& out);
 
   const AprilTagConfig& config() const { return config_; }

@@ -105,6 +105,7 @@ ArucoDetector::ArucoDetector(const ArucoConfig& config)
 void ArucoDetector::detect(const cv::Mat& image, Markers& out) {
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw Error("ArUco detection needs an 8-bit gray or BGR image");
+  if (image.empty()) throw Error("ArUco detection needs a non-empty image");
   out.clear();
   const cv::Mat* gray = &image;
   if (image.channels() == 3) {  // as detectMarkers turns it grey

@@ -33,7 +33,7 @@ class ArucoDetector {
  public:
   explicit ArucoDetector(const ArucoConfig& config);  // throws mxr::Error on unknown names
 
-  // `image` is CV_8UC1 or CV_8UC3. Replaces the contents of `out`. Markers not inside
+  // `image` is CV_8UC1 or CV_8UC3, not empty. Replaces the contents of `out`. Markers not inside
   // the image with half a module of quiet zone round them are dropped (border.hpp).
   void detect(const cv::Mat& image, Markers& out);
 

@@ -8,7 +8,8 @@
 
 namespace mxr::marker {
 
-// The cv::Mat on `port`, checked to be CV_8UC1 or CV_8UC3; throws mxr::Error otherwise.
+// The cv::Mat on `port`, checked to be CV_8UC1 or CV_8UC3 and not empty; throws mxr::Error
+// otherwise.
 const cv::Mat& gray_or_bgr_input(const Context& ctx, In<cv::Mat> port);
 
 }  // namespace mxr::marker

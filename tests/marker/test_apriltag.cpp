@@ -425,6 +425,51 @@ TEST_CASE("node: an image of another type is an error naming what arrived") {
   CHECK_THROWS_WITH_AS(node.run(), doctest::Contains("CV_8UC1"), mxr::Error);
 }
 
+TEST_CASE("node: an empty image is an error naming the input") {
+  mxr::Registry registry = marker_registry();
+  for (const char* type : {"marker.apriltag", "marker.aruco"}) {
+    CAPTURE(type);
+    mxr::NodeRunner node(registry, type);
+    node.push("image", mxr::Packet::make<cv::Mat>(cv::Mat(), 1, 1));
+    CHECK_THROWS_WITH_AS(node.run(), "input 'image' is an empty image", mxr::Error);
+  }
+}
+
+TEST_CASE("images too small to hold a tag have none, at every decimation") {
+  // libapriltag 3.3 crashes on these (fewer than 3 rows, or no column, left to search).
+  struct Case {
+    cv::Size size;
+    double decimate;
+  };
+  for (const Case& c : {Case{{1, 1}, 1}, Case{{640, 2}, 1}, Case{{640, 4}, 2}, Case{{100, 6}, 3},
+                        Case{{640, 16}, 8}, Case{{2, 100}, 1.5}, Case{{640, 5}, 1.5}}) {
+    CAPTURE(c.size);
+    CAPTURE(c.decimate);
+    const cv::Size searched = quad_search_size(c.size, c.decimate);
+    CHECK((searched.height < 3 || searched.width < 1));
+    AprilTagConfig config;
+    config.decimate = c.decimate;
+    AprilTagDetector detector(config);
+    mxr::Markers found(1);
+    detector.detect(cv::Mat(c.size, CV_8UC1, cv::Scalar(128)), found);
+    CHECK(found.empty());
+  }
+  // The smallest the library is given: 3 rows left to search.
+  for (const Case& c : {Case{{640, 3}, 1}, Case{{640, 5}, 2}, Case{{640, 17}, 8}, Case{{3, 6}, 1.5}}) {
+    CAPTURE(c.size);
+    CHECK(quad_search_size(c.size, c.decimate).height == (c.decimate == 1.5 ? 4 : 3));
+    AprilTagConfig config;
+    config.decimate = c.decimate;
+    AprilTagDetector detector(config);
+    mxr::Markers found;
+    detector.detect(cv::Mat(c.size, CV_8UC1, cv::Scalar(128)), found);
+    CHECK(found.empty());
+  }
+  AprilTagDetector detector(AprilTagConfig{});
+  mxr::Markers found;
+  CHECK_THROWS_WITH_AS(detector.detect(cv::Mat(), found), doctest::Contains("non-empty"), mxr::Error);
+}
+
 TEST_CASE("node: a refinement that falls back keeps the corner pose, warns once and counts at close") {
   mxr::Registry registry = marker_registry();
   // A 120 px tag head-on whose black square has a black bar 6 px wide against its left
