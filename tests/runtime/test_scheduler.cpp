@@ -199,8 +199,11 @@ TEST_CASE("a node that throws stops the run naming id and type and seq" * doctes
                                     {{"id", "rec"}, {"type", "test.record"}}}),
                        json::array({{{"from", "src.value"}, {"to", "boom.in"}}, {{"from", "boom.out"}, {"to", "rec.in"}}}), 2);
   CHECK_THROWS_WITH_AS(run_doc(doc), "node 'boom' (test.throw) failed at seq 3: bad frame", Error);
+  // The run stops at once: on 2 threads rec may not have taken seq 2 (or 1) when boom
+  // fails at 3, so it holds an in-order prefix of 0..2, and never the failing seq or later.
   Recorded r = Recorder::get().at("rec");
-  CHECK(r.seqs == iota(0, 3));
+  CHECK(r.seqs.size() <= 3);
+  CHECK(r.seqs == iota(0, static_cast<std::int64_t>(r.seqs.size())));
 }
 
 TEST_CASE("on_error skip drops the failing frame and counts it" * doctest::timeout(30)) {
