@@ -1,6 +1,7 @@
 #include "nodes/marker/aruco_search.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -21,6 +22,7 @@ void mean_threshold_inv(const cv::Mat& gray, const BoxSums& sums, int window, do
   // never puts sum / n on a half, so no rounding tie can tip it. Both sides are integers
   // below 2^24, exact in float, which the SIMD lanes compare.
   const int r = window / 2, n = window * window, offset = 2 * cvFloor(constant) - 1;
+  CV_Assert((2.0 * 255 + std::abs(offset)) * n < double(1 << 24));
   out.create(gray.size(), CV_8UC1);
   const cv::v_float32x4 v_n = cv::v_setall_f32(static_cast<float>(n));
   const cv::v_float32x4 v_offset = cv::v_setall_f32(static_cast<float>(offset));

@@ -1,10 +1,11 @@
 // ArUco's square search and decoding (Garrido-Jurado et al. 2014) as OpenCV 4.6 contrib's
 // cv::aruco::detectMarkers does it, for its non-inverted, non-Aruco3 path with no corner
 // refinement or with cornerSubPix: the same ids and corners, to the bit, in the same order
-// (test_aruco compares the two). It is faster in two ways:
+// (test_aruco_search compares the two). It is faster in two ways:
 // - the adaptive threshold of every window size is read off one integral image, where
 //   detectMarkers box-filters the image again for each size (3, 13 and 23 by default);
-// - its images and buffers live from frame to frame instead of being allocated per call.
+// - its frame-sized images (padded copy, integral, thresholds) and contour lists live from
+//   frame to frame instead of being allocated per call.
 #pragma once
 
 #include <opencv2/aruco.hpp>
@@ -28,7 +29,8 @@ struct BoxSums {
 // cv::adaptiveThreshold(gray, out, 255, ADAPTIVE_THRESH_MEAN_C, THRESH_BINARY_INV, window,
 // constant), to the bit: 255 where the pixel is at least floor(constant) below its window's
 // mean (rounded to an integer, as the box filter rounds it). `sums` is `gray`'s, with
-// `window` (odd) at most the one it was computed for.
+// `window` (odd) at most the one it was computed for; window and constant small enough
+// (as detectMarkers' are) for the comparison to stay below 2^24, which it checks.
 void mean_threshold_inv(const cv::Mat& gray, const BoxSums& sums, int window, double constant,
                         cv::Mat& out);
 

@@ -37,11 +37,12 @@ std::size_t check_same(const cv::Mat& gray, int dictionary, int refinement) {
   std::vector<std::vector<cv::Point2f>> want, got;
   std::vector<int> want_ids, got_ids;
   cv::aruco::detectMarkers(gray, dict, want, want_ids, params);
+  // detectMarkers writes to its params (it zeroes the Aruco3 ones): the search gets its own.
   auto search_params = cv::aruco::DetectorParameters::create();
   search_params->cornerRefinementMethod = refinement;
-  ArucoSearch refined(dict, search_params);
+  ArucoSearch search(dict, search_params);
   for (int run = 0; run < 2; ++run) {  // the second run reuses the first one's buffers
-    refined.detect(gray, got, got_ids);
+    search.detect(gray, got, got_ids);
     REQUIRE(got_ids == want_ids);
     REQUIRE(got.size() == want.size());
     for (std::size_t i = 0; i < want.size(); ++i) {
